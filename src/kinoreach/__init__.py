@@ -1,0 +1,24 @@
+"""kinoreach: reach-avoid sets and safe velocity control of manipulators on a path.
+
+Data flows one way: robot model → path → path dynamics → constraints → problem →
+reach-avoid set → controller / simulation → outputs.
+"""
+
+from . import limits, robots
+from .errors import (AssumptionError, InfeasibleError, IntegrationError, InvalidInputError,
+                     KinoreachError, UnknownRobotError)
+from .limits import (CallableTorqueLimit, ConstantTorqueLimit, EndEffectorSpeedLimit,
+                     JointVelocityLimit, KineticEnergyLimit, TorqueSpeedCurve, VelocityCurve)
+from .path import JointLine, JointSpline, Path, PlanarArc
+from .problem import Problem
+from .robot import Robot
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AssumptionError", "CallableTorqueLimit", "ConstantTorqueLimit", "EndEffectorSpeedLimit",
+    "InfeasibleError", "IntegrationError", "InvalidInputError", "JointLine", "JointSpline",
+    "JointVelocityLimit", "KineticEnergyLimit", "KinoreachError", "Path", "PlanarArc",
+    "Problem", "Robot", "TorqueSpeedCurve", "UnknownRobotError", "VelocityCurve", "limits",
+    "robots", "__version__",
+]

@@ -1,0 +1,151 @@
+"""Acceleration bounds D(x) ≤ s̈ ≤ A(x) and the torque maximum-velocity curve
+(eqs. (1)–(4) and (7) of the paper; NOTES item 2 for the garbled definitions).
+
+Joint i gives τ_min,i ≤ M_i s̈ + C_i ṡ² + g_i ≤ τ_max,i (1). With σ_i = sign M_i
+(σ_i = +1 when M_i = 0) write
+
+    U_i = σ_i (τ_i^{σ_i} − g_i − C_i ṡ²),   L_i = σ_i (τ_i^{−σ_i} − g_i − C_i ṡ²),
+
+where τ^{+} = τ_max and τ^{−} = τ_min. Then A_i = U_i/|M_i| and D_i = L_i/|M_i|
+(the NOTES reading of the text after (1)), A = min_i A_i (2), D = max_i D_i (3).
+
+A state admits some s̈ (D ≤ A, i.e. it lies in X') iff every pair satisfies
+D_j ≤ A_i, which, multiplied by |M_i||M_j| ≥ 0, is
+
+    G_ij = U_i |M_j| − L_j |M_i| ≥ 0      for all i, j.
+
+G_ij has no division, is continuous through zero-inertia points, and at M_i = 0 it
+reduces to the paper's state constraint τ_min,i ≤ C_i ṡ² + g_i ≤ τ_max,i. With
+constant limits each G_ij is affine in y = ṡ², so the admissible ṡ² at each s is
+an interval [y_lo, y_hi] given in closed form — the velocity limit curve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .dynamics import PathSample
+from .limits import TorqueLimit
+
+Array = NDArray[np.float64]
+
+#: A joint with |M_i(s)| ≤ ZERO_INERTIA_RTOL · max_j |M_j(s)| is treated as a
+#: zero-inertia joint in A and D: it is left out of the min/max (its constraint acts
+#: on the state only, through G_ij). Why it is safe: leaving joint i out changes the
+#: torque it would need by |M_i| |s̈| ≤ 1e-9 · max_j |M_j| · |s̈|, i.e. a relative
+#: torque error of about 1e-9, while |U_i| / |M_i| can no longer overflow (Lemma 1
+#: gives max_j |M_j| ≥ α_1 > 0 under Assumption 1).
+ZERO_INERTIA_RTOL = 1e-9
+
+
+def _signed_terms(sample: PathSample, tau_min: Array, tau_max: Array):
+    sigma = np.where(sample.M >= 0.0, 1.0, -1.0)
+    tau_hi = np.where(sigma > 0, tau_max, tau_min)
+    tau_lo = np.where(sigma > 0, tau_min, tau_max)
+    return sigma, tau_hi, tau_lo
+
+
+def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
+    """``(D, A)`` at the states ``(sample.s, sd)``, eqs. (2)–(4).
+
+    Outside X' the result has ``D > A`` (no admissible acceleration).
+    """
+    sd = np.asarray(sd, dtype=float)
+    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    rest = sample.g + sample.C * (sd * sd)[:, None]
+    absM = np.abs(sample.M)
+    U = sigma * (tau_hi - rest)
+    L = sigma * (tau_lo - rest)
+    active = absM > ZERO_INERTIA_RTOL * absM.max(axis=1, keepdims=True)
+    denom = np.where(active, absM, 1.0)
+    A = np.where(active, U / denom, np.inf).min(axis=1)
+    D = np.where(active, L / denom, -np.inf).max(axis=1)
+    return D, A
+
+
+def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
+    """``G_ij`` of the module docstring at ``(s, sd)``, shape ``(n, nv, nv)``."""
+    sd = np.asarray(sd, dtype=float)
+    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    rest = sample.g + sample.C * (sd * sd)[:, None]
+    absM = np.abs(sample.M)
+    U = sigma * (tau_hi - rest)
+    L = sigma * (tau_lo - rest)
+    return U[:, :, None] * absM[:, None, :] - L[:, None, :] * absM[:, :, None]
+
+
+def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tuple[Array, Array]:
+    """Closed-form ṡ² bounds from constant torque limits.
+
+    Returns ``(upper, lower)``: ``upper`` has shape ``(n, nv*nv)``, one candidate
+    ṡ² ≤ −α_ij/β_ij per pair with β_ij < 0 (``inf`` otherwise), so that
+    ``upper.min(axis=1)`` is y_hi; ``lower`` has shape ``(n,)``, y_lo ≥ 0. Where
+    some pair cannot be met at any speed (β_ij = 0 and α_ij < 0) ``lower`` is ``inf``.
+    """
+    n, nv = sample.M.shape
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    absM = np.abs(sample.M)
+    u0 = sigma * (tau_hi - sample.g)
+    u1 = -sigma * sample.C
+    l0 = sigma * (tau_lo - sample.g)
+    l1 = -sigma * sample.C
+    alpha = u0[:, :, None] * absM[:, None, :] - l0[:, None, :] * absM[:, :, None]
+    beta = u1[:, :, None] * absM[:, None, :] - l1[:, None, :] * absM[:, :, None]
+    alpha = alpha.reshape(n, nv * nv)
+    beta = beta.reshape(n, nv * nv)
+    # relative floor on β: below it the pair is speed-independent to working precision
+    scale = np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True) + 1e-300
+    tiny = 1e-14 * scale
+    neg = beta < -tiny
+    pos = beta > tiny
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = -alpha / np.where(neg | pos, beta, 1.0)
+    upper = np.where(neg, root, np.inf)
+    lower = np.where(pos, root, 0.0).max(axis=1)
+    lower = np.maximum(lower, 0.0)
+    alpha_tol = 1e-12 * (np.abs(u0).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True))
+    flat_bad = ~(neg | pos) & (alpha < -alpha_tol)
+    lower = np.where(flat_bad.any(axis=1), np.inf, lower)
+    return upper, lower
+
+
+def torque_sd_limit_bisect(sample: PathSample, torque: TorqueLimit, sd_guess: Array,
+                           *, scan: int = 32, iterations: int = 64) -> Array:
+    """Largest ṡ, from rest, at which every G_ij ≥ 0, for state-dependent limits.
+
+    Scans ``[0, sd_hi]`` at ``scan`` points (``sd_hi`` grows from ``sd_guess`` until
+    infeasible) to bracket the first loss of feasibility, then bisects ``iterations``
+    times (relative accuracy about 2⁻⁶⁴ of the bracket). Returns ``nan`` where even
+    ṡ = 0 is infeasible and ``inf`` where no finite ṡ up to 1e6 is infeasible.
+    """
+    n = len(sample)
+
+    def feasible(sd: Array) -> Array:
+        return pair_margins(sample, sd, torque).min(axis=(1, 2)) >= 0.0
+
+    hi = np.maximum(np.asarray(sd_guess, dtype=float), 1e-3)
+    hi = np.where(np.isfinite(hi), hi, 1.0)
+    for _ in range(80):
+        ok = feasible(hi)
+        if not ok.any() or np.all(hi[ok] >= 1e6):
+            break
+        hi = np.where(ok & (hi < 1e6), hi * 2.0, hi)
+    unbounded = feasible(hi)
+    fracs = np.linspace(0.0, 1.0, scan + 1)
+    grid = hi[:, None] * fracs[None, :]
+    okgrid = np.stack([feasible(grid[:, k]) for k in range(scan + 1)], axis=1)
+    at_rest = okgrid[:, 0]
+    first_bad = np.argmax(~okgrid, axis=1)
+    first_bad = np.where(okgrid.all(axis=1), scan, first_bad)
+    lo = grid[np.arange(n), np.maximum(first_bad - 1, 0)]
+    up = grid[np.arange(n), first_bad]
+    for _ in range(iterations):
+        mid = 0.5 * (lo + up)
+        ok = feasible(mid)
+        lo = np.where(ok, mid, lo)
+        up = np.where(ok, up, mid)
+    out = np.where(unbounded & okgrid.all(axis=1), np.inf, lo)
+    return np.where(at_rest, out, np.nan)

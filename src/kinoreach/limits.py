@@ -1,0 +1,347 @@
+"""Torque limits and extra state limits.
+
+Torque limits (``τ_min(q, q̇) ≤ τ ≤ τ_max(q, q̇)``, eq. (1)):
+
+* :class:`ConstantTorqueLimit` – fixed bounds per joint;
+* :class:`TorqueSpeedCurve` – available torque falls linearly from a stall value to
+  zero at a no-load speed, evaluated at the joint speed q̇_i = q'_i(s) ṡ;
+* :class:`CallableTorqueLimit` – any user function ``f(q, dq) -> (tau_min, tau_max)``.
+
+The paper's Assumption 2 requires these bounds to be locally Lipschitz in the
+state; the torque–speed curve is (its Lipschitz constant is stall/no-load speed)
+and a user callable must be too. kinoreach does not check it.
+
+Extra state limits bound ṡ from above (or below) as functions of s; each gives one
+or more candidate curves whose minimum, with the torque maximum-velocity curve, is
+C_u(s) (the upper boundary of X, eq. (7)):
+
+* :class:`JointVelocityLimit` – |q'_i(s)| ṡ ≤ v_i;
+* :class:`KineticEnergyLimit` – ½ ṡ² q'ᵀ M_L(q) q' ≤ E_max;
+* :class:`EndEffectorSpeedLimit` – ‖J_v(q) q'‖ ṡ ≤ v_max for a chosen frame;
+* :class:`VelocityCurve` – ṡ ≤ f(s) (or ṡ ≥ f(s)) from a callable or a table.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import as_scalar, as_vector
+from .dynamics import PathSample
+from .errors import InvalidInputError
+
+Array = NDArray[np.float64]
+
+
+# --------------------------------------------------------------------- torque limits
+class TorqueLimit(ABC):
+    """Joint torque bounds as a function of the joint state."""
+
+    #: True when the bounds do not depend on the state (closed-form C_u).
+    is_constant: bool = False
+
+    @abstractmethod
+    def bounds(self, q: Array, dq: Array) -> tuple[Array, Array]:
+        """Return ``(tau_min, tau_max)``, each of shape ``q.shape == (n, nv)``."""
+
+    def nominal(self) -> tuple[Array, Array]:
+        """Bounds at rest, used for reports and plots."""
+        raise NotImplementedError
+
+
+class ConstantTorqueLimit(TorqueLimit):
+    """Fixed torque bounds ``tau_min < tau_max`` per joint."""
+
+    is_constant = True
+
+    def __init__(self, tau_min: ArrayLike, tau_max: ArrayLike) -> None:
+        self.tau_min = as_vector(tau_min, "torque_limits.min")
+        self.tau_max = as_vector(tau_max, "torque_limits.max", self.tau_min.shape[0])
+        if np.any(self.tau_min >= self.tau_max):
+            i = int(np.argmax(self.tau_min >= self.tau_max))
+            raise InvalidInputError(
+                f"torque_limits: joint {i} has min {self.tau_min[i]} >= max {self.tau_max[i]}")
+
+    def bounds(self, q: Array, dq: Array) -> tuple[Array, Array]:
+        shape = q.shape
+        return np.broadcast_to(self.tau_min, shape), np.broadcast_to(self.tau_max, shape)
+
+    def nominal(self) -> tuple[Array, Array]:
+        return self.tau_min.copy(), self.tau_max.copy()
+
+
+class TorqueSpeedCurve(TorqueLimit):
+    """Linear torque–speed curve of a DC motor, per joint.
+
+    ``|τ_i| ≤ stall_i · max(0, 1 − |q̇_i| / no_load_speed_i)``. Lipschitz in q̇ with
+    constant ``stall_i / no_load_speed_i`` (Assumption 2 holds).
+    """
+
+    def __init__(self, stall: ArrayLike, no_load_speed: ArrayLike) -> None:
+        self.stall = as_vector(stall, "torque_speed.stall")
+        self.no_load_speed = as_vector(no_load_speed, "torque_speed.no_load_speed",
+                                       self.stall.shape[0])
+        if np.any(self.stall <= 0):
+            raise InvalidInputError(f"torque_speed.stall: must be > 0, got {self.stall.tolist()}")
+        if np.any(self.no_load_speed <= 0):
+            raise InvalidInputError(
+                f"torque_speed.no_load_speed: must be > 0, got {self.no_load_speed.tolist()}")
+
+    def bounds(self, q: Array, dq: Array) -> tuple[Array, Array]:
+        avail = self.stall * np.clip(1.0 - np.abs(dq) / self.no_load_speed, 0.0, 1.0)
+        return -avail, avail
+
+    def nominal(self) -> tuple[Array, Array]:
+        return -self.stall.copy(), self.stall.copy()
+
+
+class CallableTorqueLimit(TorqueLimit):
+    """User torque bounds ``fn(q, dq) -> (tau_min, tau_max)``.
+
+    ``fn`` receives arrays of shape ``(n, nv)`` and must return two arrays of that
+    shape with ``tau_min < tau_max``. It must be locally Lipschitz (Assumption 2).
+    """
+
+    def __init__(self, fn: Callable[[Array, Array], tuple[ArrayLike, ArrayLike]],
+                 nominal: tuple[ArrayLike, ArrayLike] | None = None) -> None:
+        if not callable(fn):
+            raise InvalidInputError(f"torque_limits: expected a callable, got {fn!r}")
+        self.fn = fn
+        self._nominal = nominal
+
+    def bounds(self, q: Array, dq: Array) -> tuple[Array, Array]:
+        lo, hi = self.fn(q, dq)
+        lo = np.asarray(lo, dtype=float)
+        hi = np.asarray(hi, dtype=float)
+        if lo.shape != q.shape or hi.shape != q.shape:
+            raise InvalidInputError(
+                f"torque_limits: callable returned shapes {lo.shape}, {hi.shape}; "
+                f"expected {q.shape}")
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise InvalidInputError("torque_limits: callable returned non-finite bounds")
+        return lo, hi
+
+    def nominal(self) -> tuple[Array, Array]:
+        if self._nominal is None:
+            raise NotImplementedError("CallableTorqueLimit without nominal bounds")
+        return (np.asarray(self._nominal[0], float), np.asarray(self._nominal[1], float))
+
+
+def as_torque_limit(value: object, nv: int) -> TorqueLimit:
+    """Accept a :class:`TorqueLimit`, a ``(tau_min, tau_max)`` pair or a callable."""
+    if isinstance(value, TorqueLimit):
+        out = value
+    elif callable(value):
+        out = CallableTorqueLimit(value)  # type: ignore[arg-type]
+    else:
+        try:
+            lo, hi = value  # type: ignore[misc]
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"torque_limits: expected (tau_min, tau_max), a TorqueLimit or a callable, "
+                f"got {value!r}") from exc
+        out = ConstantTorqueLimit(lo, hi)
+    for attr in ("tau_min", "stall"):
+        arr = getattr(out, attr, None)
+        if arr is not None and arr.shape[0] != nv:
+            raise InvalidInputError(f"torque_limits: expected {nv} joints, got {arr.shape[0]}")
+    return out
+
+
+# ----------------------------------------------------------------- extra state limits
+class StateLimit(ABC):
+    """A limit on ṡ as a function of s, given as candidate bounds on ṡ².
+
+    ``upper_sq`` returns shape ``(n, k)``: ṡ² ≤ each column (``inf`` where the limit
+    does not bind). ``lower_sq`` returns ṡ² ≥ each column (``0`` where it does not).
+    """
+
+    name: str = "limit"
+    #: number of candidate columns returned by :meth:`upper_sq` / :meth:`lower_sq`
+    n_upper: int = 0
+    n_lower: int = 0
+
+    def bind(self, model: pin.Model) -> None:
+        """Resolve anything that needs the robot model (frame ids, sizes)."""
+
+    def upper_sq(self, model: pin.Model, data: pin.Data, sample: PathSample) -> Array:
+        return np.empty((len(sample), 0))
+
+    def lower_sq(self, model: pin.Model, data: pin.Data, sample: PathSample) -> Array:
+        return np.empty((len(sample), 0))
+
+    def breakpoints(self) -> Array:
+        """Values of s where the limit itself has kinks (e.g. table points)."""
+        return np.empty(0)
+
+    def describe(self) -> dict[str, object]:
+        return {"kind": self.name}
+
+
+def _bound_sq(limit: float | Array, rate: Array) -> Array:
+    """ṡ² bound from ``rate · ṡ ≤ limit``: (limit / rate)², inf where rate = 0."""
+    with np.errstate(divide="ignore"):
+        return np.where(rate > 0, (limit / np.where(rate > 0, rate, 1.0)) ** 2, np.inf)
+
+
+class JointVelocityLimit(StateLimit):
+    """|q̇_i| = |q'_i(s)| ṡ ≤ v_i for every joint (``inf`` disables a joint)."""
+
+    name = "joint_velocity"
+
+    def __init__(self, v_max: ArrayLike) -> None:
+        v = np.asarray(v_max, dtype=float)
+        if v.ndim != 1 or np.any(np.isnan(v)) or np.any(v <= 0):
+            raise InvalidInputError(
+                f"limits.joint_velocity: expected positive numbers, got {np.asarray(v_max).tolist()}")
+        self.v_max = v
+        self.n_upper = v.shape[0]
+
+    def bind(self, model: pin.Model) -> None:
+        if self.v_max.shape[0] != model.nv:
+            raise InvalidInputError(
+                f"limits.joint_velocity: expected {model.nv} values, got {self.v_max.shape[0]}")
+
+    def upper_sq(self, model, data, sample):
+        return _bound_sq(self.v_max, np.abs(sample.dq))
+
+    def describe(self):
+        return {"kind": self.name, "max": self.v_max.tolist()}
+
+
+class KineticEnergyLimit(StateLimit):
+    """Kinetic energy ½ q̇ᵀ M_L q̇ = ½ ṡ² q'ᵀ M(s) ≤ E_max (joules)."""
+
+    name = "kinetic_energy"
+    n_upper = 1
+
+    def __init__(self, e_max: float) -> None:
+        self.e_max = as_scalar(e_max, "limits.kinetic_energy", positive=True)
+
+    def upper_sq(self, model, data, sample):
+        # q'ᵀ M_L q' = q' · M(s) since M(s) = M_L q'
+        inertia = np.einsum("ij,ij->i", sample.dq, sample.M)
+        with np.errstate(divide="ignore"):
+            return np.where(inertia > 0, 2.0 * self.e_max / np.where(inertia > 0, inertia, 1.0),
+                            np.inf)[:, None]
+
+    def describe(self):
+        return {"kind": self.name, "max": self.e_max}
+
+
+class EndEffectorSpeedLimit(StateLimit):
+    """Linear speed of a frame ‖J_v(q) q'(s)‖ ṡ ≤ v_max (m/s).
+
+    ``J_v`` is the translational part of the frame Jacobian in the
+    ``LOCAL_WORLD_ALIGNED`` convention (the frame origin's velocity in world axes).
+    """
+
+    name = "ee_speed"
+    n_upper = 1
+
+    def __init__(self, frame: str, v_max: float) -> None:
+        if not isinstance(frame, str) or not frame:
+            raise InvalidInputError(f"limits.ee_speed.frame: expected a frame name, got {frame!r}")
+        self.frame = frame
+        self.v_max = as_scalar(v_max, "limits.ee_speed.max", positive=True)
+        self._frame_id: int | None = None
+
+    def bind(self, model: pin.Model) -> None:
+        if not model.existFrame(self.frame):
+            names = [f.name for f in model.frames]
+            raise InvalidInputError(
+                f"limits.ee_speed.frame: no frame {self.frame!r} in the model; "
+                f"frames: {', '.join(names[-8:])} ...")
+        self._frame_id = model.getFrameId(self.frame)
+
+    def tip_speed_rate(self, model, data, sample) -> Array:
+        """‖J_v q'‖ at each sample (tip speed per unit ṡ)."""
+        assert self._frame_id is not None, "bind() first"
+        rates = np.empty(len(sample))
+        for k in range(len(sample)):
+            J = pin.computeFrameJacobian(model, data, sample.q[k], self._frame_id,
+                                         pin.LOCAL_WORLD_ALIGNED)
+            rates[k] = np.linalg.norm(J[:3] @ sample.dq[k])
+        return rates
+
+    def upper_sq(self, model, data, sample):
+        return _bound_sq(self.v_max, self.tip_speed_rate(model, data, sample))[:, None]
+
+    def describe(self):
+        return {"kind": self.name, "frame": self.frame, "max": self.v_max}
+
+
+class VelocityCurve(StateLimit):
+    """A user curve ṡ ≤ f(s) (``side="upper"``) or ṡ ≥ f(s) (``side="lower"``).
+
+    ``curve`` is a callable ``f(s_array) -> array`` (vectorised) or a table of
+    ``(s, ṡ)`` points, interpolated linearly (its kinks are the table's s values).
+    """
+
+    name = "velocity_curve"
+
+    def __init__(self, curve: Callable[[Array], ArrayLike] | ArrayLike, side: str = "upper") -> None:
+        if side not in ("upper", "lower"):
+            raise InvalidInputError(f"limits.velocity_curve.side: 'upper' or 'lower', got {side!r}")
+        self.side = side
+        self._fn: Callable[[Array], ArrayLike] | None = None
+        self._table: Array | None = None
+        if callable(curve):
+            self._fn = curve
+        else:
+            try:
+                table = np.asarray(curve, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise InvalidInputError(
+                    "limits.velocity_curve: expected a callable or a table of (s, sd) rows") from exc
+            if table.ndim != 2 or table.shape[1] != 2 or table.shape[0] < 2:
+                raise InvalidInputError(
+                    f"limits.velocity_curve: expected rows of (s, sd), got shape {table.shape}")
+            if not np.all(np.isfinite(table)):
+                raise InvalidInputError("limits.velocity_curve: values must be finite")
+            if np.any(np.diff(table[:, 0]) <= 0):
+                raise InvalidInputError("limits.velocity_curve: s values must increase strictly")
+            if table[0, 0] > 0 or table[-1, 0] < 1:
+                raise InvalidInputError(
+                    f"limits.velocity_curve: the table must cover s in [0, 1], got "
+                    f"[{table[0, 0]}, {table[-1, 0]}]")
+            if np.any(table[:, 1] < 0):
+                raise InvalidInputError("limits.velocity_curve: sd values must be >= 0")
+            self._table = table
+        if side == "upper":
+            self.n_upper = 1
+        else:
+            self.n_lower = 1
+
+    def values(self, s: Array) -> Array:
+        if self._table is not None:
+            return np.interp(s, self._table[:, 0], self._table[:, 1])
+        out = np.asarray(self._fn(s), dtype=float)  # type: ignore[misc]
+        if out.shape != s.shape or not np.all(np.isfinite(out)) or np.any(out < 0):
+            raise InvalidInputError(
+                "limits.velocity_curve: the callable must return finite values >= 0 of the "
+                "same shape as s")
+        return out
+
+    def upper_sq(self, model, data, sample):
+        if self.side != "upper":
+            return np.empty((len(sample), 0))
+        return (self.values(sample.s) ** 2)[:, None]
+
+    def lower_sq(self, model, data, sample):
+        if self.side != "lower":
+            return np.empty((len(sample), 0))
+        return (self.values(sample.s) ** 2)[:, None]
+
+    def breakpoints(self) -> Array:
+        return self._table[:, 0].copy() if self._table is not None else np.empty(0)
+
+    def describe(self):
+        out: dict[str, object] = {"kind": self.name, "side": self.side}
+        if self._table is not None:
+            out["table"] = self._table.tolist()
+        return out

@@ -1,0 +1,230 @@
+"""Geometric paths q(s), s ∈ [0, 1], with exact first and second derivatives.
+
+Every path is vectorised: ``q(s)``, ``dq(s)`` (= dq/ds) and ``ddq(s)`` (= d²q/ds²)
+take an array ``s`` of shape ``(n,)`` and return shape ``(n, nv)``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicSpline
+
+from ._validation import as_s_array, as_scalar, as_vector
+from .errors import AssumptionError, InvalidInputError
+
+Array = NDArray[np.float64]
+
+
+class Path(ABC):
+    """A joint path q(s) on s ∈ [0, 1] (Section II of the paper)."""
+
+    nv: int
+
+    @abstractmethod
+    def _q(self, s: Array) -> Array: ...
+
+    @abstractmethod
+    def _dq(self, s: Array) -> Array: ...
+
+    @abstractmethod
+    def _ddq(self, s: Array) -> Array: ...
+
+    def q(self, s: ArrayLike) -> Array:
+        """Joint positions, shape ``(len(s), nv)``."""
+        return self._q(as_s_array(s)[0])
+
+    def dq(self, s: ArrayLike) -> Array:
+        """First derivative dq/ds, shape ``(len(s), nv)``."""
+        return self._dq(as_s_array(s)[0])
+
+    def ddq(self, s: ArrayLike) -> Array:
+        """Second derivative d²q/ds², shape ``(len(s), nv)``."""
+        return self._ddq(as_s_array(s)[0])
+
+    def check_assumption1(self, alpha0: float = 1e-6, samples: int = 2001) -> float:
+        """Check Assumption 1, ‖q'(s)‖ ≥ α0 > 0, on a dense grid of [0, 1].
+
+        Returns the smallest ‖q'(s)‖ found; raises :class:`AssumptionError` naming
+        the first offending ``s`` otherwise.
+        """
+        s = np.linspace(0.0, 1.0, samples)
+        norms = np.linalg.norm(self._dq(s), axis=1)
+        bad = norms < alpha0
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise AssumptionError(
+                f"path: Assumption 1 fails, ||dq/ds|| = {norms[i]:.3g} < alpha0 = {alpha0:g} "
+                f"at s = {s[i]:.6g} (the path stops in joint space there)"
+            )
+        return float(norms.min())
+
+    def check_position_limits(self, q_min: Array, q_max: Array, names: tuple[str, ...] = (),
+                              samples: int = 2001) -> None:
+        """Raise :class:`InvalidInputError` if q(s) leaves ``[q_min, q_max]``."""
+        s = np.linspace(0.0, 1.0, samples)
+        q = self._q(s)
+        tol = 1e-9
+        out = (q < q_min - tol) | (q > q_max + tol)
+        if np.any(out):
+            k, j = np.argwhere(out)[0]
+            name = names[j] if j < len(names) else f"joint {j}"
+            raise InvalidInputError(
+                f"path: q(s) leaves the position limits of {name} at s = {s[k]:.6g}: "
+                f"q = {q[k, j]:.6g} not in [{q_min[j]:.6g}, {q_max[j]:.6g}]"
+            )
+
+
+class JointLine(Path):
+    """The straight joint-space line q(s) = q_start + s (q_end − q_start)."""
+
+    def __init__(self, q_start: ArrayLike, q_end: ArrayLike) -> None:
+        self.q_start = as_vector(q_start, "path.start")
+        self.q_end = as_vector(q_end, "path.end", self.q_start.shape[0])
+        self.nv = self.q_start.shape[0]
+        self._delta = self.q_end - self.q_start
+
+    def _q(self, s: Array) -> Array:
+        return self.q_start + s[:, None] * self._delta
+
+    def _dq(self, s: Array) -> Array:
+        return np.broadcast_to(self._delta, (s.shape[0], self.nv)).copy()
+
+    def _ddq(self, s: Array) -> Array:
+        return np.zeros((s.shape[0], self.nv))
+
+
+class JointSpline(Path):
+    """A C² cubic spline through joint waypoints.
+
+    Parameters
+    ----------
+    waypoints
+        Shape ``(m, nv)``, ``m ≥ 2``.
+    s
+        Increasing path parameters of the waypoints from 0 to 1; uniform if omitted.
+    bc_type
+        Boundary condition passed to :class:`scipy.interpolate.CubicSpline`
+        (default ``"not-a-knot"``; ``"natural"`` and ``"clamped"`` also work).
+    """
+
+    def __init__(self, waypoints: ArrayLike, s: ArrayLike | None = None,
+                 bc_type: str = "not-a-knot") -> None:
+        try:
+            wp = np.asarray(waypoints, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"path.waypoints: expected a 2-D array of numbers") from exc
+        if wp.ndim != 2 or wp.shape[0] < 2:
+            raise InvalidInputError(f"path.waypoints: expected shape (m >= 2, nv), got {wp.shape}")
+        if not np.all(np.isfinite(wp)):
+            raise InvalidInputError("path.waypoints: values must be finite")
+        if s is None:
+            knots = np.linspace(0.0, 1.0, wp.shape[0])
+        else:
+            knots = as_vector(s, "path.s", wp.shape[0])
+            if knots[0] != 0.0 or knots[-1] != 1.0 or np.any(np.diff(knots) <= 0):
+                raise InvalidInputError(
+                    f"path.s: must increase strictly from 0 to 1, got {knots.tolist()}")
+        self.waypoints = wp
+        self.knots = knots
+        self.nv = wp.shape[1]
+        bc = "not-a-knot" if wp.shape[0] > 3 or bc_type != "not-a-knot" else "natural"
+        if wp.shape[0] == 2:
+            bc = "natural"
+        self._spline = CubicSpline(knots, wp, bc_type=bc, axis=0)
+        self._d1 = self._spline.derivative(1)
+        self._d2 = self._spline.derivative(2)
+
+    def _q(self, s: Array) -> Array:
+        return self._spline(s)
+
+    def _dq(self, s: Array) -> Array:
+        return self._d1(s)
+
+    def _ddq(self, s: Array) -> Array:
+        return self._d2(s)
+
+
+class PlanarArc(Path):
+    """A circular arc of a planar 2R arm's end effector, mapped to joints by IK.
+
+    The tip moves on ``p(θ) = center + radius (cos θ, sin θ)`` with θ going linearly
+    from ``theta_start`` to ``theta_end`` as s goes from 0 to 1. Inverse kinematics
+    uses the closed form with the chosen elbow branch (``elbow = +1``: q2 > 0,
+    ``-1``: q2 < 0); the derivatives are exact: q' = J⁻¹ p' and
+    q'' = J⁻¹ (p'' − J̇(q, q') q').
+    """
+
+    def __init__(self, lengths: ArrayLike, center: ArrayLike, radius: float,
+                 theta_start: float, theta_end: float, elbow: int = 1) -> None:
+        self.lengths = as_vector(lengths, "lengths", 2)
+        self.center = as_vector(center, "path.center", 2)
+        self.radius = as_scalar(radius, "path.radius", positive=True)
+        self.theta_start = as_scalar(theta_start, "path.theta_start")
+        self.theta_end = as_scalar(theta_end, "path.theta_end")
+        if elbow not in (1, -1):
+            raise InvalidInputError(f"path.elbow: must be +1 or -1, got {elbow!r}")
+        self.elbow = elbow
+        self.nv = 2
+        l1, l2 = self.lengths
+        th = np.linspace(self.theta_start, self.theta_end, 721)
+        r = np.linalg.norm(self.center[None, :] + self.radius * np.c_[np.cos(th), np.sin(th)],
+                           axis=1)
+        lo, hi = abs(l1 - l2), l1 + l2
+        margin = 1e-6 * hi
+        if np.any(r > hi - margin) or np.any(r < lo + margin):
+            raise InvalidInputError(
+                f"path: the arc leaves the reachable annulus [{lo:.4g}, {hi:.4g}] of the arm "
+                f"(tip distance ranges over [{r.min():.4g}, {r.max():.4g}])")
+
+    def _tip(self, s: Array) -> tuple[Array, Array, Array]:
+        w = self.theta_end - self.theta_start
+        th = self.theta_start + w * s
+        c, sn = np.cos(th), np.sin(th)
+        p = self.center + self.radius * np.c_[c, sn]
+        dp = self.radius * w * np.c_[-sn, c]
+        ddp = -self.radius * w * w * np.c_[c, sn]
+        return p, dp, ddp
+
+    def _ik(self, p: Array) -> Array:
+        l1, l2 = self.lengths
+        x, y = p[:, 0], p[:, 1]
+        c2 = np.clip((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0)
+        q2 = self.elbow * np.arccos(c2)
+        q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+        return np.c_[q1, q2]
+
+    def _jacobian(self, q: Array) -> Array:
+        l1, l2 = self.lengths
+        s1, c1 = np.sin(q[:, 0]), np.cos(q[:, 0])
+        s12, c12 = np.sin(q[:, 0] + q[:, 1]), np.cos(q[:, 0] + q[:, 1])
+        J = np.empty((q.shape[0], 2, 2))
+        J[:, 0, 0] = -l1 * s1 - l2 * s12
+        J[:, 0, 1] = -l2 * s12
+        J[:, 1, 0] = l1 * c1 + l2 * c12
+        J[:, 1, 1] = l2 * c12
+        return J
+
+    def _q(self, s: Array) -> Array:
+        return self._ik(self._tip(s)[0])
+
+    def _dq(self, s: Array) -> Array:
+        p, dp, _ = self._tip(s)
+        return np.linalg.solve(self._jacobian(self._ik(p)), dp[..., None])[..., 0]
+
+    def _ddq(self, s: Array) -> Array:
+        p, dp, ddp = self._tip(s)
+        q = self._ik(p)
+        J = self._jacobian(q)
+        dq = np.linalg.solve(J, dp[..., None])[..., 0]
+        l1, l2 = self.lengths
+        w1 = dq[:, 0]
+        w12 = dq[:, 0] + dq[:, 1]
+        c1, s1 = np.cos(q[:, 0]), np.sin(q[:, 0])
+        c12, s12 = np.cos(q[:, 0] + q[:, 1]), np.sin(q[:, 0] + q[:, 1])
+        # J̇ q' for the 2R arm: d/ds of the tip velocity at fixed q''
+        jdot_dq = np.c_[-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12,
+                        -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12]
+        return np.linalg.solve(J, (ddp - jdot_dq)[..., None])[..., 0]

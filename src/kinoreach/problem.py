@@ -1,0 +1,356 @@
+"""One planning problem: a robot, a path and its limits; the constraint set X.
+
+:class:`Problem` is the facade the reach-avoid algorithms use. It evaluates the
+projected dynamics (Section II), the acceleration bounds D ≤ s̈ ≤ A (eqs. (1)–(4))
+and the boundary of X = {C_l(s) ≤ ṡ ≤ C_u(s)} (eq. (7), NOTES item 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Literal, Sequence
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import brentq
+
+from ._validation import as_s_array
+from .constraints import accel_bounds, torque_sd_limit_bisect, torque_sq_bounds
+from .dynamics import PathSample, project
+from .errors import InfeasibleError, InvalidInputError
+from .limits import (ConstantTorqueLimit, JointVelocityLimit, StateLimit, TorqueLimit,
+                     as_torque_limit)
+from .path import Path
+from .robot import Robot
+
+Array = NDArray[np.float64]
+Side = Literal["upper", "lower"]
+
+#: step of the one-sided differences used for boundary slopes (on one smooth piece)
+SLOPE_STEP = 1e-6
+#: two candidate curves within this relative distance are both "active"
+TIE_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class BoundaryColumns:
+    """Candidate ṡ² curves at some s: ``upper`` (n, K) and ``lower`` (n, K')."""
+
+    upper: Array
+    lower: Array
+
+    def side(self, side: Side) -> Array:
+        return self.upper if side == "upper" else self.lower
+
+
+class Problem:
+    """A robot following a path under torque and state limits.
+
+    Parameters
+    ----------
+    robot
+        The :class:`~kinoreach.Robot`.
+    path
+        A :class:`~kinoreach.path.Path` with ``path.nv == robot.nv``.
+    torque_limits
+        ``None`` (the robot's constant limits), a ``(tau_min, tau_max)`` pair, a
+        :class:`~kinoreach.limits.TorqueLimit` (e.g. a torque–speed curve) or a
+        callable ``f(q, dq) -> (tau_min, tau_max)`` (vectorised, Lipschitz).
+    joint_velocity_limits
+        ``None`` (none), ``"robot"`` (the robot's), or an array of ``v_i > 0``.
+    extra_limits
+        More :class:`~kinoreach.limits.StateLimit` objects (kinetic energy,
+        end-effector speed, user curves).
+    alpha0
+        The constant of Assumption 1: ‖q'(s)‖ ≥ α0 is checked on a dense grid.
+
+    Raises
+    ------
+    InvalidInputError
+        Sizes do not match, or the path leaves the joint position limits.
+    AssumptionError
+        The path breaks Assumption 1.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        path: Path,
+        *,
+        torque_limits: object = None,
+        joint_velocity_limits: ArrayLike | str | None = None,
+        extra_limits: Sequence[StateLimit] = (),
+        alpha0: float = 1e-6,
+        check_position_limits: bool = True,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidInputError(f"robot: expected a kinoreach.Robot, got {type(robot).__name__}")
+        if not isinstance(path, Path):
+            raise InvalidInputError(f"path: expected a kinoreach Path, got {type(path).__name__}")
+        if path.nv != robot.nv:
+            raise InvalidInputError(
+                f"path: has {path.nv} joints but robot {robot.name!r} has {robot.nv}")
+        self.robot = robot
+        self.path = path
+        self.model: pin.Model = robot.model
+        self.data: pin.Data = robot.model.createData()
+        self.torque: TorqueLimit = (ConstantTorqueLimit(*robot.torque_limits)
+                                    if torque_limits is None
+                                    else as_torque_limit(torque_limits, robot.nv))
+        limits: list[StateLimit] = []
+        if joint_velocity_limits is not None:
+            v = robot.velocity_limits if isinstance(joint_velocity_limits, str) \
+                and joint_velocity_limits == "robot" else joint_velocity_limits
+            limits.append(JointVelocityLimit(v))  # type: ignore[arg-type]
+        for lim in extra_limits:
+            if not isinstance(lim, StateLimit):
+                raise InvalidInputError(
+                    f"extra_limits: expected StateLimit objects, got {type(lim).__name__}")
+            limits.append(lim)
+        for lim in limits:
+            lim.bind(self.model)
+        self.limits: tuple[StateLimit, ...] = tuple(limits)
+        self.alpha0 = path.check_assumption1(alpha0)
+        if check_position_limits:
+            path.check_position_limits(*robot.position_limits, robot.joint_names)
+        self.n_evaluations = 0
+        self._upper_labels, self._lower_labels = self._column_labels()
+
+    # ------------------------------------------------------------------ dynamics
+    def sample(self, s: ArrayLike) -> PathSample:
+        """Path geometry and projected dynamics at ``s`` (see :mod:`kinoreach.dynamics`)."""
+        arr, _ = as_s_array(s)
+        self.n_evaluations += arr.shape[0]
+        return project(self.model, self.data, self.path, arr)
+
+    def path_dynamics(self, s: ArrayLike) -> tuple[Array, Array, Array]:
+        """``(M, C, g)`` of M(s) s̈ + C(s) ṡ² + g(s) = τ, each ``(len(s), nv)``."""
+        smp = self.sample(s)
+        return smp.M, smp.C, smp.g
+
+    def accel_bounds(self, s: ArrayLike, sd: ArrayLike) -> tuple[Array, Array]:
+        """``(D, A)`` of eqs. (2)–(4) at the states ``(s, sd)`` (broadcast together).
+
+        Zero-inertia joints are handled as :data:`kinoreach.constraints.ZERO_INERTIA_RTOL`
+        documents. Outside X' the result has ``D > A``.
+        """
+        s_arr, scalar = as_s_array(s)
+        sd_arr, sd_scalar = as_s_array(sd, "sd")
+        s_arr, sd_arr = np.broadcast_arrays(s_arr, sd_arr)
+        D, A = accel_bounds(self.sample(s_arr), sd_arr, self.torque)
+        if scalar and sd_scalar:
+            return D[:1], A[:1]
+        return D, A
+
+    def accel_bounds_at(self, smp: PathSample, sd: Array) -> tuple[Array, Array]:
+        """``(D, A)`` on a sample already evaluated (hot path of the integrators)."""
+        return accel_bounds(smp, sd, self.torque)
+
+    def torques(self, smp: PathSample, sd: Array, sdd: Array) -> Array:
+        """τ = M s̈ + C ṡ² + g at the sampled states, ``(n, nv)``."""
+        return smp.M * sdd[:, None] + smp.C * (sd * sd)[:, None] + smp.g
+
+    # ------------------------------------------------------------- boundary of X
+    def _column_labels(self) -> tuple[list[str], list[str]]:
+        names = self.robot.joint_names
+        if self.torque.is_constant:
+            up = [f"torque[{names[i]}|{names[j]}]" for i in range(self.robot.nv)
+                  for j in range(self.robot.nv)]
+        else:
+            up = ["torque"]
+        low = ["rest", "torque"]
+        for lim in self.limits:
+            up += [f"{lim.name}[{k}]" if lim.n_upper > 1 else lim.name for k in range(lim.n_upper)]
+            low += [lim.name] * lim.n_lower
+        return up, low
+
+    def columns(self, smp: PathSample) -> BoundaryColumns:
+        """All candidate ṡ² bounds at a sample: C_u² = min(upper), C_l² = max(lower)."""
+        n = len(smp)
+        if self.torque.is_constant:
+            tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
+            up_t, low_t = torque_sq_bounds(smp, tl.tau_min, tl.tau_max)
+        else:
+            guess = np.full(n, 10.0)
+            sd_hi = torque_sd_limit_bisect(smp, self.torque, guess)
+            up_t = (sd_hi ** 2)[:, None]
+            low_t = np.where(np.isnan(sd_hi), np.inf, 0.0)
+        ups = [up_t] + [lim.upper_sq(self.model, self.data, smp) for lim in self.limits]
+        lows = [np.zeros((n, 1)), low_t[:, None]] + \
+               [lim.lower_sq(self.model, self.data, smp) for lim in self.limits]
+        return BoundaryColumns(upper=np.concatenate(ups, axis=1),
+                               lower=np.concatenate(lows, axis=1))
+
+    def labels(self, side: Side) -> list[str]:
+        """Names of the candidate curves of :meth:`columns` on one side."""
+        return list(self._upper_labels if side == "upper" else self._lower_labels)
+
+    def bounds_sq_at(self, smp: PathSample, *, check: bool = True) -> tuple[Array, Array]:
+        """``(C_l², C_u²)`` at a sample; raises where X is empty if ``check``."""
+        cols = self.columns(smp)
+        lo = cols.lower.max(axis=1)
+        up = cols.upper.min(axis=1)
+        if check:
+            self._check_nonempty(smp.s, lo, up)
+        return lo, up
+
+    @staticmethod
+    def _check_nonempty(s: Array, lo: Array, up: Array) -> None:
+        empty = ~(lo <= up * (1.0 + 1e-12))
+        if np.any(empty):
+            k = int(np.argmax(empty))
+            raise InfeasibleError(
+                f"X is empty at s = {s[k]:.9g}: no admissible path velocity "
+                f"(lower limit sd = {np.sqrt(lo[k]):.6g} above upper limit "
+                f"sd = {np.sqrt(max(up[k], 0.0)):.6g}); the path cannot be followed there")
+
+    def constraint_bounds(self, s: ArrayLike) -> tuple[Array, Array]:
+        """``(C_l(s), C_u(s))``, the slice of X at each s (eq. (7)).
+
+        Raises
+        ------
+        InfeasibleError
+            Where X is empty (C_l > C_u), naming the first such s.
+        """
+        lo, up = self.bounds_sq_at(self.sample(s))
+        return np.sqrt(lo), np.sqrt(up)
+
+    def velocity_limit(self, s: ArrayLike) -> Array:
+        """C_u(s): the lowest of the torque maximum-velocity curve (largest ṡ with
+        D ≤ A and the zero-inertia state constraints met), the joint velocity limits
+        and every extra limit. Closed form for constant torque limits, root finding
+        otherwise; ``inf`` where nothing bounds ṡ."""
+        return self.constraint_bounds(s)[1]
+
+    def lower_limit(self, s: ArrayLike) -> Array:
+        """C_l(s): 0 unless a lower curve (or gravity beyond the torque limits at
+        rest, for constant limits) raises it."""
+        return self.constraint_bounds(s)[0]
+
+    def boundary_sq(self, side: Side, s: ArrayLike) -> Array:
+        """C_u(s)² or C_l(s)², without the emptiness check."""
+        cols = self.columns(self.sample(s)).side(side)
+        return cols.min(axis=1) if side == "upper" else cols.max(axis=1)
+
+    def boundary_slope(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
+        """One-sided derivative dC/ds of C_u (``side="upper"``) or C_l.
+
+        At a kink the candidates tied at the minimum (upper) or maximum (lower)
+        are all differentiated and the right (or left) derivative of the min/max is
+        taken, so the result is the correct one-sided slope there.
+        """
+        s_arr, _ = as_s_array(s)
+        h = SLOPE_STEP if direction == "right" else -SLOPE_STEP
+        stack = np.concatenate([s_arr, s_arr + h, s_arr + 2 * h])
+        cols = self.columns(self.sample(stack)).side(side)
+        n = s_arr.shape[0]
+        c0, c1, c2 = np.sqrt(np.maximum(cols[:n], 0)), np.sqrt(np.maximum(cols[n:2 * n], 0)), \
+            np.sqrt(np.maximum(cols[2 * n:], 0))
+        with np.errstate(invalid="ignore"):
+            slopes = (-3.0 * c0 + 4.0 * c1 - c2) / (2.0 * h)
+        best = c0.min(axis=1, keepdims=True) if side == "upper" else c0.max(axis=1, keepdims=True)
+        tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
+        # right derivative of a min = min of the tied slopes; of a max = max;
+        # left derivatives swap the roles
+        take_min = (side == "upper") == (direction == "right")
+        # a tied candidate that jumps to ±inf next to s is not active on that side
+        usable = tied & np.isfinite(slopes)
+        if take_min:
+            out = np.where(usable, slopes, np.inf).min(axis=1)
+        else:
+            out = np.where(usable, slopes, -np.inf).max(axis=1)
+        # no tied candidate continues (candidates are relabelled where some M_i
+        # changes sign, the envelope stays smooth): differentiate the envelope
+        env = c0.min(axis=1) if side == "upper" else c0.max(axis=1)
+        env1 = c1.min(axis=1) if side == "upper" else c1.max(axis=1)
+        env2 = c2.min(axis=1) if side == "upper" else c2.max(axis=1)
+        with np.errstate(invalid="ignore"):
+            env_slope = (-3.0 * env + 4.0 * env1 - env2) / (2.0 * h)
+        out = np.where(np.isfinite(out), out, env_slope)
+        return np.where(np.isfinite(best[:, 0]), out, 0.0)
+
+    def kinks(self, side: Side = "upper", s_range: tuple[float, float] = (0.0, 1.0),
+              n_scan: int = 2001) -> Array:
+        """s-values where the active constraint of C_u (or C_l) changes.
+
+        The active candidate is found on ``n_scan`` points of ``s_range``; each
+        change is located by root finding (to ~1e-13 in s) on the difference of the
+        two candidates, and breakpoints of table curves that are active are added.
+        """
+        lo, hi = float(s_range[0]), float(s_range[1])
+        if not hi > lo:
+            return np.empty(0)
+        grid = np.linspace(lo, hi, max(int(n_scan), 3))
+        cols = self.columns(self.sample(grid)).side(side)
+        active = self._active(cols, side)
+        out: list[float] = []
+        for k in np.flatnonzero(active[1:] != active[:-1]):
+            out.append(self._locate_switch(side, grid[k], grid[k + 1], active[k], active[k + 1]))
+        for lim_index, lim in enumerate(self.limits):
+            bps = lim.breakpoints()
+            if bps.size == 0:
+                continue
+            col = self._limit_column(lim_index, side)
+            if col is None:
+                continue
+            for b in bps[(bps > lo) & (bps < hi)]:
+                a = self._active(self.columns(self.sample([b])).side(side), side)[0]
+                if a == col:
+                    out.append(float(b))
+        return np.unique(np.asarray(out, dtype=float))
+
+    def _limit_column(self, lim_index: int, side: Side) -> int | None:
+        base = len(self._upper_labels) - sum(l.n_upper for l in self.limits) if side == "upper" \
+            else 2
+        for j, lim in enumerate(self.limits):
+            n = lim.n_upper if side == "upper" else lim.n_lower
+            if j == lim_index:
+                return base if n == 1 else None
+            base += n
+        return None
+
+    @staticmethod
+    def _active(cols: Array, side: Side) -> Array:
+        return cols.argmin(axis=1) if side == "upper" else cols.argmax(axis=1)
+
+    def _locate_switch(self, side: Side, a: float, b: float, ka: int, kb: int) -> float:
+        def diff(x: float) -> float:
+            c = self.columns(self.sample([x])).side(side)[0]
+            return float(c[ka] - c[kb])
+
+        fa, fb = diff(a), diff(b)
+        if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0:
+            return float(brentq(diff, a, b, xtol=1e-14, rtol=1e-15))
+        # the switch went through a third candidate: bisect on "still ka active"
+        for _ in range(60):
+            m = 0.5 * (a + b)
+            km = self._active(self.columns(self.sample([m])).side(side), side)[0]
+            if km == ka:
+                a = m
+            else:
+                b = m
+        return 0.5 * (a + b)
+
+    def active_constraint(self, s: ArrayLike, side: Side = "upper") -> list[str]:
+        """Name of the active candidate of C_u (or C_l) at each s."""
+        cols = self.columns(self.sample(s)).side(side)
+        labels = self.labels(side)
+        return [labels[k] for k in self._active(cols, side)]
+
+    def describe(self) -> dict[str, object]:
+        """A JSON-ready description of the problem's limits."""
+        try:
+            tmin, tmax = self.torque.nominal()
+            torque: dict[str, object] = {"kind": type(self.torque).__name__,
+                                         "min": tmin.tolist(), "max": tmax.tolist()}
+        except NotImplementedError:
+            torque = {"kind": type(self.torque).__name__}
+        return {"robot": self.robot.name, "nv": self.robot.nv, "torque_limits": torque,
+                "limits": [lim.describe() for lim in self.limits]}
+
+
+def iter_chunks(arr: Array, size: int) -> Iterable[Array]:
+    """Split ``arr`` into chunks of at most ``size`` (bounded memory for big grids)."""
+    for k in range(0, arr.shape[0], size):
+        yield arr[k:k + size]

@@ -1,0 +1,126 @@
+"""A catalogue of ready robots: the paper's UR5, a planar 2R arm, and every robot
+shipped by ``example-robot-data``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ._validation import as_vector
+from .errors import InvalidInputError, UnknownRobotError
+from .robot import Robot
+
+#: UR5 joint torque limits from the manufacturer (N·m), as used in the paper.
+UR5_TORQUE_LIMITS = np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0])
+
+
+def available() -> list[str]:
+    """Names accepted by :func:`load`: built-ins and example-robot-data robots."""
+    import example_robot_data as erd
+
+    return sorted({"planar2r", *erd.robots_loader.ROBOTS.keys()})
+
+
+def load(name: str, *, gravity: bool = True) -> Robot:
+    """Load a robot by name.
+
+    ``"ur5"`` gives :func:`ur5`, ``"planar2r"`` the default :func:`planar2r`; any
+    other name is looked up in example-robot-data (e.g. ``"ur10"``, ``"xarm7"``,
+    ``"panda"``), with torque limits from its URDF.
+
+    Raises
+    ------
+    UnknownRobotError
+        The name is not known.
+    """
+    if not isinstance(name, str):
+        raise UnknownRobotError(f"robot.name: expected a string, got {name!r}")
+    if name == "ur5":
+        return ur5(gravity=gravity)
+    if name == "planar2r":
+        return planar2r(gravity=gravity)
+    import example_robot_data as erd
+
+    if name not in erd.robots_loader.ROBOTS:
+        raise UnknownRobotError(
+            f"robot.name: unknown robot {name!r}; known: {', '.join(available())}"
+        )
+    wrapper = erd.load(name)
+    model = wrapper.model
+    if model.nq != model.nv:
+        raise InvalidInputError(
+            f"robot.name: {name!r} has continuous or floating joints (nq={model.nq}, "
+            f"nv={model.nv}); kinoreach needs a fixed-base arm with revolute/prismatic joints"
+        )
+    return Robot.from_model(model, gravity=gravity, name=name,
+                            source=f"example-robot-data robot {name!r}")
+
+
+def ur5(*, gravity: bool = True) -> Robot:
+    """The UR5 of example-robot-data with the manufacturer's torque limits
+    (150, 150, 150, 28, 28, 28 N·m), as in the paper's Section VI."""
+    import example_robot_data as erd
+
+    model = erd.load("ur5").model
+    return Robot.from_model(model, (-UR5_TORQUE_LIMITS, UR5_TORQUE_LIMITS),
+                            gravity=gravity, name="ur5")
+
+
+def planar2r(
+    lengths: ArrayLike = (1.0, 1.0),
+    masses: ArrayLike = (1.0, 1.0),
+    *,
+    gravity: bool = True,
+    torque_limits: tuple[ArrayLike, ArrayLike] | ArrayLike = (20.0, 10.0),
+    velocity_limits: ArrayLike = (np.inf, np.inf),
+) -> Robot:
+    """The two-link planar arm of the paper's Fig. 1, built in Pinocchio.
+
+    Both joints turn about the z axis; the arm moves in the x–y plane and gravity
+    (when on) acts along −y. Link ``k`` is a uniform thin rod of length ``l_k`` and
+    mass ``m_k``: centre of mass at ``l_k/2`` along the link's x axis and rotational
+    inertia ``m_k l_k² / 12`` about its centre (about z; the same about y, and a
+    negligible ``1e-9·m_k l_k²`` about the rod's own axis to keep the inertia positive
+    definite). Link 2 is attached at the tip of link 1.
+
+    ``torque_limits`` is either symmetric magnitudes ``(t1, t2)`` or a pair
+    ``(tau_min, tau_max)`` of arrays.
+    """
+    lengths = as_vector(lengths, "lengths", 2)
+    masses = as_vector(masses, "masses", 2)
+    if np.any(lengths <= 0):
+        raise InvalidInputError(f"lengths: must be > 0, got {lengths.tolist()}")
+    if np.any(masses <= 0):
+        raise InvalidInputError(f"masses: must be > 0, got {masses.tolist()}")
+    tl = np.asarray(torque_limits, dtype=float)
+    if tl.shape == (2,):
+        if np.any(tl <= 0):
+            raise InvalidInputError(f"torque_limits: must be > 0, got {tl.tolist()}")
+        limits = (-tl, tl)
+    elif tl.shape == (2, 2):
+        limits = (tl[0], tl[1])
+    else:
+        raise InvalidInputError(f"torque_limits: expected (t1, t2) or (min, max), got {tl.tolist()}")
+
+    model = pin.Model()
+    model.name = "planar2r"
+    parent = 0
+    placement = pin.SE3.Identity()
+    for k in range(2):
+        jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{k + 1}")
+        m, l = masses[k], lengths[k]
+        i_rod = m * l * l / 12.0
+        inertia = pin.Inertia(m, np.array([l / 2.0, 0.0, 0.0]),
+                              np.diag([1e-9 * m * l * l, i_rod, i_rod]))
+        model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
+        model.addFrame(pin.Frame(f"link{k + 1}", jid, pin.SE3.Identity(), pin.FrameType.BODY))
+        parent = jid
+        placement = pin.SE3(np.eye(3), np.array([l, 0.0, 0.0]))
+    model.addFrame(pin.Frame("tip", parent, placement, pin.FrameType.OP_FRAME))
+    model.lowerPositionLimit = np.full(2, -4 * np.pi)
+    model.upperPositionLimit = np.full(2, 4 * np.pi)
+    model.gravity = pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3)) if gravity \
+        else pin.Motion.Zero()
+    return Robot(model=model, torque_limits=limits,
+                 velocity_limits=np.asarray(velocity_limits, dtype=float), name="planar2r")
