@@ -10,12 +10,18 @@ from .errors import (AssumptionError, InfeasibleError, IntegrationError, Invalid
 from .limits import (CallableTorqueLimit, ConstantTorqueLimit, EndEffectorSpeedLimit,
                      JointVelocityLimit, KineticEnergyLimit, TorqueSpeedCurve, VelocityCurve)
 from .path import JointLine, JointSpline, Path, PlanarArc
+from .control import ActuationController, ConstantController
+from .flow import IntegrationOptions
 from .problem import Problem
+from .reachavoid import BoundaryInterval, ReachAvoidSet, Target, reach_avoid_set
+from .simulate import ClosedLoopTrajectory, simulate
 from .robot import Robot
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ActuationController", "BoundaryInterval", "ClosedLoopTrajectory", "ConstantController",
+    "IntegrationOptions", "ReachAvoidSet", "Target", "reach_avoid_set", "simulate",
     "AssumptionError", "CallableTorqueLimit", "ConstantTorqueLimit", "EndEffectorSpeedLimit",
     "InfeasibleError", "IntegrationError", "InvalidInputError", "JointLine", "JointSpline",
     "JointVelocityLimit", "KineticEnergyLimit", "KinoreachError", "Path", "PlanarArc",

@@ -114,7 +114,9 @@ class Problem:
         self.alpha0 = path.check_assumption1(alpha0)
         if check_position_limits:
             path.check_position_limits(*robot.position_limits, robot.joint_names)
+        #: number of path points at which the dynamics were evaluated (3 RNEA each)
         self.n_evaluations = 0
+        self._last_point: PathSample | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
 
     # ------------------------------------------------------------------ dynamics
@@ -123,6 +125,22 @@ class Problem:
         arr, _ = as_s_array(s)
         self.n_evaluations += arr.shape[0]
         return project(self.model, self.data, self.path, arr)
+
+    def sample_point(self, s: float) -> PathSample:
+        """:meth:`sample` at one s, remembering the last point (the integrators ask
+        for the same s in the right-hand side and in the event functions)."""
+        cached = self._last_point
+        if cached is not None and cached.s[0] == s:
+            return cached
+        smp = project(self.model, self.data, self.path, np.array([float(s)]))
+        self.n_evaluations += 1
+        self._last_point = smp
+        return smp
+
+    def boundary_sq_point(self, side: Side, s: float) -> float:
+        """C_u(s)² or C_l(s)² at one s (uses :meth:`sample_point`)."""
+        cols = self.columns(self.sample_point(s)).side(side)[0]
+        return float(cols.min() if side == "upper" else cols.max())
 
     def path_dynamics(self, s: ArrayLike) -> tuple[Array, Array, Array]:
         """``(M, C, g)`` of M(s) s̈ + C(s) ṡ² + g(s) = τ, each ``(len(s), nv)``."""

@@ -63,5 +63,5 @@ def feasible_sd_max(problem: kr.Problem, n: int) -> tuple[np.ndarray, np.ndarray
 def controllable_sets(problem: kr.Problem, n: int, c: float, sd_min: float, sd_max: float):
     """toppra's controllable sets of [sd_min, sd_max] at s = c: (grid, sd_lo, sd_hi)."""
     inst, grid = instance(problem, n, s_end=c)
-    K = inst.compute_controllable_sets(sd_min ** 2, sd_max ** 2)
+    K = inst.compute_controllable_sets(sd_min, sd_max)
     return grid, np.sqrt(np.maximum(K[:, 0], 0.0)), np.sqrt(K[:, 1])
