@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .reachavoid import JUMP_WIDTH
+
 if TYPE_CHECKING:
     from .reachavoid import ReachAvoidSet
 
@@ -44,27 +46,74 @@ class ConstantController:
 class ActuationController:
     """The Theorem 1 controller on tabulated boundaries of R_ε.
 
-    Z_u and Z_l are tabulated at every integrator step, every piece end and a grid of
-    ``spacing`` (default 2e-4 in s) and interpolated linearly, so a call costs two
-    binary searches: a few µs for one state, well under a µs per state for arrays.
-    The interpolation error is at most spacing²/8 · max|Z''| between knots. Outside
-    [s_min, c] the end values are held.
+    Z_u² and Z_l² (smooth in s even where Z_l → 0) are tabulated at every integrator
+    step, every piece end and a grid of ``spacing`` in s, refined until linear
+    interpolation is within ``tol`` of the exact boundaries at every midpoint, so a call costs two binary searches (a few µs
+    for one state, well under a µs per state for arrays). ``band`` is twice the
+    largest midpoint error left, and at least ``band_rtol · max|Z_u|``: the law uses
+    Z_u − band and Z_l + band, so λ is exactly 0 on (and above) the true upper boundary
+    and exactly 1 on (and below) the true lower boundary, as Theorem 1 needs, also at
+    the off-trajectory stages of an ODE solver that rides the boundary (a band thinner
+    than the solver's stage error lets λ chatter above 0 there and the closed loop
+    drift across Z_u by about the stage error). Outside [s_min, c] end values are held.
     """
 
     s: Array
-    upper: Array
-    lower: Array
+    upper_sq: Array
+    lower_sq: Array
+    band: float
 
     @classmethod
-    def from_set(cls, ras: "ReachAvoidSet", spacing: float = 2e-4) -> "ActuationController":
+    def from_set(cls, ras: "ReachAvoidSet", spacing: float = 2e-4, tol: float | None = None,
+                 max_refinements: int = 12, band_rtol: float = 1e-6) -> "ActuationController":
         s = ras.knots(spacing)
-        up, lo = ras.upper(s), ras.lower(s)
-        return cls(s=s, upper=up, lower=lo)
+        up, lo = ras.upper(s) ** 2, ras.lower(s) ** 2
+        scale = float(np.sqrt(np.nanmax(up))) if up.size else 1.0
+        tol = 0.25 * band_rtol * scale if tol is None else tol
+        # check every interval's midpoint; split only those off by more than tol
+        a, b = s[:-1], s[1:]
+        ya_u, yb_u, ya_l, yb_l = up[:-1], up[1:], lo[:-1], lo[1:]
+        new_s, new_u, new_l = [s], [up], [lo]
+        err = 0.0
+        for _ in range(max_refinements + 1):
+            keep = (b - a) > 2.5 * JUMP_WIDTH  # narrower pairs bracket a jump
+            a, b, ya_u, yb_u, ya_l, yb_l = (x[keep] for x in (a, b, ya_u, yb_u, ya_l, yb_l))
+            if a.size == 0:
+                break
+            mid = 0.5 * (a + b)
+            mu, ml = ras.upper(mid), ras.lower(mid)
+            e = np.maximum(np.abs(mu - np.sqrt(0.5 * (ya_u + yb_u))),
+                           np.abs(ml - np.sqrt(0.5 * (ya_l + yb_l))))
+            e = np.where(np.isfinite(e), e, 0.0)
+            bad = e > tol
+            err = max(err, float(e[~bad].max(initial=0.0)))
+            if not bad.any():
+                break
+            err_bad = float(e[bad].max())
+            new_s.append(mid[bad])
+            new_u.append(mu[bad] ** 2)
+            new_l.append(ml[bad] ** 2)
+            m_u, m_l = mu[bad] ** 2, ml[bad] ** 2
+            a = np.concatenate([a[bad], mid[bad]])
+            b = np.concatenate([mid[bad], b[bad]])
+            ya_u, yb_u = np.concatenate([ya_u[bad], m_u]), np.concatenate([m_u, yb_u[bad]])
+            ya_l, yb_l = np.concatenate([ya_l[bad], m_l]), np.concatenate([m_l, yb_l[bad]])
+        else:
+            err = max(err, err_bad)
+        s, up, lo = (np.concatenate(x) for x in (new_s, new_u, new_l))
+        order = np.argsort(s, kind="stable")
+        s, up, lo = s[order], up[order], lo[order]
+        return cls(s=s, upper_sq=up, lower_sq=lo, band=max(2.0 * err, band_rtol * scale))
+
+    def boundaries(self, s: ArrayLike) -> tuple[Array, Array]:
+        """Tabulated (Z_u(s), Z_l(s)), without the band."""
+        return (np.sqrt(np.interp(s, self.s, self.upper_sq)),
+                np.sqrt(np.interp(s, self.s, self.lower_sq)))
 
     def __call__(self, s: ArrayLike, sd: ArrayLike) -> Array | float:
         """λ(s, sd) ∈ [0, 1]; a float for scalar input, else an array."""
-        zu = np.interp(s, self.s, self.upper)
-        zl = np.interp(s, self.s, self.lower)
+        zu = np.sqrt(np.interp(s, self.s, self.upper_sq)) - self.band
+        zl = np.sqrt(np.interp(s, self.s, self.lower_sq)) + self.band
         width = np.minimum(zl - zu, -1e-12)
         lam = np.clip((np.asarray(sd, dtype=float) - zu) / width, 0.0, 1.0)
         if np.ndim(lam) == 0:

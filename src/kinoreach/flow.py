@@ -22,6 +22,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import OdeSolution, solve_ivp
+from scipy.optimize import brentq
 
 from .errors import IntegrationError
 from .problem import Problem
@@ -98,6 +99,43 @@ def _rhs(problem: Problem, lam: float):
     return fun
 
 
+def _first_exit_on_grid(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
+                        end: EndReason) -> tuple[EndReason, float]:
+    """Check the dense output against X on the problem's boundary table.
+
+    The integrator tests events only at its steps, so a boundary feature narrower
+    than a step (a bump of a lower curve, a dip of an upper one) can be stepped over.
+    Returns the first exit, going left from s0, found on the table's grid and refined
+    by Brent's method, or the integrator's own end if the grid finds none before it.
+    """
+    grid, lo_sq, up_sq = problem.boundary_table()
+    inside = (grid > s_end) & (grid < s0)
+    if not inside.any():
+        return end, s_end
+    g = grid[inside][::-1]
+    y = sol(g)[0]
+    up = up_sq[inside][::-1]
+    lo = lo_sq[inside][::-1]
+    tol = 1e-10 * np.maximum(np.where(np.isfinite(up), up, 1.0), 1.0)
+    above = y > up + tol
+    below = y < lo - tol
+    bad = above | below
+    if not bad.any():
+        return end, s_end
+    k = int(np.argmax(bad))
+    side: EndReason = "upper" if above[k] else "lower"
+    right = s0 if k == 0 else float(g[k - 1])
+    f = (lambda s: float(sol(s)[0]) - problem.boundary_sq_point("upper", s)) if side == "upper" \
+        else (lambda s: float(sol(s)[0]) - problem.boundary_sq_point("lower", s))
+    a, b = float(g[k]), right
+    fa, fb = f(a), f(b)
+    if fa * fb < 0:
+        root = float(brentq(f, a, b, xtol=1e-14))
+    else:  # starts on the boundary: keep the outside grid point's neighbour
+        root = b
+    return side, root
+
+
 def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
                        s_stop: float = 0.0,
                        options: IntegrationOptions = IntegrationOptions()) -> Trajectory:
@@ -131,6 +169,7 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
         end, s_end = "lower", float(sol.t_events[1][0])
     else:
         end, s_end = ("start" if s_stop <= 0.0 else "stop"), float(s_stop)
+    end, s_end = _first_exit_on_grid(problem, sol.sol, s0, s_end, end)
     y_end = float(sol.sol(s_end)[0])
     return Trajectory(lam=lam, s_start=s0, s_end=s_end, sd_start=sd0,
                       sd_end=float(np.sqrt(max(y_end, 0.0))), end=end,

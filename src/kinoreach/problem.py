@@ -117,6 +117,7 @@ class Problem:
         #: number of path points at which the dynamics were evaluated (3 RNEA each)
         self.n_evaluations = 0
         self._last_point: PathSample | None = None
+        self._tables: dict[int, tuple[Array, Array, Array]] = {}
         self._upper_labels, self._lower_labels = self._column_labels()
 
     # ------------------------------------------------------------------ dynamics
@@ -141,6 +142,18 @@ class Problem:
         """C_u(s)² or C_l(s)² at one s (uses :meth:`sample_point`)."""
         cols = self.columns(self.sample_point(s)).side(side)[0]
         return float(cols.min() if side == "upper" else cols.max())
+
+    def boundary_table(self, n: int = 4001) -> tuple[Array, Array, Array]:
+        """``(s, C_l², C_u²)`` on ``n`` uniform points of [0, 1], computed once per
+        problem and kept: the integrators check trajectories against it so that a
+        boundary feature narrower than an integration step is not stepped over."""
+        cached = self._tables.get(n)
+        if cached is None:
+            s = np.linspace(0.0, 1.0, n)
+            cols = self.columns(self.sample(s))
+            cached = (s, cols.lower.max(axis=1), cols.upper.min(axis=1))
+            self._tables[n] = cached
+        return cached
 
     def path_dynamics(self, s: ArrayLike) -> tuple[Array, Array, Array]:
         """``(M, C, g)`` of M(s) s̈ + C(s) ṡ² + g(s) = τ, each ``(len(s), nv)``."""
@@ -268,7 +281,8 @@ class Problem:
         with np.errstate(invalid="ignore"):
             slopes = (-3.0 * c0 + 4.0 * c1 - c2) / (2.0 * h)
         best = c0.min(axis=1, keepdims=True) if side == "upper" else c0.max(axis=1, keepdims=True)
-        tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
+        with np.errstate(invalid="ignore"):
+            tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
         # right derivative of a min = min of the tied slopes; of a max = max;
         # left derivatives swap the roles
         take_min = (side == "upper") == (direction == "right")
@@ -335,7 +349,8 @@ class Problem:
     def _locate_switch(self, side: Side, a: float, b: float, ka: int, kb: int) -> float:
         def diff(x: float) -> float:
             c = self.columns(self.sample([x])).side(side)[0]
-            return float(c[ka] - c[kb])
+            with np.errstate(invalid="ignore"):
+                return float(c[ka] - c[kb])
 
         fa, fb = diff(a), diff(b)
         if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0:

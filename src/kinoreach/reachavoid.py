@@ -29,6 +29,9 @@ from .problem import Problem, Side
 Array = NDArray[np.float64]
 BoundaryLabel = Literal["lower", "upper", "start"]
 
+#: knots this close to a piece end bracket a jump of a boundary (an ε offset)
+JUMP_WIDTH = 1e-10
+
 
 # ------------------------------------------------------------------------ target
 @dataclass(frozen=True)
@@ -88,7 +91,10 @@ def condition_s(problem: Problem, side: Side, s: ArrayLike, direction: str = "ri
     x2 = np.sqrt(np.maximum(cols.min(axis=1) if side == "upper" else cols.max(axis=1), 0.0))
     D, A = problem.accel_bounds_at(smp, x2)
     m = problem.boundary_slope(side, s_arr, direction)
-    return D - m * x2 if side == "upper" else m * x2 - A
+    with np.errstate(invalid="ignore"):
+        S = D - m * x2 if side == "upper" else m * x2 - A
+    # an unbounded stretch of C_u is never reached: count it as I_in
+    return np.where(np.isfinite(x2), S, -np.inf)
 
 
 def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
@@ -361,9 +367,13 @@ class ReachAvoidSet:
         pts = [np.linspace(lo, hi, max(int((hi - lo) / spacing), 2) + 1)]
         for side in ("upper", "lower"):
             for piece in self.pieces(side):  # type: ignore[arg-type]
-                pts.append(np.array([piece.s_lo, piece.s_hi]))
+                # both sides of each piece end: the ε offsets make Z_u, Z_l jump there
+                ends = np.array([piece.s_lo, piece.s_hi])
+                pts.append(np.concatenate([ends, ends - JUMP_WIDTH, ends + JUMP_WIDTH]))
                 if isinstance(piece, Trajectory):
                     pts.append(piece.knots())
+            for iv in self.intervals[side]:  # kinks of C_u / C_l and roots of S
+                pts.append(np.array([iv.s_lo, iv.s_hi]))
         s = np.unique(np.clip(np.concatenate(pts), lo, hi))
         return s
 

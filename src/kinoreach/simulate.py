@@ -1,7 +1,7 @@
 """Closed-loop simulation of the path dynamics under an actuation-level controller.
 
-The forward system (11), ṡ = x2, ẍ... written ẋ1 = x2, ẋ2 = D + λ(x)(A − D), is
-integrated in time with an adaptive Runge–Kutta method until the target slice
+The forward system (11), ẋ1 = x2, ẋ2 = D + λ(x)(A − D), is integrated in time
+with an adaptive Runge–Kutta method (DOP853) until the target slice
 s = c is reached, the state leaves X, or ``t_max`` passes.
 """
 
@@ -57,7 +57,7 @@ class ClosedLoopTrajectory:
 
 
 def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Target, *,
-             dt: float = 1e-3, t_max: float = 60.0, rtol: float = 1e-9, atol: float = 1e-11,
+             dt: float = 1e-3, t_max: float = 60.0, rtol: float = 1e-10, atol: float = 1e-12,
              leave_tol: float = 1e-6) -> ClosedLoopTrajectory:
     """Run the closed loop from ``x0 = (s0, sd0)`` towards the target.
 
@@ -66,7 +66,11 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     controller
         λ(s, sd) ∈ [0, 1], e.g. ``ras.controller()``.
     dt
-        Output sampling period in seconds (the integrator itself is adaptive).
+        Output sampling period in seconds; also the largest integrator step.
+    rtol, atol
+        Tolerances of the adaptive integrator (DOP853). Near zero-inertia points
+        D(x) changes over a few 1e-5 of s; a looser RK45 steps over such features and
+        lets the closed loop drift off the boundary it should follow.
     leave_tol
         The state counts as having left X when ṡ > C_u(s)(1 + leave_tol) or
         ṡ < C_l(s) − leave_tol·max(C_u, 1).
@@ -103,8 +107,10 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     for ev, d in ((at_target, 1.0), (above, 1.0), (below, -1.0)):
         ev.terminal = True  # type: ignore[attr-defined]
         ev.direction = d  # type: ignore[attr-defined]
-    sol = solve_ivp(rhs, (0.0, t_max), x0, method="RK45", rtol=rtol, atol=atol,
-                    events=(at_target, above, below), dense_output=True, max_step=0.05)
+    # steps no longer than the output period: within one step s must not cross c
+    # twice (a state that overshoots c and stops would hide the crossing)
+    sol = solve_ivp(rhs, (0.0, t_max), x0, method="DOP853", rtol=rtol, atol=atol,
+                    events=(at_target, above, below), dense_output=True, max_step=dt)
     if sol.status < 0:
         raise IntegrationError(f"closed-loop integration failed: {sol.message}")
     t_end = float(sol.t[-1])

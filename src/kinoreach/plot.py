@@ -1,0 +1,187 @@
+"""Figures: the phase plane (the paper's Fig. 5), the Fig. 1 triptych and the
+closed-loop time histories. Every function returns a :class:`matplotlib.figure.Figure`
+and never calls ``show``; the caller saves or displays it.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from .reachavoid import ReachAvoidSet
+    from .simulate import ClosedLoopTrajectory
+
+COLORS = {"X": "#2a7d2e", "set": "#f2c230", "target": "#d62728", "traj": "#7b3fa0",
+          "in": "#2ca02c", "out": "#d62728", "lower_x": "#1f77b4"}
+
+
+def phase_plane(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" = None,
+                ax=None, n: int = 1500) -> Figure:
+    """Phase plane (s, ṡ): boundary of X, R_ε filled, X_T, I_in / I_out stretches
+    and, if given, the closed-loop trajectory and its start x0."""
+    if ax is None:
+        fig = Figure(figsize=(8, 5), layout="constrained")
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    problem, target = ras.problem, ras.target
+    s = np.linspace(0.0, 1.0, n)
+    c_l, c_u = problem.constraint_bounds(s)
+    finite_top = np.nanmax(np.where(np.isfinite(c_u), c_u, np.nan))
+    c_u_plot = np.where(np.isfinite(c_u), c_u, finite_top * 1.2)
+    ax.fill_between(s, c_l, c_u_plot, color=COLORS["X"], alpha=0.08, lw=0)
+    ax.plot(s, c_u_plot, color=COLORS["X"], lw=1.4, label=r"bd $\mathcal{X}$: $C_u(s)$")
+    ax.plot(s, c_l, color=COLORS["X"], lw=1.0, ls="--", label=r"$C_l(s)$")
+    poly = ras.polylines()
+    ax.fill_between(poly["s"], poly["lower"], poly["upper"], color=COLORS["set"], alpha=0.55,
+                    lw=0, label=r"$\mathcal{R}_\varepsilon(\mathcal{X}_T)$")
+    ax.plot(poly["s"], poly["upper"], color="#b8860b", lw=1.0)
+    ax.plot(poly["s"], poly["lower"], color="#b8860b", lw=1.0)
+    for side, ivs in ras.intervals.items():
+        for iv in ivs:
+            ss = np.linspace(iv.s_lo, iv.s_hi, max(int((iv.s_hi - iv.s_lo) * n), 2))
+            yy = np.sqrt(np.maximum(problem.boundary_sq(side, ss), 0.0))  # type: ignore[arg-type]
+            ax.plot(ss, yy, color=COLORS[iv.kind], lw=3.5, alpha=0.45, solid_capstyle="butt")
+    ax.plot([], [], color=COLORS["in"], lw=3.5, alpha=0.45, label=r"$\mathcal{I}_{in}$")
+    ax.plot([], [], color=COLORS["out"], lw=3.5, alpha=0.45, label=r"$\mathcal{I}_{out}$")
+    ax.plot([target.s, target.s], [target.sd_min, target.sd_max], color=COLORS["target"],
+            lw=3.5, label=r"$\mathcal{X}_T$")
+    ax.plot(*ras.x_a, "v", color="k", ms=6)
+    ax.annotate(r"$x_a$", ras.x_a, textcoords="offset points", xytext=(4, 6))
+    ax.plot(*ras.x_d, "^", color="k", ms=6)
+    ax.annotate(r"$x_d$", ras.x_d, textcoords="offset points", xytext=(4, 6))
+    if trajectory is not None:
+        ax.plot(trajectory.s, trajectory.sd, color=COLORS["traj"], lw=1.8,
+                label="closed loop")
+        ax.plot(trajectory.s[0], trajectory.sd[0], "o", color=COLORS["traj"], ms=6)
+        ax.annotate(r"$x_0$", (trajectory.s[0], trajectory.sd[0]), textcoords="offset points",
+                    xytext=(-14, 6))
+    ax.set_xlim(0.0, 1.0)
+    ax.set_ylim(0.0, 1.08 * float(np.nanmax(c_u_plot)))
+    ax.set_xlabel(r"path coordinate $s$ (–)")
+    ax.set_ylabel(r"path velocity $\dot s$ (1/s)")
+    ax.set_title(f"{problem.robot.name}: reach-avoid set, ε = {ras.eps:g}")
+    ax.legend(loc="upper right", fontsize=8, ncols=2)
+    ax.grid(alpha=0.25)
+    return fig
+
+
+def _frame_positions(model: pin.Model, q: np.ndarray) -> np.ndarray:
+    """World positions of the joint origins and the last frame for one configuration."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    pts = [np.zeros(3)] + [data.oMi[j].translation.copy() for j in range(1, model.njoints)]
+    pts.append(data.oMf[model.nframes - 1].translation.copy())
+    return np.array(pts)
+
+
+def workspace(ras: "ReachAvoidSet", ax=None, n_poses: int = 7) -> Figure:
+    """The arm along the path: stick figures from Pinocchio's joint placements and
+    the end-effector trace (planar for a 2-joint arm, 3-D otherwise)."""
+    problem = ras.problem
+    model = problem.robot.model
+    planar = model.nv == 2
+    if ax is None:
+        fig = Figure(figsize=(5, 5), layout="constrained")
+        ax = fig.add_subplot(projection=None if planar else "3d")
+    else:
+        fig = ax.figure
+    s = np.linspace(0, 1, 200)
+    q = problem.path.q(s)
+    trace = np.array([_frame_positions(model, qk)[-1] for qk in q])
+    for k, sk in enumerate(np.linspace(0, 1, n_poses)):
+        pts = _frame_positions(model, problem.path.q([sk])[0])
+        shade = 0.25 + 0.6 * k / max(n_poses - 1, 1)
+        if planar:
+            ax.plot(pts[:, 0], pts[:, 1], "-o", color=str(1 - shade), lw=2.5, ms=3)
+        else:
+            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-o", color=str(1 - shade), lw=2, ms=2)
+    if planar:
+        ax.plot(trace[:, 0], trace[:, 1], color=COLORS["traj"], lw=1.5, label="end effector")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    else:
+        ax.plot(trace[:, 0], trace[:, 1], trace[:, 2], color=COLORS["traj"], lw=1.5,
+                label="end effector")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+    ax.set_title("(a) workspace")
+    ax.legend(loc="best", fontsize=8)
+    return fig
+
+
+def joint_path(ras: "ReachAvoidSet", ax=None) -> Figure:
+    """The joint-space path q(s) (for 2 joints: q2 against q1, as in Fig. 1b)."""
+    problem = ras.problem
+    if ax is None:
+        fig = Figure(figsize=(5, 4), layout="constrained")
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    s = np.linspace(0, 1, 300)
+    q = problem.path.q(s)
+    if q.shape[1] == 2:
+        ax.plot(q[:, 0], q[:, 1], color=COLORS["traj"])
+        ax.plot(*q[0], "o", color="k")
+        ax.set_xlabel(r"$q_1$ (rad)")
+        ax.set_ylabel(r"$q_2$ (rad)")
+    else:
+        for j in range(q.shape[1]):
+            ax.plot(s, q[:, j], label=problem.robot.joint_names[j])
+        ax.set_xlabel(r"$s$ (–)")
+        ax.set_ylabel(r"$q_i(s)$ (rad)")
+        ax.legend(fontsize=7)
+    ax.set_title("(b) joint-space path")
+    ax.grid(alpha=0.25)
+    return fig
+
+
+def triptych(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" = None) -> Figure:
+    """The paper's Fig. 1: (a) workspace, (b) joint path, (c) phase plane."""
+    fig = Figure(figsize=(16, 5), layout="constrained")
+    planar = ras.problem.robot.nv == 2
+    workspace(ras, ax=fig.add_subplot(1, 3, 1, projection=None if planar else "3d"))
+    joint_path(ras, ax=fig.add_subplot(1, 3, 2))
+    ax = fig.add_subplot(1, 3, 3)
+    phase_plane(ras, trajectory, ax=ax)
+    ax.set_title("(c) phase plane")
+    return fig
+
+
+def time_histories(trajectory: "ClosedLoopTrajectory") -> Figure:
+    """s, ṡ, λ and every joint torque against its limits over time."""
+    nv = trajectory.tau.shape[1]
+    rows = 2 + int(np.ceil(nv / 2))
+    fig = Figure(figsize=(10, 1.9 * rows), layout="constrained")
+    axes = fig.subplots(rows, 2, sharex=True)
+    t = trajectory.t
+    series = [(trajectory.s, r"$s$ (–)"), (trajectory.sd, r"$\dot s$ (1/s)"),
+              (trajectory.sdd, r"$\ddot s$ (1/s²)"), (trajectory.lam, r"$\lambda$ (–)")]
+    flat = axes.ravel()
+    for ax, (y, label) in zip(flat[:4], series):
+        ax.plot(t, y, color=COLORS["traj"])
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.25)
+    flat[3].set_ylim(-0.05, 1.05)
+    names = trajectory.joint_names or tuple(f"joint {j}" for j in range(nv))
+    for j in range(nv):
+        ax = flat[4 + j]
+        ax.plot(t, trajectory.tau[:, j], color="k", lw=1.2)
+        ax.plot(t, trajectory.tau_max[:, j], color=COLORS["out"], lw=0.9, ls="--")
+        ax.plot(t, trajectory.tau_min[:, j], color=COLORS["out"], lw=0.9, ls="--")
+        ax.set_ylabel(f"τ {names[j]} (N·m)", fontsize=8)
+        ax.grid(alpha=0.25)
+    for ax in flat[4 + nv:]:
+        ax.set_visible(False)
+    last = 4 + nv - 1
+    for ax in (flat[last], flat[last - 1]):
+        ax.set_xlabel("time t (s)")
+        ax.tick_params(labelbottom=True)
+    fig.suptitle(f"closed loop: {trajectory.status} after {trajectory.t_final:.3f} s")
+    return fig
