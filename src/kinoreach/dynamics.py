@@ -42,9 +42,7 @@ class PathSample:
 
 def project(model: pin.Model, data: pin.Data, path: Path, s: Array) -> PathSample:
     """Evaluate the path and its projected dynamics M(s), C(s), g(s) at ``s``."""
-    q = path._q(s)
-    dq = path._dq(s)
-    ddq = path._ddq(s)
+    q, dq, ddq = path.evaluate(s)
     n, nv = q.shape
     M = np.empty((n, nv))
     C = np.empty((n, nv))

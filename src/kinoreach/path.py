@@ -32,6 +32,10 @@ class Path(ABC):
     @abstractmethod
     def _ddq(self, s: Array) -> Array: ...
 
+    def evaluate(self, s: Array) -> tuple[Array, Array, Array]:
+        """``(q, dq, ddq)`` at once (paths that share work between them override it)."""
+        return self._q(s), self._dq(s), self._ddq(s)
+
     def q(self, s: ArrayLike) -> Array:
         """Joint positions, shape ``(len(s), nv)``."""
         return self._q(as_s_array(s)[0])
@@ -183,9 +187,9 @@ class PlanarArc(Path):
         w = self.theta_end - self.theta_start
         th = self.theta_start + w * s
         c, sn = np.cos(th), np.sin(th)
-        p = self.center + self.radius * np.c_[c, sn]
-        dp = self.radius * w * np.c_[-sn, c]
-        ddp = -self.radius * w * w * np.c_[c, sn]
+        p = self.center + self.radius * np.stack([c, sn], axis=1)
+        dp = self.radius * w * np.stack([-sn, c], axis=1)
+        ddp = -self.radius * w * w * np.stack([c, sn], axis=1)
         return p, dp, ddp
 
     def _ik(self, p: Array) -> Array:
@@ -194,7 +198,7 @@ class PlanarArc(Path):
         c2 = np.clip((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0)
         q2 = self.elbow * np.arccos(c2)
         q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-        return np.c_[q1, q2]
+        return np.stack([q1, q2], axis=1)
 
     def _jacobian(self, q: Array) -> Array:
         l1, l2 = self.lengths
@@ -207,14 +211,7 @@ class PlanarArc(Path):
         J[:, 1, 1] = l2 * c12
         return J
 
-    def _q(self, s: Array) -> Array:
-        return self._ik(self._tip(s)[0])
-
-    def _dq(self, s: Array) -> Array:
-        p, dp, _ = self._tip(s)
-        return np.linalg.solve(self._jacobian(self._ik(p)), dp[..., None])[..., 0]
-
-    def _ddq(self, s: Array) -> Array:
+    def evaluate(self, s: Array) -> tuple[Array, Array, Array]:
         p, dp, ddp = self._tip(s)
         q = self._ik(p)
         J = self._jacobian(q)
@@ -224,7 +221,17 @@ class PlanarArc(Path):
         w12 = dq[:, 0] + dq[:, 1]
         c1, s1 = np.cos(q[:, 0]), np.sin(q[:, 0])
         c12, s12 = np.cos(q[:, 0] + q[:, 1]), np.sin(q[:, 0] + q[:, 1])
-        # J̇ q' for the 2R arm: d/ds of the tip velocity at fixed q''
-        jdot_dq = np.c_[-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12,
-                        -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12]
-        return np.linalg.solve(J, (ddp - jdot_dq)[..., None])[..., 0]
+        # J̇ q' for the 2R arm: the tip acceleration due to q' alone
+        jdot_dq = np.stack([-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12,
+                            -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12], axis=1)
+        ddq = np.linalg.solve(J, (ddp - jdot_dq)[..., None])[..., 0]
+        return q, dq, ddq
+
+    def _q(self, s: Array) -> Array:
+        return self._ik(self._tip(s)[0])
+
+    def _dq(self, s: Array) -> Array:
+        return self.evaluate(s)[1]
+
+    def _ddq(self, s: Array) -> Array:
+        return self.evaluate(s)[2]

@@ -16,7 +16,8 @@ if TYPE_CHECKING:
     from .simulate import ClosedLoopTrajectory
 
 COLORS = {"X": "#2a7d2e", "set": "#f2c230", "target": "#d62728", "traj": "#7b3fa0",
-          "in": "#2ca02c", "out": "#d62728", "lower_x": "#1f77b4"}
+          "in": "#2ca02c", "out": "#d62728", "natural": "#1f77b4"}
+EXTRA_COLORS = ["#ff7f0e", "#e377c2", "#8c564b", "#17becf"]
 
 
 def phase_plane(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" = None,
@@ -34,6 +35,14 @@ def phase_plane(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" 
     finite_top = np.nanmax(np.where(np.isfinite(c_u), c_u, np.nan))
     c_u_plot = np.where(np.isfinite(c_u), c_u, finite_top * 1.2)
     ax.fill_between(s, c_l, c_u_plot, color=COLORS["X"], alpha=0.08, lw=0)
+    curves = problem.limit_curves(s)
+    if len(curves) > 1:
+        top = 1.15 * float(np.nanmax(c_u_plot))
+        for k, (name, curve) in enumerate(curves.items()):
+            color = COLORS["natural"] if name == "torque" else EXTRA_COLORS[k % len(EXTRA_COLORS)]
+            label = "torque limit" if name == "torque" else name.replace("_", " ")
+            ax.plot(s, np.where(curve < top, curve, np.nan), color=color, lw=1.0, ls=":",
+                    label=label)
     ax.plot(s, c_u_plot, color=COLORS["X"], lw=1.4, label=r"bd $\mathcal{X}$: $C_u(s)$")
     ax.plot(s, c_l, color=COLORS["X"], lw=1.0, ls="--", label=r"$C_l(s)$")
     poly = ras.polylines()

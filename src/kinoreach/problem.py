@@ -117,6 +117,7 @@ class Problem:
         #: number of path points at which the dynamics were evaluated (3 RNEA each)
         self.n_evaluations = 0
         self._last_point: PathSample | None = None
+        self._last_columns: tuple[PathSample, BoundaryColumns] | None = None
         self._tables: dict[int, tuple[Array, Array, Array]] = {}
         self._upper_labels, self._lower_labels = self._column_labels()
 
@@ -139,8 +140,12 @@ class Problem:
         return smp
 
     def boundary_sq_point(self, side: Side, s: float) -> float:
-        """C_u(s)² or C_l(s)² at one s (uses :meth:`sample_point`)."""
-        cols = self.columns(self.sample_point(s)).side(side)[0]
+        """C_u(s)² or C_l(s)² at one s (uses :meth:`sample_point`; the candidates of
+        the last point are remembered too)."""
+        smp = self.sample_point(s)
+        if self._last_columns is None or self._last_columns[0] is not smp:
+            self._last_columns = (smp, self.columns(smp))
+        cols = self._last_columns[1].side(side)[0]
         return float(cols.min() if side == "upper" else cols.max())
 
     def boundary_table(self, n: int = 4001) -> tuple[Array, Array, Array]:
@@ -364,6 +369,19 @@ class Problem:
             else:
                 b = m
         return 0.5 * (a + b)
+
+    def limit_curves(self, s: ArrayLike) -> dict[str, Array]:
+        """Each upper limit on ṡ on its own: ``"torque"`` (the maximum-velocity curve)
+        and one entry per state limit (its lowest candidate), for plots."""
+        cols = self.columns(self.sample(s)).upper
+        n_t = len(self._upper_labels) - sum(lim.n_upper for lim in self.limits)
+        out = {"torque": np.sqrt(cols[:, :n_t].min(axis=1))}
+        k = n_t
+        for lim in self.limits:
+            if lim.n_upper:
+                out[lim.name] = np.sqrt(cols[:, k:k + lim.n_upper].min(axis=1))
+            k += lim.n_upper
+        return out
 
     def active_constraint(self, s: ArrayLike, side: Side = "upper") -> list[str]:
         """Name of the active candidate of C_u (or C_l) at each s."""

@@ -93,7 +93,12 @@ def planar2r(
         raise InvalidInputError(f"lengths: must be > 0, got {lengths.tolist()}")
     if np.any(masses <= 0):
         raise InvalidInputError(f"masses: must be > 0, got {masses.tolist()}")
-    tl = np.asarray(torque_limits, dtype=float)
+    try:
+        tl = np.asarray(torque_limits, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"torque_limits: expected (t1, t2) or (min, max) of 2 values each, got "
+            f"{torque_limits!r}") from exc
     if tl.shape == (2,):
         if np.any(tl <= 0):
             raise InvalidInputError(f"torque_limits: must be > 0, got {tl.tolist()}")

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from ._validation import as_scalar, as_vector
 from .control import Controller
@@ -56,9 +57,25 @@ class ClosedLoopTrajectory:
         return float(max(over.max(initial=0.0), under.max(initial=0.0)))
 
 
+def _crossing_in_last_step(sol, c: float) -> float | None:
+    """First time s = c inside the last step if s overshot c and turned back there
+    (both ends below c, so the terminal event did not see it)."""
+    if sol.t.size < 2 or sol.t_events[0].size:
+        return None
+    ts = np.linspace(sol.t[-2], sol.t[-1], 257)
+    s = sol.sol(ts)[0]
+    over = np.flatnonzero(s >= c)
+    if over.size == 0:
+        return None
+    k = int(over[0])
+    if k == 0:
+        return float(ts[0])
+    return float(brentq(lambda t: sol.sol(t)[0] - c, ts[k - 1], ts[k], xtol=1e-14))
+
+
 def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Target, *,
              dt: float = 1e-3, t_max: float = 60.0, rtol: float = 1e-10, atol: float = 1e-12,
-             leave_tol: float = 1e-6) -> ClosedLoopTrajectory:
+             leave_tol: float = 1e-6, max_step: float = 0.02) -> ClosedLoopTrajectory:
     """Run the closed loop from ``x0 = (s0, sd0)`` towards the target.
 
     Parameters
@@ -66,7 +83,9 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     controller
         λ(s, sd) ∈ [0, 1], e.g. ``ras.controller()``.
     dt
-        Output sampling period in seconds; also the largest integrator step.
+        Output sampling period in seconds.
+    max_step
+        Largest integrator step in seconds.
     rtol, atol
         Tolerances of the adaptive integrator (DOP853). Near zero-inertia points
         D(x) changes over a few 1e-5 of s; a looser RK45 steps over such features and
@@ -107,13 +126,15 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     for ev, d in ((at_target, 1.0), (above, 1.0), (below, -1.0)):
         ev.terminal = True  # type: ignore[attr-defined]
         ev.direction = d  # type: ignore[attr-defined]
-    # steps no longer than the output period: within one step s must not cross c
-    # twice (a state that overshoots c and stops would hide the crossing)
     sol = solve_ivp(rhs, (0.0, t_max), x0, method="DOP853", rtol=rtol, atol=atol,
-                    events=(at_target, above, below), dense_output=True, max_step=dt)
+                    events=(at_target, above, below), dense_output=True, max_step=max_step)
     if sol.status < 0:
         raise IntegrationError(f"closed-loop integration failed: {sol.message}")
     t_end = float(sol.t[-1])
+    t_cross = _crossing_in_last_step(sol, c)
+    if t_cross is not None:  # s passed c and came back within one step: the event missed it
+        sol.t_events[0] = np.array([t_cross])
+        t_end = t_cross
     if sol.t_events[0].size:
         sd_c = float(sol.sol(sol.t_events[0][0])[1])
         ok = target.sd_min * (1 - 1e-6) - 1e-9 <= sd_c <= target.sd_max * (1 + 1e-6) + 1e-9

@@ -1,0 +1,214 @@
+"""The ``kinoreach`` command: ``demo``, ``solve`` and ``check``.
+
+Exit codes: 0 success, 2 bad input (file, field or value), 3 infeasible problem
+(empty R_ε, X empty, or target outside X), 1 anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from importlib import resources
+from pathlib import Path as FsPath
+from typing import Any, Sequence, TextIO
+
+import numpy as np
+
+from .errors import InfeasibleError, InvalidInputError, KinoreachError
+
+EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+DEMOS = ("ur5", "planar2r")
+
+
+class Progress:
+    """A status line on stderr, shown only on a terminal and without ``--quiet``."""
+
+    def __init__(self, enabled: bool, stream: TextIO = sys.stderr) -> None:
+        self.enabled = enabled and stream.isatty()
+        self.stream = stream
+        self.t0 = time.perf_counter()
+
+    def step(self, text: str) -> None:
+        if self.enabled:
+            self.stream.write(f"\r\033[K[kinoreach {time.perf_counter() - self.t0:6.2f} s] {text}")
+            self.stream.flush()
+
+    def done(self) -> None:
+        if self.enabled:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+
+
+def _parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    common.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    parser = argparse.ArgumentParser(
+        prog="kinoreach",
+        description="Reach-avoid sets and safe velocity control of manipulators along a path.")
+    from . import __version__
+    parser.add_argument("--version", action="version", version=f"kinoreach {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    demo = sub.add_parser("demo", parents=[common], help="run a built-in example (default: the "
+                          "paper's UR5 experiment)",
+                          description="Run a built-in example and write its outputs.")
+    demo.add_argument("name", nargs="?", default="ur5", choices=DEMOS,
+                      help="ur5 (the paper's Section VI) or planar2r (its Fig. 1)")
+    demo.add_argument("--out", default="kinoreach-demo", help="output folder (default: %(default)s)")
+    demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    solve = sub.add_parser("solve", parents=[common], help="solve a problem file",
+                           description="Solve a TOML problem file and write its outputs.")
+    solve.add_argument("problem", help="PROBLEM.toml")
+    solve.add_argument("--out", default=None, help="output folder (default: next to the file, "
+                       "named after it)")
+    solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    check = sub.add_parser("check", parents=[common], help="validate a problem file",
+                           description="Validate a problem file and print what was understood.")
+    check.add_argument("problem", help="PROBLEM.toml")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed usage / help
+        return EXIT_OK if exc.code in (0, None) else EXIT_INPUT
+    try:
+        return _run(args)
+    except InfeasibleError as exc:
+        print(f"kinoreach: infeasible: {exc}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    except InvalidInputError as exc:
+        print(f"kinoreach: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KinoreachError as exc:
+        print(f"kinoreach: failed: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("kinoreach: interrupted", file=sys.stderr)
+        return EXIT_ERROR
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .io.problem_file import load_problem_file
+
+    if args.command == "demo":
+        with resources.as_file(resources.files("kinoreach") / "data" / f"{args.name}.toml") as f:
+            spec = load_problem_file(f)
+        return _solve(spec, FsPath(args.out), args)
+    spec = load_problem_file(args.problem)
+    if args.command == "check":
+        return _check(spec, args)
+    out = FsPath(args.out) if args.out else FsPath(args.problem).with_suffix("")
+    if out == FsPath(args.problem):
+        out = out.with_name(out.name + "-out")
+    return _solve(spec, out, args)
+
+
+def _check(spec, args) -> int:
+    from .io.problem_file import build
+
+    built = build(spec)
+    problem = built.problem
+    c_l, c_u = problem.constraint_bounds([built.target.s])
+    built.target.check_inside(problem)
+    summary = {"file": spec.source, "valid": True, "understood": spec.echo(),
+               "robot": problem.robot.name, "joints": list(problem.robot.joint_names),
+               "velocity_limit_at_target": float(c_u[0]),
+               "lower_limit_at_target": float(c_l[0])}
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    elif not args.quiet:
+        print(f"{spec.source}: valid")
+        print(f"  robot   {problem.robot.name} ({problem.robot.nv} joints: "
+              f"{', '.join(problem.robot.joint_names)})")
+        print(f"  path    {spec.path['kind']}")
+        print(f"  limits  torque {type(problem.torque).__name__}"
+              + "".join(f", {lim.name}" for lim in problem.limits))
+        t = spec.target
+        print(f"  target  s = {t['s']}, sd in [{t['sd_min']}, {t['sd_max']}] "
+              f"(X there: [{c_l[0]:.6g}, {c_u[0]:.6g}])")
+        print(f"  solver  eps = {spec.solver['eps']}")
+        if "x0" in spec.simulate:
+            print(f"  x0      {spec.simulate['x0']}")
+    return EXIT_OK
+
+
+def _solve(spec, out: FsPath, args) -> int:
+    from .io.export import write_outputs
+    from .io.problem_file import build
+    from .reachavoid import reach_avoid_set
+    from .simulate import simulate
+
+    progress = Progress(not args.quiet)
+    t0 = time.perf_counter()
+    progress.step("building the problem")
+    built = build(spec)
+    t1 = time.perf_counter()
+    progress.step("computing the reach-avoid set")
+    ras = reach_avoid_set(built.problem, built.target, built.eps, options=built.options,
+                          n_scan=built.n_scan)
+    t2 = time.perf_counter()
+    trajectory = None
+    if built.x0 is not None:
+        progress.step("simulating the closed loop")
+        if not ras.contains([built.x0[0]], [built.x0[1]])[0]:
+            raise InfeasibleError(f"simulate.x0: {built.x0} is outside R_eps; no admissible "
+                                  "controller reaches the target from it")
+        trajectory = simulate(built.problem, ras.controller(), built.x0, built.target,
+                              dt=1.0 / built.rate, t_max=built.t_max)
+    t3 = time.perf_counter()
+    progress.step(f"writing outputs to {out}")
+    timings = {"build": t1 - t0, "reach_avoid_set": t2 - t1, "simulate": t3 - t2}
+    write_outputs(out, ras, trajectory, spec.echo(), timings,
+                  figures=not getattr(args, "no_figures", False))
+    progress.done()
+    summary = _summary(ras, trajectory, timings, out)
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    elif not args.quiet:
+        _print_summary(summary)
+    return EXIT_OK
+
+
+def _summary(ras, trajectory, timings, out) -> dict[str, Any]:
+    s = np.unique(np.clip([0.0, 0.25, 0.5, 0.75, ras.target.s], ras.s_min, ras.target.s))
+    summary: dict[str, Any] = {
+        "robot": ras.problem.robot.name, "situation": ras.situation,
+        "x_a": ras.x_a.tolist(), "x_a_boundary": ras.x_a_boundary,
+        "x_d": ras.x_d.tolist(), "x_d_boundary": ras.x_d_boundary,
+        "interval_counts": ras.interval_counts(), "lower_boundary_valid": ras.lower_boundary_valid,
+        "s_min": ras.s_min,
+        "set": [{"s": float(si), "sd_min": float(lo), "sd_max": float(up)}
+                for si, lo, up in zip(s, ras.lower(s), ras.upper(s))],
+        "compute_time_s": timings["reach_avoid_set"], "output": str(out)}
+    if trajectory is not None:
+        summary["closed_loop"] = {"status": trajectory.status,
+                                  "time_to_target_s": trajectory.t_final}
+    return summary
+
+
+def _print_summary(sm: dict[str, Any]) -> None:
+    c = sm["interval_counts"]
+    print(f"kinoreach: {sm['robot']}")
+    print(f"  situation       {sm['situation']}")
+    print(f"  x_a             ({sm['x_a'][0]:.6f}, {sm['x_a'][1]:.6f}) on {sm['x_a_boundary']}")
+    print(f"  x_d             ({sm['x_d'][0]:.6f}, {sm['x_d'][1]:.6f}) on {sm['x_d_boundary']}")
+    print(f"  intervals       upper: {c['upper']['in']} in / {c['upper']['out']} out; "
+          f"lower: {c['lower']['in']} in / {c['lower']['out']} out "
+          f"({'whole lower boundary valid' if sm['lower_boundary_valid'] else 'lower extended'})")
+    print("  R_eps           " + "; ".join(f"s={r['s']:.2f}: [{r['sd_min']:.4f}, {r['sd_max']:.4f}]"
+                                         for r in sm["set"]))
+    if "closed_loop" in sm:
+        cl = sm["closed_loop"]
+        print(f"  closed loop     {cl['status']} in {cl['time_to_target_s']:.4f} s")
+    print(f"  compute time    {sm['compute_time_s']:.3f} s")
+    print(f"  outputs         {sm['output']}/")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

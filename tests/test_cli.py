@@ -1,0 +1,221 @@
+"""The kinoreach command: every command and exit code, outputs, malformed files."""
+
+import csv
+import json
+import subprocess
+import sys
+import tomllib
+
+import pytest
+from hypothesis import given, strategies as st
+
+from kinoreach.cli import main
+
+GOOD = """
+[robot]
+name = "planar2r"
+lengths = [1.0, 0.8]
+torque_limits = { min = [-30.0, -12.0], max = [30.0, 12.0] }
+[path]
+kind = "line"
+start = [0.3, 0.2]
+end = [1.4, -0.9]
+[target]
+s = 0.6
+sd_min = 3.0
+sd_max = 4.0
+[solver]
+eps = 0.01
+[simulate]
+x0 = [0.1, 3.0]
+rate = 200
+"""
+
+
+def run(*args):
+    """The installed console entry point in a subprocess (as a user runs it)."""
+    proc = subprocess.run([sys.executable, "-m", "kinoreach", *args], capture_output=True,
+                          text=True, timeout=300)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+@pytest.fixture(scope="module")
+def demo_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    code, stdout, stderr = run("demo", "--out", str(out), "--json")
+    assert code == 0, stderr
+    return out, json.loads(stdout)
+
+
+def test_demo_outputs(demo_out):
+    out, summary = demo_out
+    assert summary["situation"].startswith("6")
+    assert summary["x_a_boundary"] == "lower" and summary["x_d_boundary"] == "upper"
+    assert summary["closed_loop"]["status"] == "reached"
+    for name in ("result.json", "trajectory.csv", "phase_plane.png", "triptych.png",
+                 "time_histories.png"):
+        assert (out / name).stat().st_size > 1000, name
+    assert (out / "phase_plane.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    doc = json.loads((out / "result.json").read_text())
+    assert doc["inputs"]["target"] == {"s": 0.9, "sd_min": 2.0, "sd_max": 4.0}
+    up = doc["reach_avoid_set"]["upper"]
+    assert len(up["s"]) == len(up["sd"]) > 400
+    assert doc["reach_avoid_set"]["lower_boundary_valid"] is True
+    assert doc["kinoreach_version"]
+    rows = list(csv.reader((out / "trajectory.csv").open()))
+    header, data = rows[0], rows[1:]
+    assert header[:5] == ["t", "s", "sd", "sdd", "lambda"]
+    assert "tau_shoulder_pan_joint" in header and "q_wrist_3_joint" in header
+    t = [float(r[0]) for r in data]
+    assert abs((t[1] - t[0]) - 1e-3) < 1e-12, "default rate is 1 kHz"
+    assert float(data[-1][1]) == pytest.approx(0.9)
+
+
+def test_demo_reuses_folder_without_deleting(demo_out):
+    out, _ = demo_out
+    mine = out / "notes.txt"
+    mine.write_text("keep me")
+    code, _, stderr = run("demo", "--out", str(out), "--quiet", "--no-figures")
+    assert code == 0, stderr
+    assert mine.read_text() == "keep me"
+
+
+def test_refuses_to_overwrite_a_users_file(tmp_path):
+    (tmp_path / "result.json").write_text("user data")
+    code, _, stderr = run("demo", "--out", str(tmp_path), "--quiet")
+    assert code == 2
+    assert "was not written by kinoreach" in stderr and "Traceback" not in stderr
+    assert (tmp_path / "result.json").read_text() == "user data"
+
+
+def test_demo_planar2r(tmp_path):
+    assert main(["demo", "planar2r", "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
+    doc = json.loads((tmp_path / "result.json").read_text())
+    assert doc["inputs"]["path"]["kind"] == "arc"
+    assert doc["closed_loop"]["reached"]
+
+
+def test_solve_and_check(tmp_path, capsys):
+    f = tmp_path / "arm.toml"
+    f.write_text(GOOD)
+    assert main(["check", str(f)]) == 0
+    assert "valid" in capsys.readouterr().out
+    assert main(["check", str(f), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["understood"]["target"]["s"] == 0.6
+    assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--json", "--no-figures"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["closed_loop"]["status"] == "reached"
+    rows = list(csv.reader((tmp_path / "o" / "trajectory.csv").open()))
+    assert float(rows[2][0]) - float(rows[1][0]) == pytest.approx(1 / 200)
+
+
+def test_help_for_every_command():
+    for args in ([], ["demo"], ["solve"], ["check"]):
+        code, out, _ = run(*args, "--help")
+        assert code == 0 and "usage: kinoreach" in out
+
+
+def test_infeasible_exit_3(tmp_path, capsys):
+    f = tmp_path / "far.toml"
+    f.write_text(GOOD.replace("sd_max = 4.0", "sd_max = 400.0"))
+    assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 3
+    err = capsys.readouterr().err
+    assert "target.sd_max" in err and "outside X" in err
+
+
+def test_other_failure_exit_1(tmp_path, monkeypatch, capsys):
+    import kinoreach.reachavoid as ra
+    from kinoreach.errors import IntegrationError
+
+    def boom(*a, **k):
+        raise IntegrationError("step size underflow")
+
+    monkeypatch.setattr(ra, "reach_avoid_set", boom)
+    f = tmp_path / "arm.toml"
+    f.write_text(GOOD)
+    assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    assert "step size underflow" in capsys.readouterr().err
+
+
+MALFORMED = [
+    ("path.start", lambda t: t.replace("start = [0.3, 0.2]", "start = [0.3, 0.2, 0.1]")),
+    ("path.start", lambda t: t.replace("start = [0.3, 0.2]", 'start = "zero"')),
+    ("robot.colour", lambda t: t.replace('name = "planar2r"', 'name = "planar2r"\ncolour = 1')),
+    ("robot.name", lambda t: t.replace('name = "planar2r"', 'name = "nope"')),
+    ("target.s", lambda t: t.replace("s = 0.6", "s = 1.5")),
+    ("target.s", lambda t: t.replace("s = 0.6", "s = -0.1")),
+    ("target.sd_min", lambda t: t.replace("sd_min = 3.0", "sd_min = 5.0")),
+    ("solver.eps", lambda t: t.replace("eps = 0.01", "eps = -1")),
+    ("limits.kinetic_energy", lambda t: t + "[limits]\nkinetic_energy = -5.0\n"),
+    ("limits.joint_velocity", lambda t: t + "[limits]\njoint_velocity = [1.0]\n"),
+    ("limits.ee_speed.frame", lambda t: t + '[limits]\nee_speed = { frame = "nope", max = 1 }\n'),
+    ("robot.torque_limits.max", lambda t: t.replace("max = [30.0, 12.0]", "max = [30.0]")),
+    ("simulate.x0", lambda t: t.replace("x0 = [0.1, 3.0]", "x0 = [0.7, 3.0]")),
+    ("path.kind", lambda t: t.replace('kind = "line"', 'kind = "helix"')),
+    ("target", lambda t: t.replace("[target]\ns = 0.6\nsd_min = 3.0\nsd_max = 4.0\n", "")),
+    ("file", lambda t: t + "[[[broken"),
+    ("path", lambda t: t.replace("end = [1.4, -0.9]", "end = [0.3, 0.2]")),
+]
+
+
+@pytest.mark.parametrize("field, edit", MALFORMED, ids=[m[0] + str(i) for i, m in enumerate(MALFORMED)])
+def test_malformed_files_name_the_field(tmp_path, capsys, field, edit):
+    f = tmp_path / "bad.toml"
+    f.write_text(edit(GOOD))
+    code = main(["check", str(f)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"{f}: {field}" in err, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_missing_file(capsys):
+    assert main(["check", "/nonexistent/problem.toml"]) == 2
+    assert "/nonexistent/problem.toml: file: cannot read" in capsys.readouterr().err
+
+
+def test_subprocess_error_has_no_traceback(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text(GOOD.replace("s = 0.6", "s = 1.5"))
+    code, _, err = run("solve", str(f))
+    assert code == 2 and "Traceback" not in err and "target.s" in err
+
+
+toml_scalars = st.one_of(st.integers(-10, 10), st.floats(-1e3, 1e3, allow_nan=False),
+                         st.booleans(), st.sampled_from(["ur5", "line", "planar2r", "", "x"]))
+keys = st.sampled_from(["robot", "path", "target", "limits", "solver", "simulate", "name",
+                        "kind", "start", "end", "s", "sd_min", "sd_max", "eps", "x0",
+                        "waypoints", "kinetic_energy", "urdf", "junk"])
+toml_values = st.recursive(toml_scalars, lambda inner: st.one_of(
+    st.lists(inner, max_size=4), st.dictionaries(keys, inner, max_size=4)), max_leaves=12)
+
+
+def _dump(d, prefix=""):
+    lines, tables = [], []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        else:
+            lines.append(f"{k} = {json.dumps(v)}")
+    out = "\n".join(lines) + "\n"
+    for k, v in tables:
+        out += f"[{prefix}{k}]\n" + _dump(v, prefix=f"{prefix}{k}.")
+    return out
+
+
+@given(doc=st.dictionaries(keys, toml_values, max_size=6))
+def test_random_toml_never_tracebacks(tmp_path_factory, doc):
+    text = _dump(doc)
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        pass  # invalid TOML must be refused the same way
+    f = tmp_path_factory.mktemp("junk") / "p.toml"
+    f.write_text(text)
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+    err = io.StringIO()
+    with redirect_stderr(err), redirect_stdout(io.StringIO()):
+        code = main(["check", str(f)])
+    assert code in (0, 2, 3), err.getvalue()
+    assert "Traceback" not in err.getvalue()
