@@ -25,7 +25,7 @@ def phase_plane(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" 
     """Phase plane (s, ṡ): boundary of X, R_ε filled, X_T, I_in / I_out stretches
     and, if given, the closed-loop trajectory and its start x0."""
     if ax is None:
-        fig = Figure(figsize=(8, 5), layout="constrained")
+        fig = Figure(figsize=(9.5, 5), layout="constrained")
         ax = fig.add_subplot()
     else:
         fig = ax.figure
@@ -39,7 +39,8 @@ def phase_plane(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" 
     if len(curves) > 1:
         top = 1.15 * float(np.nanmax(c_u_plot))
         for k, (name, curve) in enumerate(curves.items()):
-            color = COLORS["natural"] if name == "torque" else EXTRA_COLORS[k % len(EXTRA_COLORS)]
+            color = COLORS["natural"] if name == "torque" else \
+                EXTRA_COLORS[(k - 1) % len(EXTRA_COLORS)]
             label = "torque limit" if name == "torque" else name.replace("_", " ")
             ax.plot(s, np.where(curve < top, curve, np.nan), color=color, lw=1.0, ls=":",
                     label=label)
@@ -74,7 +75,7 @@ def phase_plane(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" 
     ax.set_xlabel(r"path coordinate $s$ (–)")
     ax.set_ylabel(r"path velocity $\dot s$ (1/s)")
     ax.set_title(f"{problem.robot.name}: reach-avoid set, ε = {ras.eps:g}")
-    ax.legend(loc="upper right", fontsize=8, ncols=2)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     ax.grid(alpha=0.25)
     return fig
 
@@ -153,7 +154,7 @@ def joint_path(ras: "ReachAvoidSet", ax=None) -> Figure:
 
 def triptych(ras: "ReachAvoidSet", trajectory: "ClosedLoopTrajectory | None" = None) -> Figure:
     """The paper's Fig. 1: (a) workspace, (b) joint path, (c) phase plane."""
-    fig = Figure(figsize=(16, 5), layout="constrained")
+    fig = Figure(figsize=(18, 5), layout="constrained")
     planar = ras.problem.robot.nv == 2
     workspace(ras, ax=fig.add_subplot(1, 3, 1, projection=None if planar else "3d"))
     joint_path(ras, ax=fig.add_subplot(1, 3, 2))
