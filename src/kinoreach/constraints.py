@@ -22,6 +22,8 @@ an interval [y_lo, y_hi] given in closed form — the velocity limit curve.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -149,3 +151,56 @@ def torque_sd_limit_bisect(sample: PathSample, torque: TorqueLimit, sd_guess: Ar
         up = np.where(ok, up, mid)
     out = np.where(unbounded & okgrid.all(axis=1), np.inf, lo)
     return np.where(at_rest, out, np.nan)
+
+
+def accel_bounds_point(M: list[float], C: list[float], g: list[float], sd: float,
+                       tau_min: list[float], tau_max: list[float]) -> tuple[float, float]:
+    """``(D, A)`` of :func:`accel_bounds` at one state with constant limits, in plain
+    Python (the integrators' hot path; the same formulas, eqs. (2)–(3))."""
+    y = sd * sd
+    absmax = max(abs(m) for m in M)
+    thresh = ZERO_INERTIA_RTOL * absmax
+    D, A = -math.inf, math.inf
+    for m, c, gg, lo, hi in zip(M, C, g, tau_min, tau_max):
+        if abs(m) <= thresh:
+            continue
+        rest = gg + c * y
+        if m > 0:
+            a_i, d_i = (hi - rest) / m, (lo - rest) / m
+        else:
+            a_i, d_i = (lo - rest) / m, (hi - rest) / m
+        if a_i < A:
+            A = a_i
+        if d_i > D:
+            D = d_i
+    return D, A
+
+
+def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
+                           tau_min: list[float], tau_max: list[float]) -> tuple[float, float]:
+    """``(y_lo, y_hi)`` of :func:`torque_sq_bounds` at one s, in plain Python."""
+    n = len(M)
+    sig = [1.0 if m >= 0 else -1.0 for m in M]
+    absm = [abs(m) for m in M]
+    u0 = [s_ * ((hi if s_ > 0 else lo) - gg) for s_, hi, lo, gg in zip(sig, tau_max, tau_min, g)]
+    l0 = [s_ * ((lo if s_ > 0 else hi) - gg) for s_, hi, lo, gg in zip(sig, tau_max, tau_min, g)]
+    u1 = [-s_ * c for s_, c in zip(sig, C)]
+    scale = max(abs(x) for x in u1) * max(absm) + 1e-300
+    tiny = 1e-14 * scale
+    alpha_tol = 1e-12 * max(abs(x) for x in u0) * max(absm)
+    y_hi, y_lo = math.inf, 0.0
+    for i in range(n):
+        for j in range(n):
+            alpha = u0[i] * absm[j] - l0[j] * absm[i]
+            beta = u1[i] * absm[j] - u1[j] * absm[i]
+            if beta < -tiny:
+                r = -alpha / beta
+                if r < y_hi:
+                    y_hi = r
+            elif beta > tiny:
+                r = -alpha / beta
+                if r > y_lo:
+                    y_lo = r
+            elif alpha < -alpha_tol:
+                y_lo = math.inf
+    return y_lo, y_hi

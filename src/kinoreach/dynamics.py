@@ -13,6 +13,7 @@ g = RNEA(q, 0, 0), M = RNEA(q, 0, q') − g, C = RNEA(q, q', q'') − g.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,3 +57,112 @@ def project(model: pin.Model, data: pin.Data, path: Path, s: Array) -> PathSampl
         M[k] = rnea(model, data, qk, zero, dq[k]) - gk
         C[k] = rnea(model, data, qk, dq[k], ddq[k]) - gk
     return PathSample(s=s, q=q, dq=dq, ddq=ddq, M=M, C=C, g=g)
+
+
+class DynamicsCache:
+    """Piecewise-polynomial interpolant of the path and its projected dynamics along s.
+
+    q, q', q'', M, C and g are sampled with RNEA at the Chebyshev points of panels
+    that tile each smooth piece of the path (between its breakpoints, over
+    [s_lo, s_hi], slightly wider than [0, 1]) and interpolated by a polynomial of
+    degree ``degree`` per panel. The interpolation error is *measured*: every panel
+    is evaluated exactly at two extra points and compared, and the panels are halved
+    until the largest error, relative to each quantity's largest magnitude, is below
+    ``tol`` (default 1e-10). ``max_error`` reports what was reached. Evaluation is a
+    binary search and a Horner scheme, for one s or many.
+    """
+
+    def __init__(self, model: pin.Model, data: pin.Data, path: Path, *, tol: float = 1e-10,
+                 degree: int = 9, panels: int = 16, max_panels: int = 4096,
+                 s_lo: float = -0.01, s_hi: float = 1.01) -> None:
+        self.nv = model.nv
+        bps = np.asarray(path.breakpoints(), dtype=float)
+        edges = np.concatenate([[s_lo], bps[(bps > s_lo) & (bps < s_hi)], [s_hi]])
+        self.degree = degree
+        self.n_evaluations = 0
+        n = panels
+        while True:
+            lo, half, coef, err = self._build(model, data, path, edges, n)
+            if err <= tol or lo.size * 2 > max_panels:
+                break
+            n *= 2
+        self.starts = lo
+        self.half = half
+        self.centres = lo + half
+        self.coef = coef  # (degree + 1, n_panels, 6 nv), highest power first
+        self.max_error = err
+        self.s_lo, self.s_hi = float(edges[0]), float(edges[-1])
+        self._panels: Array | None = None
+        self._starts_list: list[float] = []
+        self._powers = np.empty(0)
+
+    def _build(self, model, data, path, edges, n_per_unit):
+        p = self.degree
+        nodes = np.cos(np.pi * (np.arange(p + 1) + 0.5) / (p + 1))  # Chebyshev, 1st kind
+        checks = np.array([-0.77, 0.41])  # between nodes, away from them
+        vander = np.vander(nodes, p + 1)  # highest power first
+        starts, halves = [], []
+        for a, b in zip(edges[:-1], edges[1:]):
+            m = max(int(np.ceil(n_per_unit * (b - a))), 1)
+            x = np.linspace(a, b, m + 1)
+            starts.append(x[:-1])
+            halves.append(np.diff(x) / 2)
+        lo = np.concatenate(starts)
+        half = np.concatenate(halves)
+        centre = lo + half
+        pts = (centre[:, None] + half[:, None] * nodes[None, :]).ravel()
+        chk = (centre[:, None] + half[:, None] * checks[None, :]).ravel()
+        y = _stack(project(model, data, path, pts)).reshape(lo.size, p + 1, -1)
+        exact = _stack(project(model, data, path, chk)).reshape(lo.size, checks.size, -1)
+        self.n_evaluations += pts.size + chk.size
+        # coefficients per panel: solve V c = y (V is well conditioned at Chebyshev nodes)
+        coef = np.linalg.solve(vander, y.transpose(1, 0, 2).reshape(p + 1, -1))
+        coef = coef.reshape(p + 1, lo.size, -1)
+        approx = np.stack([_horner(coef, np.full(lo.size, u)) for u in checks], axis=1)
+        nv = self.nv
+        group = np.abs(exact).reshape(-1, 6, nv).max(axis=(0, 2))
+        scale = np.repeat(np.maximum(group, 1e-12), nv)
+        err = float((np.abs(approx - exact) / scale).max())
+        return lo, half, coef, err
+
+    def covers(self, s: Array) -> bool:
+        return bool(s.size) and float(s.min()) >= self.s_lo and float(s.max()) <= self.s_hi
+
+    def point(self, s: float) -> Array:
+        """The stacked interpolant at one s, ``(6 nv,)`` (the integrators' hot path:
+        a bisection on a list and one small matrix-vector product)."""
+        if self._panels is None:
+            self._starts_list = self.starts.tolist()
+            self._panels = np.ascontiguousarray(self.coef.transpose(1, 2, 0))
+            self._powers = np.arange(self.degree, -1, -1)
+        k = min(max(bisect_right(self._starts_list, s) - 1, 0), len(self._starts_list) - 1)
+        u = (s - self.centres[k]) / self.half[k]
+        return self._panels[k] @ (u ** self._powers)
+
+    def values(self, s: Array) -> Array:
+        """The stacked interpolant ``[q, q', q'', M, C, g]`` at ``s``, ``(n, 6 nv)``."""
+        k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
+        u = (s - self.centres[k]) / self.half[k]
+        return _horner(self.coef[:, k], u)
+
+    def sample(self, s: Array) -> PathSample:
+        y = self.values(s)
+        nv = self.nv
+        return PathSample(s=s, q=y[:, :nv], dq=y[:, nv:2 * nv], ddq=y[:, 2 * nv:3 * nv],
+                          M=y[:, 3 * nv:4 * nv], C=y[:, 4 * nv:5 * nv], g=y[:, 5 * nv:])
+
+
+def _horner(coef: Array, u: Array) -> Array:
+    """Evaluate per-panel polynomials ``coef`` (deg+1, n, m) at local ``u`` (n,)."""
+    if coef.ndim == 3 and coef.shape[1] != u.shape[0]:
+        raise ValueError("coefficient panels and points differ")
+    out = coef[0].copy()
+    uu = u[:, None]
+    for c in coef[1:]:
+        out *= uu
+        out += c
+    return out
+
+
+def _stack(smp: PathSample) -> Array:
+    return np.concatenate([smp.q, smp.dq, smp.ddq, smp.M, smp.C, smp.g], axis=1)

@@ -16,6 +16,7 @@ needed, is recovered as t = ∫ ds / ṡ.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -89,10 +90,9 @@ class Trajectory:
 
 def _rhs(problem: Problem, lam: float):
     def fun(s: float, y: Array) -> Array:
-        smp = problem.sample_point(s)
-        sd = np.sqrt(max(y[0], 0.0))
-        D, A = problem.accel_bounds_at(smp, np.array([sd]))
-        u = D[0] + lam * (A[0] - D[0])
+        sd = math.sqrt(max(float(y[0]), 0.0))
+        D, A = problem.accel_point(s, sd)
+        u = D + lam * (A - D)
         if not np.isfinite(u):
             raise IntegrationError(f"non-finite acceleration at s = {s:.9g}, sd = {sd:.6g}")
         return np.array([2.0 * u])

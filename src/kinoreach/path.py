@@ -48,6 +48,11 @@ class Path(ABC):
         """Second derivative d²q/ds², shape ``(len(s), nv)``."""
         return self._ddq(as_s_array(s)[0])
 
+    def breakpoints(self) -> Array:
+        """Values of s in (0, 1) where q(s) is less smooth (spline knots); the
+        dynamics cache does not interpolate across them."""
+        return np.empty(0)
+
     def check_assumption1(self, alpha0: float = 1e-6, samples: int = 2001) -> float:
         """Check Assumption 1, ‖q'(s)‖ ≥ α0 > 0, on a dense grid of [0, 1].
 
@@ -140,6 +145,9 @@ class JointSpline(Path):
         self._spline = CubicSpline(knots, wp, bc_type=bc, axis=0)
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
+
+    def breakpoints(self) -> Array:
+        return self.knots[1:-1].copy()
 
     def _q(self, s: Array) -> Array:
         return self._spline(s)

@@ -13,16 +13,17 @@ from typing import Iterable, Literal, Sequence
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from ._validation import as_s_array
-from .constraints import accel_bounds, torque_sd_limit_bisect, torque_sq_bounds
-from .dynamics import PathSample, project
+from .constraints import (accel_bounds, accel_bounds_point, torque_sd_limit_bisect,
+                          torque_sq_bounds, torque_sq_bounds_point)
+from .dynamics import DynamicsCache, PathSample, project
 from .errors import InfeasibleError, InvalidInputError
 from .limits import (ConstantTorqueLimit, JointVelocityLimit, StateLimit, TorqueLimit,
                      as_torque_limit)
 from .path import Path
 from .robot import Robot
+from .roots import illinois
 
 Array = NDArray[np.float64]
 Side = Literal["upper", "lower"]
@@ -64,6 +65,10 @@ class Problem:
         end-effector speed, user curves).
     alpha0
         The constant of Assumption 1: ‖q'(s)‖ ≥ α0 is checked on a dense grid.
+    cache_tol
+        Relative interpolation error allowed for the cache of the path dynamics along
+        s (:class:`~kinoreach.dynamics.DynamicsCache`, measured at every grid
+        midpoint); ``None`` evaluates RNEA at every point instead.
 
     Raises
     ------
@@ -83,6 +88,7 @@ class Problem:
         extra_limits: Sequence[StateLimit] = (),
         alpha0: float = 1e-6,
         check_position_limits: bool = True,
+        cache_tol: float | None = 1e-10,
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidInputError(f"robot: expected a kinoreach.Robot, got {type(robot).__name__}")
@@ -117,16 +123,36 @@ class Problem:
         #: number of path points at which the dynamics were evaluated (3 RNEA each)
         self.n_evaluations = 0
         self._last_point: PathSample | None = None
-        self._last_columns: tuple[PathSample, BoundaryColumns] | None = None
+        self._last_bounds: tuple[float, float, float] | None = None
+        self._tau_lists = ((self.torque.tau_min.tolist(), self.torque.tau_max.tolist())
+                           if isinstance(self.torque, ConstantTorqueLimit) else None)
         self._tables: dict[int, tuple[Array, Array, Array]] = {}
+        self._cache_tol = cache_tol
+        self._cache: DynamicsCache | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
 
     # ------------------------------------------------------------------ dynamics
     def sample(self, s: ArrayLike) -> PathSample:
-        """Path geometry and projected dynamics at ``s`` (see :mod:`kinoreach.dynamics`)."""
+        """Path geometry and projected dynamics at ``s`` (see :mod:`kinoreach.dynamics`),
+        from the dynamics cache where it covers ``s``, else from RNEA."""
         arr, _ = as_s_array(s)
+        return self._sample(arr)
+
+    def _sample(self, arr: Array) -> PathSample:
+        cache = self.dynamics_cache
+        if cache is not None and cache.covers(arr):
+            return cache.sample(arr)
         self.n_evaluations += arr.shape[0]
         return project(self.model, self.data, self.path, arr)
+
+    @property
+    def dynamics_cache(self) -> DynamicsCache | None:
+        """The :class:`~kinoreach.dynamics.DynamicsCache`, built on first use (its RNEA
+        evaluations are counted in :attr:`n_evaluations`), or None if disabled."""
+        if self._cache is None and self._cache_tol is not None:
+            self._cache = DynamicsCache(self.model, self.data, self.path, tol=self._cache_tol)
+            self.n_evaluations += self._cache.n_evaluations
+        return self._cache
 
     def sample_point(self, s: float) -> PathSample:
         """:meth:`sample` at one s, remembering the last point (the integrators ask
@@ -134,19 +160,57 @@ class Problem:
         cached = self._last_point
         if cached is not None and cached.s[0] == s:
             return cached
-        smp = project(self.model, self.data, self.path, np.array([float(s)]))
-        self.n_evaluations += 1
+        smp = self._sample(np.array([float(s)]))
         self._last_point = smp
         return smp
 
+    def _point_terms(self, s: float) -> tuple[list[float], list[float], list[float], Array] | None:
+        """(M, C, g as lists, stacked row) at one s from the cache, or None."""
+        cache = self.dynamics_cache
+        if cache is None or not cache.s_lo <= s <= cache.s_hi:
+            return None
+        y = cache.point(s)
+        nv = self.robot.nv
+        return (y[3 * nv:4 * nv].tolist(), y[4 * nv:5 * nv].tolist(), y[5 * nv:].tolist(), y)
+
+    def accel_point(self, s: float, sd: float) -> tuple[float, float]:
+        """``(D, A)`` at one state: the integrators' hot path (plain Python on the
+        cached dynamics for constant torque limits; the array code otherwise)."""
+        if self._tau_lists is not None:
+            terms = self._point_terms(s)
+            if terms is not None:
+                return accel_bounds_point(terms[0], terms[1], terms[2], sd, *self._tau_lists)
+        D, A = accel_bounds(self.sample_point(s), np.array([sd]), self.torque)
+        return float(D[0]), float(A[0])
+
     def boundary_sq_point(self, side: Side, s: float) -> float:
-        """C_u(s)² or C_l(s)² at one s (uses :meth:`sample_point`; the candidates of
-        the last point are remembered too)."""
-        smp = self.sample_point(s)
-        if self._last_columns is None or self._last_columns[0] is not smp:
-            self._last_columns = (smp, self.columns(smp))
-        cols = self._last_columns[1].side(side)[0]
-        return float(cols.min() if side == "upper" else cols.max())
+        """C_u(s)² or C_l(s)² at one s (both are remembered for the last s)."""
+        last = self._last_bounds
+        if last is None or last[0] != s:
+            last = (s, *self._bounds_sq_point(s))
+            self._last_bounds = last
+        return last[2] if side == "upper" else last[1]
+
+    def _bounds_sq_point(self, s: float) -> tuple[float, float]:
+        terms = self._point_terms(s) if self._tau_lists is not None else None
+        if terms is None:
+            cols = self.columns(self.sample_point(s))
+            return float(cols.lower[0].max()), float(cols.upper[0].min())
+        lo, up = torque_sq_bounds_point(terms[0], terms[1], terms[2], *self._tau_lists)
+        if self.limits:
+            y = terms[3][None, :]
+            nv = self.robot.nv
+            smp = PathSample(s=np.array([s]), q=y[:, :nv], dq=y[:, nv:2 * nv],
+                             ddq=y[:, 2 * nv:3 * nv], M=y[:, 3 * nv:4 * nv],
+                             C=y[:, 4 * nv:5 * nv], g=y[:, 5 * nv:])
+            for lim in self.limits:
+                u = lim.upper_sq(self.model, self.data, smp)
+                if u.size:
+                    up = min(up, float(u.min()))
+                low = lim.lower_sq(self.model, self.data, smp)
+                if low.size:
+                    lo = max(lo, float(low.max()))
+        return lo, up
 
     def boundary_table(self, n: int = 4001) -> tuple[Array, Array, Array]:
         """``(s, C_l², C_u²)`` on ``n`` uniform points of [0, 1], computed once per
@@ -161,8 +225,11 @@ class Problem:
         return cached
 
     def path_dynamics(self, s: ArrayLike) -> tuple[Array, Array, Array]:
-        """``(M, C, g)`` of M(s) s̈ + C(s) ṡ² + g(s) = τ, each ``(len(s), nv)``."""
-        smp = self.sample(s)
+        """``(M, C, g)`` of M(s) s̈ + C(s) ṡ² + g(s) = τ, each ``(len(s), nv)``,
+        always from RNEA (never from the cache)."""
+        arr, _ = as_s_array(s)
+        self.n_evaluations += arr.shape[0]
+        smp = project(self.model, self.data, self.path, arr)
         return smp.M, smp.C, smp.g
 
     def accel_bounds(self, s: ArrayLike, sd: ArrayLike) -> tuple[Array, Array]:
@@ -322,8 +389,29 @@ class Problem:
         cols = self.columns(self.sample(grid)).side(side)
         active = self._active(cols, side)
         out: list[float] = []
-        for k in np.flatnonzero(active[1:] != active[:-1]):
-            out.append(self._locate_switch(side, grid[k], grid[k + 1], active[k], active[k + 1]))
+        switch = np.flatnonzero(active[1:] != active[:-1])
+        if switch.size:
+            ka, kb = active[switch], active[switch + 1]
+            with np.errstate(invalid="ignore"):
+                fa = cols[switch, ka] - cols[switch, kb]
+                fb = cols[switch + 1, ka] - cols[switch + 1, kb]
+            crossing = np.isfinite(fa) & np.isfinite(fb) & (fa * fb < 0)
+            idx = np.flatnonzero(crossing)
+            if idx.size:
+                ka_c, kb_c = ka[idx], kb[idx]
+
+                def diff(x: Array, k: Array) -> Array:
+                    c = self.columns(self.sample(x)).side(side)
+                    r = np.arange(x.size)
+                    with np.errstate(invalid="ignore"):
+                        return c[r, ka_c[k]] - c[r, kb_c[k]]
+
+                out += illinois(diff, grid[switch[idx]], grid[switch[idx] + 1], fa[idx], fb[idx],
+                                xtol=1e-14).tolist()
+            # the switch went through a third candidate: bisect on "still ka active"
+            for k in np.flatnonzero(~crossing):
+                out.append(self._bisect_switch(side, grid[switch[k]], grid[switch[k] + 1],
+                                               int(ka[k])))
         for lim_index, lim in enumerate(self.limits):
             bps = lim.breakpoints()
             if bps.size == 0:
@@ -351,16 +439,8 @@ class Problem:
     def _active(cols: Array, side: Side) -> Array:
         return cols.argmin(axis=1) if side == "upper" else cols.argmax(axis=1)
 
-    def _locate_switch(self, side: Side, a: float, b: float, ka: int, kb: int) -> float:
-        def diff(x: float) -> float:
-            c = self.columns(self.sample([x])).side(side)[0]
-            with np.errstate(invalid="ignore"):
-                return float(c[ka] - c[kb])
-
-        fa, fb = diff(a), diff(b)
-        if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0:
-            return float(brentq(diff, a, b, xtol=1e-14, rtol=1e-15))
-        # the switch went through a third candidate: bisect on "still ka active"
+    def _bisect_switch(self, side: Side, a: float, b: float, ka: int) -> float:
+        """The switch went through a third candidate: bisect on "still ka active"."""
         for _ in range(60):
             m = 0.5 * (a + b)
             km = self._active(self.columns(self.sample([m])).side(side), side)[0]

@@ -19,12 +19,12 @@ from typing import Literal, Sequence, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from ._validation import as_s_array, as_scalar
 from .errors import InfeasibleError, InvalidInputError, IntegrationError
 from .flow import IntegrationOptions, Trajectory, integrate_backward
 from .problem import Problem, Side
+from .roots import illinois
 
 Array = NDArray[np.float64]
 BoundaryLabel = Literal["lower", "upper", "start"]
@@ -102,53 +102,50 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
     """Partition [s_lo, s_hi] of V^u or V^l into I_in / I_out (Definition 5).
 
     The stretch is split at the kinks of the boundary; on each smooth piece S is
-    continuous, its sign is sampled on a grid of spacing (s_hi − s_lo)/n_scan and each
-    sign change is refined with Brent's method to 1e-13 in s. Intervals are returned
-    left to right; adjacent intervals of the same kind are separate only at kinks.
+    continuous, its sign is sampled on a grid of spacing about (s_hi − s_lo)/n_scan
+    (one-sided values at the kinks) and every sign change is refined to 1e-13 in s by
+    a vectorised Illinois iteration that evaluates S only inside the piece.
+    Intervals are returned left to right; adjacent intervals of the same kind are
+    separate only at kinks.
     """
     if not s_hi > s_lo:
         return []
     kinks = problem.kinks(side, (s_lo, s_hi), n_scan)
     edges = np.concatenate([[s_lo], kinks[(kinks > s_lo) & (kinks < s_hi)], [s_hi]])
+    segs = [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a > 1e-13]
+    grids = [np.linspace(a, b, max(int(n_scan * (b - a) / (s_hi - s_lo)), 5)) for a, b in segs]
+    # one batch with right derivatives (interiors and left ends), one with left ones
+    right = np.concatenate([g[:-1] for g in grids])
+    S_right = condition_s(problem, side, right, "right")
+    S_left = condition_s(problem, side, np.array([g[-1] for g in grids]), "left")
+    values, offset = [], 0
+    for k, g in enumerate(grids):
+        values.append(np.append(S_right[offset:offset + g.size - 1], S_left[k]))
+        offset += g.size - 1
+    brackets = [(k, j) for k, S in enumerate(values)
+                for j in np.flatnonzero((S[1:] > 0) != (S[:-1] > 0))]
+    roots: dict[tuple[int, int], float] = {}
+    if brackets:
+        a = np.array([grids[k][j] for k, j in brackets])
+        b = np.array([grids[k][j + 1] for k, j in brackets])
+        fa = np.array([values[k][j] for k, j in brackets])
+        fb = np.array([values[k][j + 1] for k, j in brackets])
+        # ±inf (unbounded stretches) would stall the secant: clip to a finite proxy
+        big = np.nanmax(np.abs(np.concatenate([fa, fb])[np.isfinite(np.concatenate([fa, fb]))]),
+                        initial=1.0)
+        fa, fb = np.clip(fa, -10 * big, 10 * big), np.clip(fb, -10 * big, 10 * big)
+        found = illinois(lambda x, _: np.clip(condition_s(problem, side, x), -10 * big, 10 * big),
+                         a, b, fa, fb)
+        roots = {key: float(r) for key, r in zip(brackets, found)}
     out: list[BoundaryInterval] = []
-    n_per = max(int(n_scan * 1.0 / max(len(edges) - 1, 1)), 16)
-    for a, b in zip(edges[:-1], edges[1:]):
-        if b - a <= 1e-13:
-            continue
-        pts = np.linspace(a, b, max(int(n_scan * (b - a) / (s_hi - s_lo)), n_per // 4, 5))
-        S = condition_s(problem, side, pts[1:-1])
-        S = np.concatenate([condition_s(problem, side, [a], "right"), S,
-                            condition_s(problem, side, [b], "left")])
-        pos = S > 0.0
-        cuts = [a]
-        for k in np.flatnonzero(pos[1:] != pos[:-1]):
-            cuts.append(_refine_root(problem, side, pts[k], pts[k + 1], bool(pos[k]),
-                                     at_edge=(k == 0 or k + 2 == len(pts))))
-        cuts.append(b)
-        state = bool(pos[0])
+    for k, ((a0, b0), S) in enumerate(zip(segs, values)):
+        cuts = [a0] + [roots[(k, j)] for j in np.flatnonzero((S[1:] > 0) != (S[:-1] > 0))] + [b0]
+        state = bool(S[0] > 0)
         for lo_, hi_ in zip(cuts[:-1], cuts[1:]):
             if hi_ - lo_ > 1e-13:
                 out.append(BoundaryInterval(side, float(lo_), float(hi_), "out" if state else "in"))
             state = not state
     return out
-
-
-def _refine_root(problem: Problem, side: Side, lo: float, hi: float, pos_lo: bool,
-                 at_edge: bool) -> float:
-    """A root of S in (lo, hi) where S changes sign: Brent's method inside a smooth
-    piece; bisection next to a kink, where S is evaluated only strictly inside."""
-    f = lambda x: float(condition_s(problem, side, [x])[0])
-    if not at_edge:
-        flo, fhi = f(lo), f(hi)
-        if flo * fhi < 0:
-            return float(brentq(f, lo, hi, xtol=1e-13))
-    for _ in range(50):
-        m = 0.5 * (lo + hi)
-        if (f(m) > 0.0) == pos_lo:
-            lo = m
-        else:
-            hi = m
-    return 0.5 * (lo + hi)
 
 
 # ------------------------------------------------------------------- set pieces

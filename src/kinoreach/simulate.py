@@ -103,10 +103,9 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     c = target.s
 
     def accel(s: float, sd: float) -> tuple[float, float]:
-        smp = problem.sample_point(s)
-        D, A = problem.accel_bounds_at(smp, np.array([sd]))
+        D, A = problem.accel_point(s, sd)
         lam = float(controller(s, sd))
-        return D[0] + lam * (A[0] - D[0]), lam
+        return D + lam * (A - D), lam
 
     def rhs(t: float, x: Array) -> Array:
         return np.array([x[1], accel(x[0], max(x[1], 0.0))[0]])

@@ -1,0 +1,153 @@
+"""kinoreach against toppra at equal accuracy on the paper's UR5 case, plus controller
+timings and scaling. Run: pip install ".[bench]" && python benchmarks/bench_toppra.py
+
+Accuracy of a set = max |Z_u(s) - reference(s)| over the reference grid on
+s in [0, 0.89], the reference being toppra's controllable set at N = 64000 (its
+convergence is checked against N = 32000).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import kinoreach as kr  # noqa: E402
+from oracle.toppra_oracle import controllable_sets  # noqa: E402
+
+Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
+TARGET = kr.Target(0.9, 2.0, 4.0)
+S_EVAL = 0.89
+
+
+def ur5_problem(robot=None):
+    return kr.Problem(robot or kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)))
+
+
+def best_of(fn, repeats):
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+def reference(robot):
+    problem = ur5_problem(robot)
+    g, _, hi = controllable_sets(problem, 64000, TARGET.s, TARGET.sd_min, TARGET.sd_max)
+    g2, _, hi2 = controllable_sets(problem, 32000, TARGET.s, TARGET.sd_min, TARGET.sd_max)
+    mask = g <= S_EVAL
+    conv = float(np.abs(hi[::2][g2 <= S_EVAL] - hi2[g2 <= S_EVAL]).max())
+    return g[mask], hi[mask], conv
+
+
+def error_against(ref_s, ref_hi, fn_s):
+    return float(np.abs(fn_s(ref_s) - ref_hi).max())
+
+
+def bench_kinoreach(robot, eps, repeats, ref_s, ref_hi):
+    def run():
+        problem = ur5_problem(robot)
+        ras = kr.reach_avoid_set(problem, TARGET, eps=eps)
+        return problem, ras
+    t, (problem, ras) = best_of(run, repeats)
+    return t, error_against(ref_s, ref_hi, ras.upper), 3 * ras.n_evaluations, ras
+
+
+def bench_toppra(robot, n, repeats, ref_s, ref_hi):
+    def run():
+        return controllable_sets(ur5_problem(robot), n, TARGET.s, TARGET.sd_min, TARGET.sd_max)
+    t, (g, _, hi) = best_of(run, repeats)
+    return t, error_against(ref_s, ref_hi, lambda s: np.interp(s, g, hi))
+
+
+def controller_timings(ras):
+    ctrl = ras.controller()
+    n1 = 20000
+    single = min(timeit.repeat(lambda: ctrl(0.5, 2.0), number=n1, repeat=5)) / n1
+    rng = np.random.default_rng(0)
+    s = rng.uniform(0, 0.9, 100000)
+    sd = rng.uniform(0, 5, 100000)
+    vec = min(timeit.repeat(lambda: ctrl(s, sd), number=5, repeat=5)) / 5 / s.size
+    return single, vec
+
+
+def scaling_joints(repeats):
+    rows = []
+    cases = [("planar2r", kr.robots.planar2r(), ([0.3, 0.2], [1.4, -0.9])),
+             ("ur5", kr.robots.ur5(), (Q0, np.zeros(6))),
+             ("xarm7", kr.robots.load("xarm7"), (np.full(7, 0.3), np.array([-0.6, 0.5, -0.4, 0.8, -0.5, 0.7, -0.9])))]
+    for name, robot, (a, b) in cases:
+        problem = kr.Problem(robot, kr.JointLine(a, b))
+        cu = problem.velocity_limit([0.9])[0]
+        target = kr.Target(0.9, 0.3 * cu, 0.6 * cu)
+        t, ras = best_of(lambda: kr.reach_avoid_set(kr.Problem(robot, kr.JointLine(a, b)), target,
+                                                   eps=1e-4), repeats)
+        rows.append((name, robot.nv, t, 3 * ras.n_evaluations))
+    return rows
+
+
+def scaling_pieces(repeats):
+    robot = kr.robots.ur5()
+    rows = []
+    rng = np.random.default_rng(7)
+    for pieces in (2, 8, 32):
+        s = np.linspace(0, 1, pieces + 1)
+        line = np.outer(1 - s, Q0)
+        wp = line + 0.15 * rng.standard_normal(line.shape) * np.sin(np.pi * s)[:, None]
+        path = kr.JointSpline(wp)
+        problem = kr.Problem(robot, path)
+        cu = problem.velocity_limit([0.9])[0]
+        target = kr.Target(0.9, 0.3 * cu, 0.6 * cu)
+        t, ras = best_of(lambda: kr.reach_avoid_set(kr.Problem(robot, path), target, eps=1e-4),
+                         repeats)
+        rows.append((pieces, t, 3 * ras.n_evaluations, ras.interval_counts()["upper"]["out"]))
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--eps", type=float, default=1e-4)
+    args = ap.parse_args(argv)
+    robot = kr.robots.ur5()
+    print("reference: toppra controllable sets, N = 64000 ...", flush=True)
+    ref_s, ref_hi, conv = reference(robot)
+    print(f"  reference convergence |K_64000 - K_32000| = {conv:.2e}")
+    t_k, e_k, rnea, ras = bench_kinoreach(robot, args.eps, args.repeats, ref_s, ref_hi)
+    print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.2e}  "
+          f"RNEA evaluations {rnea}")
+    print(f"{'toppra N':>10} {'time ms':>10} {'error':>10}")
+    chosen = None
+    for n in (500, 1000, 2000, 4000, 8000, 16000, 32000):
+        t_t, e_t = bench_toppra(robot, n, max(1, args.repeats // 2), ref_s, ref_hi)
+        print(f"{n:>10} {t_t * 1e3:10.2f} {e_t:10.2e}")
+        if chosen is None and e_t <= e_k:
+            chosen = (n, t_t, e_t)
+    if chosen:
+        n, t_t, e_t = chosen
+        print(f"equal accuracy: toppra N={n} {t_t * 1e3:.2f} ms (error {e_t:.2e}) vs kinoreach "
+              f"{t_k * 1e3:.2f} ms (error {e_k:.2e}): ratio t_toppra/t_kinoreach = {t_t / t_k:.2f}")
+    else:
+        print("no toppra grid up to N=32000 reached kinoreach's accuracy")
+    single, vec = controller_timings(ras)
+    print(f"controller: {single * 1e6:.2f} us per single-state call, {vec * 1e6:.4f} us per "
+          "state vectorised (1e5 states)")
+    print(f"{'robot':>10} {'joints':>7} {'time ms':>10} {'RNEA':>8}")
+    for name, nv, t, n in scaling_joints(max(1, args.repeats // 2)):
+        print(f"{name:>10} {nv:>7} {t * 1e3:10.2f} {n:>8}")
+    print(f"{'pieces':>10} {'time ms':>10} {'RNEA':>8} {'I_out':>6}")
+    for pieces, t, n, nout in scaling_pieces(max(1, args.repeats // 2)):
+        print(f"{pieces:>10} {t * 1e3:10.2f} {n:>8} {nout:>6}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
