@@ -2,8 +2,8 @@
 timings and scaling. Run: pip install ".[bench]" && python benchmarks/bench_toppra.py
 
 Accuracy of a set = max |Z_u(s) - reference(s)| over the reference grid on
-s in [0, 0.89], the reference being toppra's controllable set at N = 64000 (its
-convergence is checked against N = 32000).
+s in [0, 0.89]. The reference is toppra's controllable set at N = 64000 with the
+O(1/N) term removed by Richardson extrapolation against N = 32000 (both printed).
 """
 
 from __future__ import annotations
@@ -40,12 +40,17 @@ def best_of(fn, repeats):
 
 
 def reference(robot):
+    """toppra at N = 64000 and 32000; their Richardson extrapolation (toppra's sets
+    converge as O(1/N)) is the reference, the N = 64000 grid its support."""
     problem = ur5_problem(robot)
     g, _, hi = controllable_sets(problem, 64000, TARGET.s, TARGET.sd_min, TARGET.sd_max)
     g2, _, hi2 = controllable_sets(problem, 32000, TARGET.s, TARGET.sd_min, TARGET.sd_max)
-    mask = g <= S_EVAL
-    conv = float(np.abs(hi[::2][g2 <= S_EVAL] - hi2[g2 <= S_EVAL]).max())
-    return g[mask], hi[mask], conv
+    fine = np.interp(g, g2, hi2)  # 32000 values on the 64000 grid (exact at shared points)
+    ref = np.where(np.isin(np.arange(g.size) % 2, [0]), 2 * hi - fine, hi)
+    shared = np.arange(g.size) % 2 == 0
+    mask = (g <= S_EVAL) & shared
+    change = float(np.abs(hi[::2] - hi2)[g2 <= S_EVAL].max())
+    return g[mask], ref[mask], change, float(np.abs(ref - hi)[mask].max())
 
 
 def error_against(ref_s, ref_hi, fn_s):
@@ -62,10 +67,14 @@ def bench_kinoreach(robot, eps, repeats, ref_s, ref_hi):
 
 
 def bench_toppra(robot, n, repeats, ref_s, ref_hi):
+    """toppra's own grid values, compared at its grid points (no interpolation)."""
     def run():
         return controllable_sets(ur5_problem(robot), n, TARGET.s, TARGET.sd_min, TARGET.sd_max)
     t, (g, _, hi) = best_of(run, repeats)
-    return t, error_against(ref_s, ref_hi, lambda s: np.interp(s, g, hi))
+    on = np.isin(np.round(ref_s * 64000 / TARGET.s).astype(int),
+                 np.round(g * 64000 / TARGET.s).astype(int))
+    vals = np.interp(ref_s[on], g, hi)
+    return t, float(np.abs(vals - ref_hi[on]).max())
 
 
 def controller_timings(ras):
@@ -119,14 +128,15 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     robot = kr.robots.ur5()
     print("reference: toppra controllable sets, N = 64000 ...", flush=True)
-    ref_s, ref_hi, conv = reference(robot)
-    print(f"  reference convergence |K_64000 - K_32000| = {conv:.2e}")
+    ref_s, ref_hi, change, correction = reference(robot)
+    print(f"  max |sd_64000 - sd_32000| = {change:.2e}; Richardson correction applied to the "
+          f"N = 64000 set: {correction:.2e} (the reference's own error is far below this)")
     t_k, e_k, rnea, ras = bench_kinoreach(robot, args.eps, args.repeats, ref_s, ref_hi)
     print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.2e}  "
           f"RNEA evaluations {rnea}")
     print(f"{'toppra N':>10} {'time ms':>10} {'error':>10}")
     chosen = None
-    for n in (500, 1000, 2000, 4000, 8000, 16000, 32000):
+    for n in (500, 1000, 2000, 4000, 8000, 16000, 32000, 64000):
         t_t, e_t = bench_toppra(robot, n, max(1, args.repeats // 2), ref_s, ref_hi)
         print(f"{n:>10} {t_t * 1e3:10.2f} {e_t:10.2e}")
         if chosen is None and e_t <= e_k:
@@ -136,7 +146,7 @@ def main(argv=None) -> int:
         print(f"equal accuracy: toppra N={n} {t_t * 1e3:.2f} ms (error {e_t:.2e}) vs kinoreach "
               f"{t_k * 1e3:.2f} ms (error {e_k:.2e}): ratio t_toppra/t_kinoreach = {t_t / t_k:.2f}")
     else:
-        print("no toppra grid up to N=32000 reached kinoreach's accuracy")
+        print("no toppra grid up to N=64000 reached kinoreach's accuracy")
     single, vec = controller_timings(ras)
     print(f"controller: {single * 1e6:.2f} us per single-state call, {vec * 1e6:.4f} us per "
           "state vectorised (1e5 states)")

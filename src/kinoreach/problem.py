@@ -32,6 +32,8 @@ Side = Literal["upper", "lower"]
 SLOPE_STEP = 1e-6
 #: two candidate curves within this relative distance are both "active"
 TIE_RTOL = 1e-9
+#: points of the per-problem boundary table on [0, 1] (spacing 5e-4)
+TABLE_POINTS = 2001
 
 
 @dataclass(frozen=True)
@@ -126,7 +128,7 @@ class Problem:
         self._last_bounds: tuple[float, float, float] | None = None
         self._tau_lists = ((self.torque.tau_min.tolist(), self.torque.tau_max.tolist())
                            if isinstance(self.torque, ConstantTorqueLimit) else None)
-        self._tables: dict[int, tuple[Array, Array, Array]] = {}
+        self._tables: dict[int, tuple[Array, BoundaryColumns]] = {}
         self._cache_tol = cache_tol
         self._cache: DynamicsCache | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
@@ -212,15 +214,19 @@ class Problem:
                     lo = max(lo, float(low.max()))
         return lo, up
 
-    def boundary_table(self, n: int = 4001) -> tuple[Array, Array, Array]:
+    def boundary_table(self, n: int = TABLE_POINTS) -> tuple[Array, Array, Array]:
         """``(s, C_l², C_u²)`` on ``n`` uniform points of [0, 1], computed once per
         problem and kept: the integrators check trajectories against it so that a
-        boundary feature narrower than an integration step is not stepped over."""
+        boundary feature narrower than an integration step is not stepped over, and
+        :meth:`kinks` scans its candidates."""
+        s, cols = self._table(n)
+        return s, cols.lower.max(axis=1), cols.upper.min(axis=1)
+
+    def _table(self, n: int) -> tuple[Array, BoundaryColumns]:
         cached = self._tables.get(n)
         if cached is None:
             s = np.linspace(0.0, 1.0, n)
-            cols = self.columns(self.sample(s))
-            cached = (s, cols.lower.max(axis=1), cols.upper.min(axis=1))
+            cached = (s, self.columns(self.sample(s)))
             self._tables[n] = cached
         return cached
 
@@ -295,11 +301,11 @@ class Problem:
         lo = cols.lower.max(axis=1)
         up = cols.upper.min(axis=1)
         if check:
-            self._check_nonempty(smp.s, lo, up)
+            self.check_nonempty(smp.s, lo, up)
         return lo, up
 
     @staticmethod
-    def _check_nonempty(s: Array, lo: Array, up: Array) -> None:
+    def check_nonempty(s: Array, lo: Array, up: Array) -> None:
         empty = ~(lo <= up * (1.0 + 1e-12))
         if np.any(empty):
             k = int(np.argmax(empty))
@@ -337,7 +343,13 @@ class Problem:
         return cols.min(axis=1) if side == "upper" else cols.max(axis=1)
 
     def boundary_slope(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
-        """One-sided derivative dC/ds of C_u (``side="upper"``) or C_l.
+        """One-sided derivative dC/ds of C_u (``side="upper"``) or C_l (see
+        :meth:`boundary_with_slope`)."""
+        return self.boundary_with_slope(side, s, direction)[2]
+
+    def boundary_with_slope(self, side: Side, s: ArrayLike, direction: str = "right"
+                            ) -> tuple[PathSample, Array, Array]:
+        """``(sample at s, C(s), one-sided dC/ds)`` for C_u (``side="upper"``) or C_l.
 
         At a kink the candidates tied at the minimum (upper) or maximum (lower)
         are all differentiated and the right (or left) derivative of the min/max is
@@ -346,7 +358,8 @@ class Problem:
         s_arr, _ = as_s_array(s)
         h = SLOPE_STEP if direction == "right" else -SLOPE_STEP
         stack = np.concatenate([s_arr, s_arr + h, s_arr + 2 * h])
-        cols = self.columns(self.sample(stack)).side(side)
+        smp_all = self._sample(stack)
+        cols = self.columns(smp_all).side(side)
         n = s_arr.shape[0]
         c0, c1, c2 = np.sqrt(np.maximum(cols[:n], 0)), np.sqrt(np.maximum(cols[n:2 * n], 0)), \
             np.sqrt(np.maximum(cols[2 * n:], 0))
@@ -372,7 +385,10 @@ class Problem:
         with np.errstate(invalid="ignore"):
             env_slope = (-3.0 * env + 4.0 * env1 - env2) / (2.0 * h)
         out = np.where(np.isfinite(out), out, env_slope)
-        return np.where(np.isfinite(best[:, 0]), out, 0.0)
+        n = s_arr.shape[0]
+        smp = PathSample(s=s_arr, q=smp_all.q[:n], dq=smp_all.dq[:n], ddq=smp_all.ddq[:n],
+                         M=smp_all.M[:n], C=smp_all.C[:n], g=smp_all.g[:n])
+        return smp, env, np.where(np.isfinite(best[:, 0]), out, 0.0)
 
     def kinks(self, side: Side = "upper", s_range: tuple[float, float] = (0.0, 1.0),
               n_scan: int = 2001) -> Array:
@@ -385,8 +401,17 @@ class Problem:
         lo, hi = float(s_range[0]), float(s_range[1])
         if not hi > lo:
             return np.empty(0)
-        grid = np.linspace(lo, hi, max(int(n_scan), 3))
-        cols = self.columns(self.sample(grid)).side(side)
+        n_grid = max(int(n_scan), 3)
+        if 0.0 <= lo and hi <= 1.0 and n_grid / (hi - lo) <= TABLE_POINTS - 1:
+            # the problem's table is at least as fine: scan its candidates
+            tab_s, tab_cols = self._table(TABLE_POINTS)
+            inner = (tab_s > lo) & (tab_s < hi)
+            ends = self.columns(self.sample([lo, hi])).side(side)
+            grid = np.concatenate([[lo], tab_s[inner], [hi]])
+            cols = np.concatenate([ends[:1], tab_cols.side(side)[inner], ends[1:]])
+        else:
+            grid = np.linspace(lo, hi, n_grid)
+            cols = self.columns(self.sample(grid)).side(side)
         active = self._active(cols, side)
         out: list[float] = []
         switch = np.flatnonzero(active[1:] != active[:-1])
@@ -409,9 +434,10 @@ class Problem:
                 out += illinois(diff, grid[switch[idx]], grid[switch[idx] + 1], fa[idx], fb[idx],
                                 xtol=1e-14).tolist()
             # the switch went through a third candidate: bisect on "still ka active"
-            for k in np.flatnonzero(~crossing):
-                out.append(self._bisect_switch(side, grid[switch[k]], grid[switch[k] + 1],
-                                               int(ka[k])))
+            other = np.flatnonzero(~crossing)
+            if other.size:
+                out += self._bisect_switch(side, grid[switch[other]], grid[switch[other] + 1],
+                                           ka[other]).tolist()
         for lim_index, lim in enumerate(self.limits):
             bps = lim.breakpoints()
             if bps.size == 0:
@@ -439,15 +465,13 @@ class Problem:
     def _active(cols: Array, side: Side) -> Array:
         return cols.argmin(axis=1) if side == "upper" else cols.argmax(axis=1)
 
-    def _bisect_switch(self, side: Side, a: float, b: float, ka: int) -> float:
-        """The switch went through a third candidate: bisect on "still ka active"."""
-        for _ in range(60):
+    def _bisect_switch(self, side: Side, a: Array, b: Array, ka: Array) -> Array:
+        """Bisect each [a, b] on "candidate ka is still the active one" (vectorised)."""
+        a, b = a.copy(), b.copy()
+        for _ in range(48):
             m = 0.5 * (a + b)
-            km = self._active(self.columns(self.sample([m])).side(side), side)[0]
-            if km == ka:
-                a = m
-            else:
-                b = m
+            still = self._active(self.columns(self.sample(m)).side(side), side) == ka
+            a, b = np.where(still, m, a), np.where(still, b, m)
         return 0.5 * (a + b)
 
     def limit_curves(self, s: ArrayLike) -> dict[str, Array]:

@@ -86,11 +86,8 @@ def condition_s(problem: Problem, side: Side, s: ArrayLike, direction: str = "ri
     (``direction``) derivative of the boundary curve and x = (s, C(s)).
     """
     s_arr, _ = as_s_array(s)
-    smp = problem.sample(s_arr)
-    cols = problem.columns(smp).side(side)
-    x2 = np.sqrt(np.maximum(cols.min(axis=1) if side == "upper" else cols.max(axis=1), 0.0))
+    smp, x2, m = problem.boundary_with_slope(side, s_arr, direction)
     D, A = problem.accel_bounds_at(smp, x2)
-    m = problem.boundary_slope(side, s_arr, direction)
     with np.errstate(invalid="ignore"):
         S = D - m * x2 if side == "upper" else m * x2 - A
     # an unbounded stretch of C_u is never reached: count it as I_in
@@ -434,7 +431,9 @@ def reach_avoid_set(problem: Problem, target: Target, eps: float = 0.01, *,
     n0 = problem.n_evaluations
     target.check_inside(problem)
     c = target.s
-    problem.constraint_bounds(np.linspace(0.0, c, max(int(n_scan * c), 3)))  # X non-empty
+    grid, lo_sq, up_sq = problem.boundary_table()  # X must be non-empty on [0, c]
+    on = grid <= c
+    problem.check_nonempty(grid[on], lo_sq[on], up_sq[on])
     scan = max(int(n_scan * c), 64)
     # Algorithm 1, lines 5-6 and the lower side (lines 7-8, 14-17)
     lower = _sweep(problem, "lower", c, target.sd_min, 0.0, eps, options, scan)
