@@ -48,34 +48,31 @@ def _signed_terms(sample: PathSample, tau_min: Array, tau_max: Array):
     return sigma, tau_hi, tau_lo
 
 
+def _upper_lower(sample: PathSample, sd: Array, torque: TorqueLimit
+                 ) -> tuple[Array, Array, Array]:
+    """``(U, L, |M|)`` of the module docstring at the states ``(sample.s, sd)``."""
+    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    rest = sample.g + sample.C * (sd * sd)[:, None]
+    return sigma * (tau_hi - rest), sigma * (tau_lo - rest), np.abs(sample.M)
+
+
 def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
     """``(D, A)`` at the states ``(sample.s, sd)``, eqs. (2)–(4).
 
     Outside X' the result has ``D > A`` (no admissible acceleration).
     """
-    sd = np.asarray(sd, dtype=float)
-    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
-    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
-    rest = sample.g + sample.C * (sd * sd)[:, None]
-    absM = np.abs(sample.M)
-    U = sigma * (tau_hi - rest)
-    L = sigma * (tau_lo - rest)
+    U, L, absM = _upper_lower(sample, np.asarray(sd, dtype=float), torque)
     active = absM > ZERO_INERTIA_RTOL * absM.max(axis=1, keepdims=True)
     denom = np.where(active, absM, 1.0)
-    A = np.where(active, U / denom, np.inf).min(axis=1)
-    D = np.where(active, L / denom, -np.inf).max(axis=1)
+    A = np.where(active, U / denom, np.inf).min(axis=1)  # eq. (2)
+    D = np.where(active, L / denom, -np.inf).max(axis=1)  # eq. (3)
     return D, A
 
 
 def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
     """``G_ij`` of the module docstring at ``(s, sd)``, shape ``(n, nv, nv)``."""
-    sd = np.asarray(sd, dtype=float)
-    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
-    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
-    rest = sample.g + sample.C * (sd * sd)[:, None]
-    absM = np.abs(sample.M)
-    U = sigma * (tau_hi - rest)
-    L = sigma * (tau_lo - rest)
+    U, L, absM = _upper_lower(sample, np.asarray(sd, dtype=float), torque)
     return U[:, :, None] * absM[:, None, :] - L[:, None, :] * absM[:, :, None]
 
 
