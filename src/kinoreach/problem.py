@@ -8,7 +8,7 @@ and the boundary of X = {C_l(s) ≤ ṡ ≤ C_u(s)} (eq. (7), NOTES item 1).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, Literal, Sequence
+from typing import Literal, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -504,8 +504,3 @@ class Problem:
         return {"robot": self.robot.name, "nv": self.robot.nv, "torque_limits": torque,
                 "limits": [lim.describe() for lim in self.limits]}
 
-
-def iter_chunks(arr: Array, size: int) -> Iterable[Array]:
-    """Split ``arr`` into chunks of at most ``size`` (bounded memory for big grids)."""
-    for k in range(0, arr.shape[0], size):
-        yield arr[k:k + size]
