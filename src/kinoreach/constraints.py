@@ -111,6 +111,42 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tupl
     return upper, lower
 
 
+def torque_sq_bounds_slopes(sample: PathSample, d_sample: PathSample, tau_min: Array,
+                            tau_max: Array) -> tuple[Array, Array]:
+    """d/ds of the candidates of :func:`torque_sq_bounds`: ``(d upper (n, nv*nv),
+    d lower (n,))``, from the s-derivatives of M, C, g in ``d_sample`` (the sign
+    pattern σ is held fixed, as it is on either side of a zero-inertia point)."""
+    n, nv = sample.M.shape
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    absM = np.abs(sample.M)
+    d_absM = sigma * d_sample.M
+    u0, l0 = sigma * (tau_hi - sample.g), sigma * (tau_lo - sample.g)
+    d_u0 = d_l0 = -sigma * d_sample.g
+    u1, d_u1 = -sigma * sample.C, -sigma * d_sample.C
+
+    def pair(a, da, b, db):  # a_i |M_j| - b_j |M_i| and its derivative
+        val = a[:, :, None] * absM[:, None, :] - b[:, None, :] * absM[:, :, None]
+        der = (da[:, :, None] * absM[:, None, :] + a[:, :, None] * d_absM[:, None, :]
+               - db[:, None, :] * absM[:, :, None] - b[:, None, :] * d_absM[:, :, None])
+        return val.reshape(n, nv * nv), der.reshape(n, nv * nv)
+
+    alpha, d_alpha = pair(u0, d_u0, l0, d_l0)
+    beta, d_beta = pair(u1, d_u1, u1, d_u1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = (alpha * d_beta - d_alpha * beta) / (beta * beta)  # d(-α/β)/ds
+        root = -alpha / beta
+    scale = np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True) + 1e-300
+    tiny = 1e-14 * scale
+    upper = np.where(beta < -tiny, slope, 0.0)
+    pos = beta > tiny
+    lower_root = np.where(pos, root, -np.inf)
+    k = lower_root.argmax(axis=1)
+    rows = np.arange(n)
+    lower = np.where(np.isfinite(lower_root[rows, k]) & (lower_root[rows, k] > 0),
+                     slope[rows, k], 0.0)
+    return upper, lower
+
+
 def torque_sd_limit_bisect(sample: PathSample, torque: TorqueLimit, sd_guess: Array,
                            *, scan: int = 32, iterations: int = 64) -> Array:
     """Largest ṡ, from rest, at which every G_ij ≥ 0, for state-dependent limits.

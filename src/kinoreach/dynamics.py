@@ -93,6 +93,7 @@ class DynamicsCache:
         self.max_error = err
         self.s_lo, self.s_hi = float(edges[0]), float(edges[-1])
         self._panels: Array | None = None
+        self._dcoef: Array | None = None
         self._starts_list: list[float] = []
         self._powers = np.empty(0)
 
@@ -144,6 +145,17 @@ class DynamicsCache:
         k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
         u = (s - self.centres[k]) / self.half[k]
         return _horner(self.coef[:, k], u)
+
+    def derivatives(self, s: Array) -> Array:
+        """d/ds of the stacked interpolant at ``s``, ``(n, 6 nv)`` (exact derivative of
+        the panel polynomials)."""
+        if self._dcoef is None:
+            p = self.degree
+            powers = np.arange(p, 0, -1, dtype=float)[:, None, None]
+            self._dcoef = self.coef[:-1] * powers / self.half[None, :, None]
+        k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
+        u = (s - self.centres[k]) / self.half[k]
+        return _horner(self._dcoef[:, k], u)
 
     def sample(self, s: Array) -> PathSample:
         y = self.values(s)

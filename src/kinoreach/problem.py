@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_s_array
 from .constraints import (accel_bounds, accel_bounds_point, torque_sd_limit_bisect,
-                          torque_sq_bounds, torque_sq_bounds_point)
+                          torque_sq_bounds, torque_sq_bounds_point, torque_sq_bounds_slopes)
 from .dynamics import DynamicsCache, PathSample, project
 from .errors import InfeasibleError, InvalidInputError
 from .limits import (ConstantTorqueLimit, JointVelocityLimit, StateLimit, TorqueLimit,
@@ -356,6 +356,9 @@ class Problem:
         taken, so the result is the correct one-sided slope there.
         """
         s_arr, _ = as_s_array(s)
+        fast = self._analytic_slopes(side, s_arr, direction)
+        if fast is not None:
+            return fast
         h = SLOPE_STEP if direction == "right" else -SLOPE_STEP
         stack = np.concatenate([s_arr, s_arr + h, s_arr + 2 * h])
         smp_all = self._sample(stack)
@@ -389,6 +392,71 @@ class Problem:
         smp = PathSample(s=s_arr, q=smp_all.q[:n], dq=smp_all.dq[:n], ddq=smp_all.ddq[:n],
                          M=smp_all.M[:n], C=smp_all.C[:n], g=smp_all.g[:n])
         return smp, env, np.where(np.isfinite(best[:, 0]), out, 0.0)
+
+    def _analytic_slopes(self, side: Side, s: Array, direction: str
+                         ) -> tuple[PathSample, Array, Array] | None:
+        """:meth:`boundary_with_slope` from the derivatives of the dynamics cache:
+        exact slopes of the torque candidates, one-sided differences only for the
+        extra limits' columns. None where the cache or constant limits are missing."""
+        cache = self.dynamics_cache
+        h = SLOPE_STEP if direction == "right" else -SLOPE_STEP
+        if cache is None or self._tau_lists is None or \
+                not cache.covers(np.concatenate([s, s + 2 * h])):
+            return None
+        smp = cache.sample(s)
+        d = cache.derivatives(s)
+        nv = self.robot.nv
+        d_smp = PathSample(s=s, q=d[:, :nv], dq=d[:, nv:2 * nv], ddq=d[:, 2 * nv:3 * nv],
+                           M=d[:, 3 * nv:4 * nv], C=d[:, 4 * nv:5 * nv], g=d[:, 5 * nv:])
+        cols = self.columns(smp)
+        c_sq = cols.side(side)
+        tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
+        d_up, d_low = torque_sq_bounds_slopes(smp, d_smp, tl.tau_min, tl.tau_max)
+        n_t = d_up.shape[1]
+        if side == "upper":
+            d_sq = [d_up]
+            offset = n_t
+        else:
+            d_sq = [np.zeros((s.size, 1)), d_low[:, None]]
+            offset = 2
+        if c_sq.shape[1] > offset:  # extra limits: one-sided differences of their columns
+            s1, s2 = cache.sample(s + h), cache.sample(s + 2 * h)
+            c1, c2 = self.columns(s1).side(side), self.columns(s2).side(side)
+            d_sq.append((-3.0 * c_sq[:, offset:] + 4.0 * c1[:, offset:] - c2[:, offset:])
+                        / (2.0 * h))
+        d_sq_all = np.concatenate(d_sq, axis=1)
+        c0 = np.sqrt(np.maximum(c_sq, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slopes = np.where(c0 > 0, d_sq_all / (2.0 * c0), 0.0)
+        best = c0.min(axis=1, keepdims=True) if side == "upper" else c0.max(axis=1, keepdims=True)
+        with np.errstate(invalid="ignore"):
+            tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
+        usable = tied & np.isfinite(slopes) & np.isfinite(c0)
+        take_min = (side == "upper") == (direction == "right")
+        if take_min:
+            out = np.where(usable, slopes, np.inf).min(axis=1)
+        else:
+            out = np.where(usable, slopes, -np.inf).max(axis=1)
+        env = best[:, 0]
+        multi = np.flatnonzero(usable.sum(axis=1) > 1)
+        if multi.size:
+            # several candidates meet here; where some M_i changes sign a tied
+            # candidate may stop existing next to s: keep the one active at s + h
+            nxt = self.columns(cache.sample(s[multi] + h)).side(side)
+            k_next = self._active(nxt, side)
+            ok = usable[multi, k_next]
+            out[multi[ok]] = slopes[multi[ok], k_next[ok]]
+            bad = multi[~ok]
+            if bad.size:  # fall back to differences of the envelope
+                e1 = self._envelope(side, cache.sample(s[bad] + h))
+                e2 = self._envelope(side, cache.sample(s[bad] + 2 * h))
+                out[bad] = (-3.0 * env[bad] + 4.0 * e1 - e2) / (2.0 * h)
+        out = np.where(np.isfinite(out) & np.isfinite(env), out, 0.0)
+        return smp, env, out
+
+    def _envelope(self, side: Side, smp: PathSample) -> Array:
+        c = self.columns(smp).side(side)
+        return np.sqrt(np.maximum(c.min(axis=1) if side == "upper" else c.max(axis=1), 0.0))
 
     def kinks(self, side: Side = "upper", s_range: tuple[float, float] = (0.0, 1.0),
               n_scan: int = 2001) -> Array:
