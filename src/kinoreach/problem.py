@@ -178,10 +178,12 @@ class Problem:
     def accel_point(self, s: float, sd: float) -> tuple[float, float]:
         """``(D, A)`` at one state: the integrators' hot path (plain Python on the
         cached dynamics for constant torque limits; the array code otherwise)."""
-        if self._tau_lists is not None:
-            terms = self._point_terms(s)
-            if terms is not None:
-                return accel_bounds_point(terms[0], terms[1], terms[2], sd, *self._tau_lists)
+        cache = self._cache
+        if self._tau_lists is not None and cache is not None and cache.s_lo <= s <= cache.s_hi:
+            mcg = cache.point(s, dynamics_only=True).tolist()
+            nv = self.robot.nv
+            return accel_bounds_point(mcg[:nv], mcg[nv:2 * nv], mcg[2 * nv:], sd,
+                                      *self._tau_lists)
         D, A = accel_bounds(self.sample_point(s), np.array([sd]), self.torque)
         return float(D[0]), float(A[0])
 
@@ -534,9 +536,21 @@ class Problem:
         return cols.argmin(axis=1) if side == "upper" else cols.argmax(axis=1)
 
     def _bisect_switch(self, side: Side, a: Array, b: Array, ka: Array) -> Array:
-        """Bisect each [a, b] on "candidate ka is still the active one" (vectorised)."""
+        """Where candidate ka stops being the active one in each [a, b] (vectorised):
+        a few rounds of 33-point sub-grids, then bisection."""
         a, b = a.copy(), b.copy()
-        for _ in range(48):
+        frac = np.linspace(0.0, 1.0, 33)[1:-1]
+        for _ in range(3):
+            pts = a[:, None] + (b - a)[:, None] * frac[None, :]
+            act = self._active(self.columns(self.sample(pts.ravel())).side(side), side)
+            still = act.reshape(pts.shape) == ka[:, None]
+            first = np.where(still.all(axis=1), frac.size, np.argmin(still, axis=1))
+            lo_idx, hi_idx = first - 1, first
+            new_a = np.where(lo_idx >= 0, pts[np.arange(a.size), np.maximum(lo_idx, 0)], a)
+            new_b = np.where(hi_idx < frac.size,
+                             pts[np.arange(a.size), np.minimum(hi_idx, frac.size - 1)], b)
+            a, b = new_a, new_b
+        for _ in range(20):
             m = 0.5 * (a + b)
             still = self._active(self.columns(self.sample(m)).side(side), side) == ka
             a, b = np.where(still, m, a), np.where(still, b, m)
