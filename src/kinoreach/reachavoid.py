@@ -182,16 +182,16 @@ def _next_out_right_end(intervals: Sequence[BoundaryInterval], cur: float) -> fl
     return best
 
 
-def _sweep(problem: Problem, side: Side, c: float, sd0: float, s_stop: float, eps: float,
+def _sweep(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: float,
            options: IntegrationOptions, n_scan: int, max_pieces: int = 10000) -> Sweep:
-    """Algorithm 1 (lines 3–6) for one side, then Algorithm 2 (extend) when the
-    extreme trajectory meets its own boundary."""
-    lam = 0.0 if side == "upper" else 1.0
-    first = integrate_backward(problem, c, sd0, lam, s_stop, options)
+    """One boundary of R_ε from its extreme trajectory ``first`` (T_u* or T_l*):
+    Algorithm 2 (extend) on [s_stop, left end of ``first``] when ``first`` meets its
+    own boundary there."""
+    lam = first.lam
     pieces: list[Piece] = [first]
     intervals: list[BoundaryInterval] = []
     end, s_end = first.end, first.s_end
-    if first.end == side:
+    if first.end == side and first.s_end > s_stop:
         intervals = classify_boundary(problem, side, s_stop, first.s_end, n_scan)
         cur = first.s_end
         for _ in range(max_pieces):
@@ -435,14 +435,14 @@ def reach_avoid_set(problem: Problem, target: Target, eps: float = 0.01, *,
     on = grid <= c
     problem.check_nonempty(grid[on], lo_sq[on], up_sq[on])
     scan = max(int(n_scan * c), 64)
-    # Algorithm 1, lines 5-6 and the lower side (lines 7-8, 14-17)
-    lower = _sweep(problem, "lower", c, target.sd_min, 0.0, eps, options, scan)
-    s_stop_upper = lower.s_end if lower.end == "upper" else 0.0
-    # lines 3-4 and the upper side (lines 10-11, 18-21)
-    upper = _sweep(problem, "upper", c, target.sd_max, s_stop_upper, eps, options, scan)
-    if lower.first.end == "lower" and upper.first.end == "lower" and lower.s_end < upper.s_end:
-        # Situation 1: Z_l only needs extending down to x_d (line 8)
-        lower = _sweep(problem, "lower", c, target.sd_min, upper.s_end, eps, options, scan)
+    t_u = integrate_backward(problem, c, target.sd_max, 0.0, 0.0, options)  # lines 3-4
+    t_l = integrate_backward(problem, c, target.sd_min, 1.0, 0.0, options)  # lines 5-6
+    # lines 7-21: Z_l is extended along V^l down to x_d when x_d is on V^l (line 8),
+    # Z_u along V^u down to where Z_l meets V^u (line 11, read geometrically)
+    lower = _sweep(problem, "lower", t_l, t_u.s_end if t_u.end == "lower" else 0.0, eps,
+                   options, scan)
+    upper = _sweep(problem, "upper", t_u, lower.s_end if lower.end == "upper" else 0.0, eps,
+                   options, scan)
     s_min = max(upper.s_end if upper.end == "lower" else 0.0,
                 lower.s_end if lower.end == "upper" else 0.0)
     if not s_min < c:
