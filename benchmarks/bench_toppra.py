@@ -130,7 +130,7 @@ def main(argv=None) -> int:
     print("reference: toppra controllable sets, N = 64000 ...", flush=True)
     ref_s, ref_hi, change, correction = reference(robot)
     print(f"  max |sd_64000 - sd_32000| = {change:.2e}; Richardson correction applied to the "
-          f"N = 64000 set: {correction:.2e} (the reference's own error is far below this)")
+          f"N = 64000 set: {correction:.2e} (what is left is O(1/N^2) where the set is smooth)")
     t_k, e_k, rnea, ras = bench_kinoreach(robot, args.eps, args.repeats, ref_s, ref_hi)
     print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.2e}  "
           f"RNEA evaluations {rnea}")
