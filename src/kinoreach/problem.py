@@ -440,10 +440,13 @@ class Problem:
         else:
             out = np.where(usable, slopes, -np.inf).max(axis=1)
         env = best[:, 0]
-        multi = np.flatnonzero(usable.sum(axis=1) > 1)
+        # several candidates meet here with different slopes (a kink or a relabelling)
+        spread = np.where(usable, slopes, -np.inf).max(axis=1) - \
+            np.where(usable, slopes, np.inf).min(axis=1)
+        multi = np.flatnonzero((usable.sum(axis=1) > 1) & (spread > 1e-9 * (1.0 + np.abs(out))))
         if multi.size:
-            # several candidates meet here; where some M_i changes sign a tied
-            # candidate may stop existing next to s: keep the one active at s + h
+            # where some M_i changes sign a tied candidate may stop existing next to
+            # s: keep the one active at s + h
             nxt = self.columns(cache.sample(s[multi] + h)).side(side)
             k_next = self._active(nxt, side)
             ok = usable[multi, k_next]
