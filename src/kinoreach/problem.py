@@ -540,23 +540,20 @@ class Problem:
 
     def _bisect_switch(self, side: Side, a: Array, b: Array, ka: Array) -> Array:
         """Where candidate ka stops being the active one in each [a, b] (vectorised):
-        a few rounds of 33-point sub-grids, then bisection."""
+        rounds of 65-point sub-grids, each shrinking the bracket 64-fold, to 1e-14."""
         a, b = a.copy(), b.copy()
-        frac = np.linspace(0.0, 1.0, 33)[1:-1]
-        for _ in range(3):
+        frac = np.linspace(0.0, 1.0, 65)[1:-1]
+        rows = np.arange(a.size)
+        while np.max(b - a) > 1e-14:
             pts = a[:, None] + (b - a)[:, None] * frac[None, :]
             act = self._active(self.columns(self.sample(pts.ravel())).side(side), side)
             still = act.reshape(pts.shape) == ka[:, None]
             first = np.where(still.all(axis=1), frac.size, np.argmin(still, axis=1))
-            lo_idx, hi_idx = first - 1, first
-            new_a = np.where(lo_idx >= 0, pts[np.arange(a.size), np.maximum(lo_idx, 0)], a)
-            new_b = np.where(hi_idx < frac.size,
-                             pts[np.arange(a.size), np.minimum(hi_idx, frac.size - 1)], b)
+            new_a = np.where(first > 0, pts[rows, np.maximum(first - 1, 0)], a)
+            new_b = np.where(first < frac.size, pts[rows, np.minimum(first, frac.size - 1)], b)
+            if np.array_equal(new_a, a) and np.array_equal(new_b, b):
+                break  # no representable progress
             a, b = new_a, new_b
-        for _ in range(20):
-            m = 0.5 * (a + b)
-            still = self._active(self.columns(self.sample(m)).side(side), side) == ka
-            a, b = np.where(still, m, a), np.where(still, b, m)
         return 0.5 * (a + b)
 
     def limit_curves(self, s: ArrayLike) -> dict[str, Array]:
