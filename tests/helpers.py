@@ -27,7 +27,7 @@ def check_sound(problem, ras, n_states=6, seed=0, controller=None):
     rng = np.random.default_rng(seed)
     ctrl = controller or ras.controller()
     c = ras.target.s
-    lo_s = ras.s_min + 1e-6
+    lo_s = ras.s_min + min(1e-6, 0.1 * (c - ras.s_min))
     results = []
     for k in range(n_states):
         s0 = rng.uniform(lo_s, lo_s + 0.9 * (c - lo_s))

@@ -220,9 +220,9 @@ def test_controller_is_the_theorem_1_law(ur5_set):
     up, lo = ur5_set.upper(s), ur5_set.lower(s)
     np.testing.assert_allclose(ctrl(s, up), 0.0, atol=1e-6)
     np.testing.assert_allclose(ctrl(s, lo), 1.0, atol=1e-6)
-    assert ctrl.band < 1e-5
+    assert ctrl.band.max() < 1e-5
     mid = 0.25 * up + 0.75 * lo
-    b = ctrl.band
+    b = np.interp(s, ctrl.s, ctrl.band)
     np.testing.assert_allclose(ctrl(s, mid), (mid - up + b) / (lo - up + 2 * b), atol=1e-7)
     np.testing.assert_allclose(ctrl(s, mid), 0.75, atol=1e-5)
     assert isinstance(ctrl(0.3, 2.0), float)

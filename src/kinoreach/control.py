@@ -48,10 +48,11 @@ class ActuationController:
 
     Z_u² and Z_l² (smooth in s even where Z_l → 0) are tabulated at every integrator
     step, every piece end and a grid of ``spacing`` in s, refined until linear
-    interpolation is within ``tol`` of the exact boundaries at every midpoint, so a call costs two binary searches (a few µs
-    for one state, well under a µs per state for arrays). ``band`` is twice the
-    largest midpoint error left, and at least ``band_rtol · max|Z_u|``: the law uses
-    Z_u − band and Z_l + band, so λ is exactly 0 on (and above) the true upper boundary
+    interpolation is within ``tol`` (relative to the local Z_u; default a quarter of
+    ``band_rtol``) of the exact boundaries at every midpoint, so a call costs a few
+    binary searches (a few µs for one state, well under a µs per state for arrays).
+    ``band`` (per knot) is twice the midpoint error left next to the knot and at least
+    ``band_rtol · Z_u`` there: the law uses Z_u − band and Z_l + band, so λ is exactly 0 on (and above) the true upper boundary
     and exactly 1 on (and below) the true lower boundary, as Theorem 1 needs, also at
     the off-trajectory stages of an ODE solver that rides the boundary (a band thinner
     than the solver's stage error lets λ chatter above 0 there and the closed loop
@@ -61,20 +62,19 @@ class ActuationController:
     s: Array
     upper_sq: Array
     lower_sq: Array
-    band: float
+    band: Array
 
     @classmethod
     def from_set(cls, ras: "ReachAvoidSet", spacing: float = 2e-4, tol: float | None = None,
                  max_refinements: int = 12, band_rtol: float = 1e-6) -> "ActuationController":
         s = ras.knots(spacing)
         up, lo = ras.upper(s) ** 2, ras.lower(s) ** 2
-        scale = float(np.sqrt(np.nanmax(up))) if up.size else 1.0
-        tol = 0.25 * band_rtol * scale if tol is None else tol
         # check every interval's midpoint; split only those off by more than tol
+        # (relative to the local boundary value, which may span many decades)
+        intervals: list[tuple[Array, Array, Array]] = []  # (a, b, error) of checked ones
         a, b = s[:-1], s[1:]
         ya_u, yb_u, ya_l, yb_l = up[:-1], up[1:], lo[:-1], lo[1:]
         new_s, new_u, new_l = [s], [up], [lo]
-        err = 0.0
         for _ in range(max_refinements + 1):
             keep = (b - a) > 2.5 * JUMP_WIDTH  # narrower pairs bracket a jump
             a, b, ya_u, yb_u, ya_l, yb_l = (x[keep] for x in (a, b, ya_u, yb_u, ya_l, yb_l))
@@ -85,11 +85,11 @@ class ActuationController:
             e = np.maximum(np.abs(mu - np.sqrt(0.5 * (ya_u + yb_u))),
                            np.abs(ml - np.sqrt(0.5 * (ya_l + yb_l))))
             e = np.where(np.isfinite(e), e, 0.0)
-            bad = e > tol
-            err = max(err, float(e[~bad].max(initial=0.0)))
+            limit = (0.25 * band_rtol if tol is None else tol) * np.maximum(mu, 1e-12)
+            bad = e > limit
+            intervals.append((a[~bad], b[~bad], e[~bad]))
             if not bad.any():
                 break
-            err_bad = float(e[bad].max())
             new_s.append(mid[bad])
             new_u.append(mu[bad] ** 2)
             new_l.append(ml[bad] ** 2)
@@ -99,11 +99,19 @@ class ActuationController:
             ya_u, yb_u = np.concatenate([ya_u[bad], m_u]), np.concatenate([m_u, yb_u[bad]])
             ya_l, yb_l = np.concatenate([ya_l[bad], m_l]), np.concatenate([m_l, yb_l[bad]])
         else:
-            err = max(err, err_bad)
+            intervals.append((a, b, e))
         s, up, lo = (np.concatenate(x) for x in (new_s, new_u, new_l))
         order = np.argsort(s, kind="stable")
         s, up, lo = s[order], up[order], lo[order]
-        return cls(s=s, upper_sq=up, lower_sq=lo, band=max(2.0 * err, band_rtol * scale))
+        # per-knot band: twice the interpolation error left next to it, and at least
+        # band_rtol times the local Z_u
+        err = np.zeros(s.size)
+        for ia, ib, ie in intervals:
+            for ends in (ia, ib):
+                k = np.clip(np.searchsorted(s, ends), 0, s.size - 1)
+                np.maximum.at(err, k, ie)
+        band = np.maximum(2.0 * err, band_rtol * np.sqrt(np.maximum(up, 0.0)))
+        return cls(s=s, upper_sq=up, lower_sq=lo, band=band)
 
     def boundaries(self, s: ArrayLike) -> tuple[Array, Array]:
         """Tabulated (Z_u(s), Z_l(s)), without the band."""
@@ -112,8 +120,9 @@ class ActuationController:
 
     def __call__(self, s: ArrayLike, sd: ArrayLike) -> Array | float:
         """λ(s, sd) ∈ [0, 1]; a float for scalar input, else an array."""
-        zu = np.sqrt(np.interp(s, self.s, self.upper_sq)) - self.band
-        zl = np.sqrt(np.interp(s, self.s, self.lower_sq)) + self.band
+        band = np.interp(s, self.s, self.band)
+        zu = np.sqrt(np.interp(s, self.s, self.upper_sq)) - band
+        zl = np.sqrt(np.interp(s, self.s, self.lower_sq)) + band
         width = np.minimum(zl - zu, -1e-12)
         lam = np.clip((np.asarray(sd, dtype=float) - zu) / width, 0.0, 1.0)
         if np.ndim(lam) == 0:

@@ -110,6 +110,8 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
     kinks = problem.kinks(side, (s_lo, s_hi), n_scan)
     edges = np.concatenate([[s_lo], kinks[(kinks > s_lo) & (kinks < s_hi)], [s_hi]])
     segs = [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a > 1e-13]
+    if not segs:
+        return []
     grids = [np.linspace(a, b, max(int(n_scan * (b - a) / (s_hi - s_lo)), 5)) for a, b in segs]
     # one batch with right derivatives (interiors and left ends), one with left ones
     right = np.concatenate([g[:-1] for g in grids])
