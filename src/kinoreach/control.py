@@ -10,7 +10,7 @@ acceleration) on the lower boundary; u = D + λ (A − D).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -63,6 +63,14 @@ class ActuationController:
     upper_sq: Array
     lower_sq: Array
     band: Array
+    upper_in_sq: Array = field(repr=False, default=None)  # (Z_u - band)², tabulated
+    lower_in_sq: Array = field(repr=False, default=None)  # (Z_l + band)²
+
+    def __post_init__(self) -> None:
+        up = np.maximum(np.sqrt(np.maximum(self.upper_sq, 0.0)) - self.band, 0.0)
+        lo = np.sqrt(np.maximum(self.lower_sq, 0.0)) + self.band
+        object.__setattr__(self, "upper_in_sq", up * up)
+        object.__setattr__(self, "lower_in_sq", lo * lo)
 
     @classmethod
     def from_set(cls, ras: "ReachAvoidSet", spacing: float = 2e-4, tol: float | None = None,
@@ -120,9 +128,8 @@ class ActuationController:
 
     def __call__(self, s: ArrayLike, sd: ArrayLike) -> Array | float:
         """λ(s, sd) ∈ [0, 1]; a float for scalar input, else an array."""
-        band = np.interp(s, self.s, self.band)
-        zu = np.sqrt(np.interp(s, self.s, self.upper_sq)) - band
-        zl = np.sqrt(np.interp(s, self.s, self.lower_sq)) + band
+        zu = np.sqrt(np.interp(s, self.s, self.upper_in_sq))
+        zl = np.sqrt(np.interp(s, self.s, self.lower_in_sq))
         width = np.minimum(zl - zu, -1e-12)
         lam = np.clip((np.asarray(sd, dtype=float) - zu) / width, 0.0, 1.0)
         if np.ndim(lam) == 0:
