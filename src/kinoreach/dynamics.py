@@ -40,6 +40,13 @@ class PathSample:
     def __len__(self) -> int:
         return int(self.s.shape[0])
 
+    @classmethod
+    def from_stacked(cls, s: Array, y: Array) -> "PathSample":
+        """Split rows ``[q, q', q'', M, C, g]`` (``(n, 6 nv)``) into a sample."""
+        nv = y.shape[1] // 6
+        return cls(s=s, q=y[:, :nv], dq=y[:, nv:2 * nv], ddq=y[:, 2 * nv:3 * nv],
+                   M=y[:, 3 * nv:4 * nv], C=y[:, 4 * nv:5 * nv], g=y[:, 5 * nv:])
+
 
 def project(model: pin.Model, data: pin.Data, path: Path, s: Array) -> PathSample:
     """Evaluate the path and its projected dynamics M(s), C(s), g(s) at ``s``."""
@@ -162,10 +169,7 @@ class DynamicsCache:
         return _horner(self._dcoef[:, k], u)
 
     def sample(self, s: Array) -> PathSample:
-        y = self.values(s)
-        nv = self.nv
-        return PathSample(s=s, q=y[:, :nv], dq=y[:, nv:2 * nv], ddq=y[:, 2 * nv:3 * nv],
-                          M=y[:, 3 * nv:4 * nv], C=y[:, 4 * nv:5 * nv], g=y[:, 5 * nv:])
+        return PathSample.from_stacked(s, self.values(s))
 
 
 def _horner(coef: Array, u: Array) -> Array:

@@ -202,11 +202,7 @@ class Problem:
             return float(cols.lower[0].max()), float(cols.upper[0].min())
         lo, up = torque_sq_bounds_point(terms[0], terms[1], terms[2], *self._tau_lists)
         if self.limits:
-            y = terms[3][None, :]
-            nv = self.robot.nv
-            smp = PathSample(s=np.array([s]), q=y[:, :nv], dq=y[:, nv:2 * nv],
-                             ddq=y[:, 2 * nv:3 * nv], M=y[:, 3 * nv:4 * nv],
-                             C=y[:, 4 * nv:5 * nv], g=y[:, 5 * nv:])
+            smp = PathSample.from_stacked(np.array([s]), terms[3][None, :])
             for lim in self.limits:
                 u = lim.upper_sq(self.model, self.data, smp)
                 if u.size:
@@ -406,10 +402,7 @@ class Problem:
                 not cache.covers(np.concatenate([s, s + 2 * h])):
             return None
         smp = cache.sample(s)
-        d = cache.derivatives(s)
-        nv = self.robot.nv
-        d_smp = PathSample(s=s, q=d[:, :nv], dq=d[:, nv:2 * nv], ddq=d[:, 2 * nv:3 * nv],
-                           M=d[:, 3 * nv:4 * nv], C=d[:, 4 * nv:5 * nv], g=d[:, 5 * nv:])
+        d_smp = PathSample.from_stacked(s, cache.derivatives(s))
         cols = self.columns(smp)
         c_sq = cols.side(side)
         tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
