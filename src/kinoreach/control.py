@@ -98,6 +98,7 @@ class ActuationController:
             intervals.append((a[~bad], b[~bad], e[~bad]))
             if not bad.any():
                 break
+            unresolved = (a[bad], b[bad], e[bad])
             new_s.append(mid[bad])
             new_u.append(mu[bad] ** 2)
             new_l.append(ml[bad] ** 2)
@@ -106,8 +107,8 @@ class ActuationController:
             b = np.concatenate([mid[bad], b[bad]])
             ya_u, yb_u = np.concatenate([ya_u[bad], m_u]), np.concatenate([m_u, yb_u[bad]])
             ya_l, yb_l = np.concatenate([ya_l[bad], m_l]), np.concatenate([m_l, yb_l[bad]])
-        else:
-            intervals.append((a, b, e))
+        else:  # refinements exhausted: the last intervals still off keep their error
+            intervals.append(unresolved)
         s, up, lo = (np.concatenate(x) for x in (new_s, new_u, new_l))
         order = np.argsort(s, kind="stable")
         s, up, lo = s[order], up[order], lo[order]
@@ -120,11 +121,6 @@ class ActuationController:
                 np.maximum.at(err, k, ie)
         band = np.maximum(2.0 * err, band_rtol * np.sqrt(np.maximum(up, 0.0)))
         return cls(s=s, upper_sq=up, lower_sq=lo, band=band)
-
-    def boundaries(self, s: ArrayLike) -> tuple[Array, Array]:
-        """Tabulated (Z_u(s), Z_l(s)), without the band."""
-        return (np.sqrt(np.interp(s, self.s, self.upper_sq)),
-                np.sqrt(np.interp(s, self.s, self.lower_sq)))
 
     def __call__(self, s: ArrayLike, sd: ArrayLike) -> Array | float:
         """λ(s, sd) ∈ [0, 1]; a float for scalar input, else an array."""
