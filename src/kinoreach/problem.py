@@ -36,6 +36,27 @@ TIE_RTOL = 1e-9
 TABLE_POINTS = 2001
 
 
+def _envelope_slope(c0: Array, slopes: Array, side: Side, direction: str
+                    ) -> tuple[Array, Array, Array]:
+    """One-sided slope of the min (upper) or max (lower) of candidate curves.
+
+    ``c0`` are the candidates at s, ``slopes`` their one-sided slopes. Returns the
+    envelope value, which candidates are tied at it (and have a finite slope), and the
+    slope: the right derivative of a min is the min of the tied slopes, of a max the
+    max; left derivatives swap the roles. ``inf`` where no tied slope is usable.
+    """
+    best = c0.min(axis=1, keepdims=True) if side == "upper" else c0.max(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore"):
+        tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
+    # a tied candidate that jumps to ±inf next to s is not active on that side
+    usable = tied & np.isfinite(slopes) & np.isfinite(c0)
+    if (side == "upper") == (direction == "right"):
+        out = np.where(usable, slopes, np.inf).min(axis=1)
+    else:
+        out = np.where(usable, slopes, -np.inf).max(axis=1)
+    return best[:, 0], usable, out
+
+
 @dataclass(frozen=True)
 class BoundaryColumns:
     """Candidate ṡ² curves at some s: ``upper`` (n, K) and ``lower`` (n, K')."""
@@ -178,8 +199,8 @@ class Problem:
     def accel_point(self, s: float, sd: float) -> tuple[float, float]:
         """``(D, A)`` at one state: the integrators' hot path (plain Python on the
         cached dynamics for constant torque limits; the array code otherwise)."""
-        cache = self._cache
-        if self._tau_lists is not None and cache is not None and cache.s_lo <= s <= cache.s_hi:
+        cache = self.dynamics_cache if self._tau_lists is not None else None
+        if cache is not None and cache.s_lo <= s <= cache.s_hi:
             mcg = cache.point(s, dynamics_only=True).tolist()
             nv = self.robot.nv
             return accel_bounds_point(mcg[:nv], mcg[nv:2 * nv], mcg[2 * nv:], sd,
@@ -366,21 +387,9 @@ class Problem:
             np.sqrt(np.maximum(cols[2 * n:], 0))
         with np.errstate(invalid="ignore"):
             slopes = (-3.0 * c0 + 4.0 * c1 - c2) / (2.0 * h)
-        best = c0.min(axis=1, keepdims=True) if side == "upper" else c0.max(axis=1, keepdims=True)
-        with np.errstate(invalid="ignore"):
-            tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
-        # right derivative of a min = min of the tied slopes; of a max = max;
-        # left derivatives swap the roles
-        take_min = (side == "upper") == (direction == "right")
-        # a tied candidate that jumps to ±inf next to s is not active on that side
-        usable = tied & np.isfinite(slopes)
-        if take_min:
-            out = np.where(usable, slopes, np.inf).min(axis=1)
-        else:
-            out = np.where(usable, slopes, -np.inf).max(axis=1)
+        env, _, out = _envelope_slope(c0, slopes, side, direction)
         # no tied candidate continues (candidates are relabelled where some M_i
         # changes sign, the envelope stays smooth): differentiate the envelope
-        env = c0.min(axis=1) if side == "upper" else c0.max(axis=1)
         env1 = c1.min(axis=1) if side == "upper" else c1.max(axis=1)
         env2 = c2.min(axis=1) if side == "upper" else c2.max(axis=1)
         with np.errstate(invalid="ignore"):
@@ -389,7 +398,7 @@ class Problem:
         n = s_arr.shape[0]
         smp = PathSample(s=s_arr, q=smp_all.q[:n], dq=smp_all.dq[:n], ddq=smp_all.ddq[:n],
                          M=smp_all.M[:n], C=smp_all.C[:n], g=smp_all.g[:n])
-        return smp, env, np.where(np.isfinite(best[:, 0]), out, 0.0)
+        return smp, env, np.where(np.isfinite(env), out, 0.0)
 
     def _analytic_slopes(self, side: Side, s: Array, direction: str
                          ) -> tuple[PathSample, Array, Array] | None:
@@ -423,16 +432,7 @@ class Problem:
         c0 = np.sqrt(np.maximum(c_sq, 0.0))
         with np.errstate(divide="ignore", invalid="ignore"):
             slopes = np.where(c0 > 0, d_sq_all / (2.0 * c0), 0.0)
-        best = c0.min(axis=1, keepdims=True) if side == "upper" else c0.max(axis=1, keepdims=True)
-        with np.errstate(invalid="ignore"):
-            tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
-        usable = tied & np.isfinite(slopes) & np.isfinite(c0)
-        take_min = (side == "upper") == (direction == "right")
-        if take_min:
-            out = np.where(usable, slopes, np.inf).min(axis=1)
-        else:
-            out = np.where(usable, slopes, -np.inf).max(axis=1)
-        env = best[:, 0]
+        env, usable, out = _envelope_slope(c0, slopes, side, direction)
         # several candidates meet here with different slopes (a kink or a relabelling)
         spread = np.where(usable, slopes, -np.inf).max(axis=1) - \
             np.where(usable, slopes, np.inf).min(axis=1)
