@@ -57,17 +57,22 @@ def _upper_lower(sample: PathSample, sd: Array, torque: TorqueLimit
     return sigma * (tau_hi - rest), sigma * (tau_lo - rest), np.abs(sample.M)
 
 
+def accel_candidates(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
+    """Per-joint ``(D_i, A_i)``, each ``(n, nv)``, at the states ``(sample.s, sd)``;
+    ``(-inf, inf)`` for zero-inertia joints (:data:`ZERO_INERTIA_RTOL`)."""
+    U, L, absM = _upper_lower(sample, np.asarray(sd, dtype=float), torque)
+    active = absM > ZERO_INERTIA_RTOL * absM.max(axis=1, keepdims=True)
+    denom = np.where(active, absM, 1.0)
+    return np.where(active, L / denom, -np.inf), np.where(active, U / denom, np.inf)
+
+
 def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
     """``(D, A)`` at the states ``(sample.s, sd)``, eqs. (2)–(4).
 
     Outside X' the result has ``D > A`` (no admissible acceleration).
     """
-    U, L, absM = _upper_lower(sample, np.asarray(sd, dtype=float), torque)
-    active = absM > ZERO_INERTIA_RTOL * absM.max(axis=1, keepdims=True)
-    denom = np.where(active, absM, 1.0)
-    A = np.where(active, U / denom, np.inf).min(axis=1)  # eq. (2)
-    D = np.where(active, L / denom, -np.inf).max(axis=1)  # eq. (3)
-    return D, A
+    D_i, A_i = accel_candidates(sample, sd, torque)
+    return D_i.max(axis=1), A_i.min(axis=1)  # eqs. (3), (2)
 
 
 def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
@@ -111,40 +116,52 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tupl
     return upper, lower
 
 
-def torque_sq_bounds_slopes(sample: PathSample, d_sample: PathSample, tau_min: Array,
-                            tau_max: Array) -> tuple[Array, Array]:
-    """d/ds of the candidates of :func:`torque_sq_bounds`: ``(d upper (n, nv*nv),
-    d lower (n,))``, from the s-derivatives of M, C, g in ``d_sample`` (the sign
-    pattern σ is held fixed, as it is on either side of a zero-inertia point)."""
+def torque_pair_slopes(sample: PathSample, d_sample: PathSample, rows: NDArray[np.intp],
+                       i: NDArray[np.intp], j: NDArray[np.intp], tau_min: Array,
+                       tau_max: Array) -> Array:
+    """d/ds of the pair candidates −α_ij/β_ij of :func:`torque_sq_bounds` (column
+    ``i * nv + j``) at the sample rows ``rows``, one pair per entry, from the
+    s-derivatives of M, C, g in ``d_sample``. The sign pattern σ is held fixed, as it
+    is on either side of a zero-inertia point; ``nan`` where β_ij = 0."""
+    M, dM = sample.M, d_sample.M
+    mi, mj = M[rows, i], M[rows, j]
+    si, sj = np.where(mi >= 0.0, 1.0, -1.0), np.where(mj >= 0.0, 1.0, -1.0)
+    ami, amj = si * mi, sj * mj  # |M_i|, |M_j|
+    dami, damj = si * dM[rows, i], sj * dM[rows, j]
+    u0 = si * (np.where(si > 0, tau_max[i], tau_min[i]) - sample.g[rows, i])
+    l0 = sj * (np.where(sj > 0, tau_min[j], tau_max[j]) - sample.g[rows, j])
+    du0, dl0 = -si * d_sample.g[rows, i], -sj * d_sample.g[rows, j]
+    ui, uj = -si * sample.C[rows, i], -sj * sample.C[rows, j]
+    dui, duj = -si * d_sample.C[rows, i], -sj * d_sample.C[rows, j]
+    alpha = u0 * amj - l0 * ami
+    d_alpha = du0 * amj + u0 * damj - dl0 * ami - l0 * dami
+    beta = ui * amj - uj * ami
+    d_beta = dui * amj + ui * damj - duj * ami - uj * dami
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(beta != 0.0, (alpha * d_beta - d_alpha * beta) / (beta * beta), np.nan)
+
+
+def torque_lower_slopes(sample: PathSample, d_sample: PathSample, tau_min: Array,
+                        tau_max: Array) -> Array:
+    """d/ds of the lower bound y_lo of :func:`torque_sq_bounds`: the slope of the pair
+    that attains it, 0 where y_lo = 0 (no pair raises it)."""
     n, nv = sample.M.shape
     sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
     absM = np.abs(sample.M)
-    d_absM = sigma * d_sample.M
-    u0, l0 = sigma * (tau_hi - sample.g), sigma * (tau_lo - sample.g)
-    d_u0 = d_l0 = -sigma * d_sample.g
-    u1, d_u1 = -sigma * sample.C, -sigma * d_sample.C
-
-    def pair(a, da, b, db):  # a_i |M_j| - b_j |M_i| and its derivative
-        val = a[:, :, None] * absM[:, None, :] - b[:, None, :] * absM[:, :, None]
-        der = (da[:, :, None] * absM[:, None, :] + a[:, :, None] * d_absM[:, None, :]
-               - db[:, None, :] * absM[:, :, None] - b[:, None, :] * d_absM[:, :, None])
-        return val.reshape(n, nv * nv), der.reshape(n, nv * nv)
-
-    alpha, d_alpha = pair(u0, d_u0, l0, d_l0)
-    beta, d_beta = pair(u1, d_u1, u1, d_u1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope = (alpha * d_beta - d_alpha * beta) / (beta * beta)  # d(-α/β)/ds
-        root = -alpha / beta
+    u0, l0, u1 = sigma * (tau_hi - sample.g), sigma * (tau_lo - sample.g), -sigma * sample.C
+    alpha = (u0[:, :, None] * absM[:, None, :] - l0[:, None, :] * absM[:, :, None]).reshape(n, -1)
+    beta = (u1[:, :, None] * absM[:, None, :] - u1[:, None, :] * absM[:, :, None]).reshape(n, -1)
     scale = np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True) + 1e-300
-    tiny = 1e-14 * scale
-    upper = np.where(beta < -tiny, slope, 0.0)
-    pos = beta > tiny
-    lower_root = np.where(pos, root, -np.inf)
-    k = lower_root.argmax(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.where(beta > 1e-14 * scale, -alpha / beta, -np.inf)
+    k = root.argmax(axis=1)
     rows = np.arange(n)
-    lower = np.where(np.isfinite(lower_root[rows, k]) & (lower_root[rows, k] > 0),
-                     slope[rows, k], 0.0)
-    return upper, lower
+    raised = np.isfinite(root[rows, k]) & (root[rows, k] > 0)
+    out = np.zeros(n)
+    if raised.any():
+        r = rows[raised]
+        out[r] = torque_pair_slopes(sample, d_sample, r, k[r] // nv, k[r] % nv, tau_min, tau_max)
+    return out
 
 
 def torque_sd_limit_bisect(sample: PathSample, torque: TorqueLimit, sd_guess: Array,
@@ -186,26 +203,27 @@ def torque_sd_limit_bisect(sample: PathSample, torque: TorqueLimit, sd_guess: Ar
     return np.where(at_rest, out, np.nan)
 
 
-def accel_bounds_point(M: list[float], C: list[float], g: list[float], sd: float,
-                       tau_min: list[float], tau_max: list[float]) -> tuple[float, float]:
-    """``(D, A)`` of :func:`accel_bounds` at one state with constant limits, in plain
-    Python (the integrators' hot path; the same formulas, eqs. (2)–(3))."""
-    y = sd * sd
-    absmax = max(abs(m) for m in M)
-    thresh = ZERO_INERTIA_RTOL * absmax
-    D, A = -math.inf, math.inf
+def accel_candidates_point(M: list[float], C: list[float], g: list[float], y: float,
+                           tau_min: list[float], tau_max: list[float]
+                           ) -> tuple[list[float], list[float]]:
+    """Per-joint ``(D_i, A_i)`` of eqs. (2)–(3) at one state with constant limits, in
+    plain Python (the integrators' hot path), with y = ṡ². Both are affine in y, so
+    any y is accepted (y < 0 continues them smoothly past the line ṡ = 0).
+    Zero-inertia joints (:data:`ZERO_INERTIA_RTOL`) give ``(-inf, inf)``."""
+    thresh = ZERO_INERTIA_RTOL * max(abs(m) for m in M)
+    D, A = [], []
     for m, c, gg, lo, hi in zip(M, C, g, tau_min, tau_max):
         if abs(m) <= thresh:
+            D.append(-math.inf)
+            A.append(math.inf)
             continue
         rest = gg + c * y
         if m > 0:
-            a_i, d_i = (hi - rest) / m, (lo - rest) / m
+            A.append((hi - rest) / m)
+            D.append((lo - rest) / m)
         else:
-            a_i, d_i = (lo - rest) / m, (hi - rest) / m
-        if a_i < A:
-            A = a_i
-        if d_i > D:
-            D = d_i
+            A.append((lo - rest) / m)
+            D.append((hi - rest) / m)
     return D, A
 
 

@@ -40,6 +40,11 @@ class PathSample:
     def __len__(self) -> int:
         return int(self.s.shape[0])
 
+    def take(self, rows: NDArray[np.intp]) -> "PathSample":
+        """The sample at the rows ``rows`` only."""
+        return PathSample(s=self.s[rows], q=self.q[rows], dq=self.dq[rows], ddq=self.ddq[rows],
+                          M=self.M[rows], C=self.C[rows], g=self.g[rows])
+
     @classmethod
     def from_stacked(cls, s: Array, y: Array) -> "PathSample":
         """Split rows ``[q, q', q'', M, C, g]`` (``(n, 6 nv)``) into a sample."""

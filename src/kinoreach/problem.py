@@ -7,6 +7,7 @@ and the boundary of X = {C_l(s) ≤ ṡ ≤ C_u(s)} (eq. (7), NOTES item 1).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal, Sequence
 
@@ -15,8 +16,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_s_array
-from .constraints import (accel_bounds, accel_bounds_point, torque_sd_limit_bisect,
-                          torque_sq_bounds, torque_sq_bounds_point, torque_sq_bounds_slopes)
+from .constraints import (accel_bounds, accel_candidates, accel_candidates_point,
+                          torque_lower_slopes, torque_pair_slopes, torque_sd_limit_bisect,
+                          torque_sq_bounds, torque_sq_bounds_point)
 from .dynamics import DynamicsCache, PathSample, project
 from .errors import InfeasibleError, InvalidInputError
 from .limits import (ConstantTorqueLimit, JointVelocityLimit, StateLimit, TorqueLimit,
@@ -32,29 +34,38 @@ Side = Literal["upper", "lower"]
 SLOPE_STEP = 1e-6
 #: two candidate curves within this relative distance are both "active"
 TIE_RTOL = 1e-9
+#: default density of the scan grids (points per unit of s): kinks, roots of S and
+#: the integrators' exit check all use the uniform grid of spacing 1/SCAN_POINTS on [0, 1]
+SCAN_POINTS = 2000
 #: points of the per-problem boundary table on [0, 1] (spacing 5e-4)
-TABLE_POINTS = 2001
+TABLE_POINTS = SCAN_POINTS + 1
 
 
-def _envelope_slope(c0: Array, slopes: Array, side: Side, direction: str
-                    ) -> tuple[Array, Array, Array]:
+def _tied(c0: Array, side: Side) -> tuple[Array, Array]:
+    """The envelope of candidate curves ``c0`` (min for ``upper``, max for ``lower``)
+    and which candidates are tied at it (finite ones within :data:`TIE_RTOL`)."""
+    best = c0.min(axis=1) if side == "upper" else c0.max(axis=1)
+    with np.errstate(invalid="ignore"):
+        tied = np.abs(c0 - best[:, None]) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)[:, None]
+    return best, tied & np.isfinite(c0)
+
+
+def _envelope_slope(tied: Array, slopes: Array, side: Side, direction: str
+                    ) -> tuple[Array, Array]:
     """One-sided slope of the min (upper) or max (lower) of candidate curves.
 
-    ``c0`` are the candidates at s, ``slopes`` their one-sided slopes. Returns the
-    envelope value, which candidates are tied at it (and have a finite slope), and the
-    slope: the right derivative of a min is the min of the tied slopes, of a max the
-    max; left derivatives swap the roles. ``inf`` where no tied slope is usable.
+    ``tied`` marks the candidates at the envelope, ``slopes`` their one-sided slopes.
+    Returns which tied candidates have a finite slope (a tied candidate that jumps to
+    ±inf next to s is not active on that side) and the slope: the right derivative of
+    a min is the min of the tied slopes, of a max the max; left derivatives swap the
+    roles. ``inf`` where no tied slope is usable.
     """
-    best = c0.min(axis=1, keepdims=True) if side == "upper" else c0.max(axis=1, keepdims=True)
-    with np.errstate(invalid="ignore"):
-        tied = np.abs(c0 - best) <= TIE_RTOL * np.maximum(np.abs(best), 1e-12)
-    # a tied candidate that jumps to ±inf next to s is not active on that side
-    usable = tied & np.isfinite(slopes) & np.isfinite(c0)
+    usable = tied & np.isfinite(slopes)
     if (side == "upper") == (direction == "right"):
         out = np.where(usable, slopes, np.inf).min(axis=1)
     else:
         out = np.where(usable, slopes, -np.inf).max(axis=1)
-    return best[:, 0], usable, out
+    return usable, out
 
 
 @dataclass(frozen=True)
@@ -149,7 +160,9 @@ class Problem:
         self._last_bounds: tuple[float, float, float] | None = None
         self._tau_lists = ((self.torque.tau_min.tolist(), self.torque.tau_max.tolist())
                            if isinstance(self.torque, ConstantTorqueLimit) else None)
-        self._tables: dict[int, tuple[Array, BoundaryColumns]] = {}
+        self._tables: dict[int, tuple[PathSample, BoundaryColumns]] = {}
+        self._table_slopes: dict[tuple[Side, int], tuple[PathSample, Array, Array]] = {}
+        self._table_derivs: dict[int, PathSample] = {}
         self._cache_tol = cache_tol
         self._cache: DynamicsCache | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
@@ -196,17 +209,25 @@ class Problem:
         nv = self.robot.nv
         return (y[3 * nv:4 * nv].tolist(), y[4 * nv:5 * nv].tolist(), y[5 * nv:].tolist(), y)
 
-    def accel_point(self, s: float, sd: float) -> tuple[float, float]:
-        """``(D, A)`` at one state: the integrators' hot path (plain Python on the
-        cached dynamics for constant torque limits; the array code otherwise)."""
+    def accel_candidates_point(self, s: float, y: float) -> tuple[list[float], list[float]]:
+        """Per-joint ``(D_i, A_i)`` at one state (s, ṡ² = y), so that D = max D_i and
+        A = min A_i (eqs. (2)–(3)); ``(-inf, inf)`` for zero-inertia joints. The
+        integrators' hot path: plain Python on the cached dynamics for constant torque
+        limits (any y, continued affinely below 0), the array code otherwise (y ≥ 0)."""
         cache = self.dynamics_cache if self._tau_lists is not None else None
         if cache is not None and cache.s_lo <= s <= cache.s_hi:
             mcg = cache.point(s, dynamics_only=True).tolist()
             nv = self.robot.nv
-            return accel_bounds_point(mcg[:nv], mcg[nv:2 * nv], mcg[2 * nv:], sd,
-                                      *self._tau_lists)
-        D, A = accel_bounds(self.sample_point(s), np.array([sd]), self.torque)
-        return float(D[0]), float(A[0])
+            return accel_candidates_point(mcg[:nv], mcg[nv:2 * nv], mcg[2 * nv:], y,
+                                          *self._tau_lists)
+        smp = self.sample_point(s)
+        D, A = accel_candidates(smp, np.array([math.sqrt(max(y, 0.0))]), self.torque)
+        return D[0].tolist(), A[0].tolist()
+
+    def accel_point(self, s: float, sd: float) -> tuple[float, float]:
+        """``(D, A)`` at one state (see :meth:`accel_candidates_point`)."""
+        D, A = self.accel_candidates_point(s, sd * sd)
+        return max(D), min(A)
 
     def boundary_sq_point(self, side: Side, s: float) -> float:
         """C_u(s)² or C_l(s)² at one s (both are remembered for the last s)."""
@@ -237,17 +258,52 @@ class Problem:
         """``(s, C_l², C_u²)`` on ``n`` uniform points of [0, 1], computed once per
         problem and kept: the integrators check trajectories against it so that a
         boundary feature narrower than an integration step is not stepped over, and
-        :meth:`kinks` scans its candidates."""
-        s, cols = self._table(n)
-        return s, cols.lower.max(axis=1), cols.upper.min(axis=1)
+        :meth:`kinks` and the S scan of the reach-avoid set read its candidates."""
+        smp, cols = self._table(n)
+        return smp.s, cols.lower.max(axis=1), cols.upper.min(axis=1)
 
-    def _table(self, n: int) -> tuple[Array, BoundaryColumns]:
+    def table_sample(self, n: int = TABLE_POINTS) -> PathSample:
+        """The path sample of the ``n``-point boundary table (see :meth:`boundary_table`)."""
+        return self._table(n)[0]
+
+    def _table(self, n: int) -> tuple[PathSample, BoundaryColumns]:
         cached = self._tables.get(n)
         if cached is None:
-            s = np.linspace(0.0, 1.0, n)
-            cached = (s, self.columns(self.sample(s)))
+            smp = self.sample(np.linspace(0.0, 1.0, n))
+            cached = (smp, self.columns(smp))
             self._tables[n] = cached
         return cached
+
+    def table_with_slope(self, side: Side, n: int = TABLE_POINTS
+                         ) -> tuple[PathSample, Array, Array]:
+        """:meth:`boundary_with_slope` (right slopes) on the ``n``-point table, kept."""
+        key = (side, n)
+        cached = self._table_slopes.get(key)
+        if cached is None:
+            smp, cols = self._table(n)
+            cache = self.dynamics_cache
+            fast = None
+            if cache is not None and self._tau_lists is not None:
+                d_smp = self._table_derivs.get(n)
+                if d_smp is None:
+                    d_smp = PathSample.from_stacked(smp.s, cache.derivatives(smp.s))
+                    self._table_derivs[n] = d_smp
+                fast = self._analytic_slopes(side, smp.s, "right", (smp, d_smp, cols))
+            cached = fast if fast is not None else self.boundary_with_slope(side, smp.s)
+            self._table_slopes[key] = cached
+        return cached
+
+    def scan_points(self, lo: float, hi: float, n_scan: int = SCAN_POINTS
+                    ) -> tuple[Array, Array]:
+        """Points of the scan grid (spacing 1/n_scan on [0, 1]) strictly inside
+        (lo, hi) and their rows in the ``n_scan + 1``-point table; where fewer than three
+        grid points fall inside, three equally spaced points instead (rows −1)."""
+        s = self._table(n_scan + 1)[0].s
+        gap = 1e-12 * max(1.0, abs(hi))
+        idx = np.arange(np.searchsorted(s, lo + gap, "right"), np.searchsorted(s, hi - gap))
+        if idx.size >= 3:
+            return s[idx], idx
+        return np.linspace(lo, hi, 5)[1:-1], np.full(3, -1)
 
     def path_dynamics(self, s: ArrayLike) -> tuple[Array, Array, Array]:
         """``(M, C, g)`` of M(s) s̈ + C(s) ṡ² + g(s) = τ, each ``(len(s), nv)``,
@@ -304,11 +360,21 @@ class Problem:
             sd_hi = torque_sd_limit_bisect(smp, self.torque, guess)
             up_t = (sd_hi ** 2)[:, None]
             low_t = np.where(np.isnan(sd_hi), np.inf, 0.0)
-        ups = [up_t] + [lim.upper_sq(self.model, self.data, smp) for lim in self.limits]
-        lows = [np.zeros((n, 1)), low_t[:, None]] + \
-               [lim.lower_sq(self.model, self.data, smp) for lim in self.limits]
-        return BoundaryColumns(upper=np.concatenate(ups, axis=1),
-                               lower=np.concatenate(lows, axis=1))
+        if not self.limits:
+            return BoundaryColumns(upper=up_t, lower=np.stack([np.zeros(n), low_t], axis=1))
+        return BoundaryColumns(
+            upper=np.concatenate([up_t, self._limit_columns("upper", smp)], axis=1),
+            lower=np.concatenate([np.zeros((n, 1)), low_t[:, None],
+                                  self._limit_columns("lower", smp)], axis=1))
+
+    def _limit_columns(self, side: Side, smp: PathSample) -> Array:
+        """The extra limits' candidate ṡ² columns on one side, ``(n, K)``."""
+        cols = [lim.upper_sq(self.model, self.data, smp) if side == "upper"
+                else lim.lower_sq(self.model, self.data, smp) for lim in self.limits]
+        return np.concatenate(cols, axis=1) if cols else np.empty((len(smp), 0))
+
+    def _n_limit_columns(self, side: Side) -> int:
+        return sum(lim.n_upper if side == "upper" else lim.n_lower for lim in self.limits)
 
     def labels(self, side: Side) -> list[str]:
         """Names of the candidate curves of :meth:`columns` on one side."""
@@ -387,7 +453,8 @@ class Problem:
             np.sqrt(np.maximum(cols[2 * n:], 0))
         with np.errstate(invalid="ignore"):
             slopes = (-3.0 * c0 + 4.0 * c1 - c2) / (2.0 * h)
-        env, _, out = _envelope_slope(c0, slopes, side, direction)
+        env, tied = _tied(c0, side)
+        _, out = _envelope_slope(tied, slopes, side, direction)
         # no tied candidate continues (candidates are relabelled where some M_i
         # changes sign, the envelope stays smooth): differentiate the envelope
         env1 = c1.min(axis=1) if side == "upper" else c1.max(axis=1)
@@ -400,39 +467,51 @@ class Problem:
                          M=smp_all.M[:n], C=smp_all.C[:n], g=smp_all.g[:n])
         return smp, env, np.where(np.isfinite(env), out, 0.0)
 
-    def _analytic_slopes(self, side: Side, s: Array, direction: str
+    def _analytic_slopes(self, side: Side, s: Array, direction: str,
+                         given: tuple[PathSample, PathSample, BoundaryColumns] | None = None
                          ) -> tuple[PathSample, Array, Array] | None:
         """:meth:`boundary_with_slope` from the derivatives of the dynamics cache:
-        exact slopes of the torque candidates, one-sided differences only for the
-        extra limits' columns. None where the cache or constant limits are missing."""
+        exact slopes of the tied torque candidates only, one-sided differences for
+        tied extra-limit columns. ``given`` = (sample, its s-derivative, columns) at
+        ``s`` if already computed. None where the cache or constant limits are missing."""
         cache = self.dynamics_cache
         h = SLOPE_STEP if direction == "right" else -SLOPE_STEP
         if cache is None or self._tau_lists is None or \
                 not cache.covers(np.concatenate([s, s + 2 * h])):
             return None
-        smp = cache.sample(s)
-        d_smp = PathSample.from_stacked(s, cache.derivatives(s))
-        cols = self.columns(smp)
+        if given is None:
+            smp = cache.sample(s)
+            given = (smp, PathSample.from_stacked(s, cache.derivatives(s)), self.columns(smp))
+        smp, d_smp, cols = given
         c_sq = cols.side(side)
-        tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
-        d_up, d_low = torque_sq_bounds_slopes(smp, d_smp, tl.tau_min, tl.tau_max)
-        n_t = d_up.shape[1]
-        if side == "upper":
-            d_sq = [d_up]
-            offset = n_t
-        else:
-            d_sq = [np.zeros((s.size, 1)), d_low[:, None]]
-            offset = 2
-        if c_sq.shape[1] > offset:  # extra limits: one-sided differences of their columns
-            s1, s2 = cache.sample(s + h), cache.sample(s + 2 * h)
-            c1, c2 = self.columns(s1).side(side), self.columns(s2).side(side)
-            d_sq.append((-3.0 * c_sq[:, offset:] + 4.0 * c1[:, offset:] - c2[:, offset:])
-                        / (2.0 * h))
-        d_sq_all = np.concatenate(d_sq, axis=1)
         c0 = np.sqrt(np.maximum(c_sq, 0.0))
+        env, tied = _tied(c0, side)
+        rows, ks = np.nonzero(tied)
+        d_sq = np.zeros(rows.size)
+        tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
+        nv = self.robot.nv
+        if side == "upper":
+            torque = ks < nv * nv
+            d_sq[torque] = torque_pair_slopes(smp, d_smp, rows[torque], ks[torque] // nv,
+                                              ks[torque] % nv, tl.tau_min, tl.tau_max)
+        else:  # columns "rest" (slope 0) and "torque"
+            torque = ks < 2
+            low = ks == 1
+            if low.any():
+                r = rows[low]
+                d_sq[low] = torque_lower_slopes(smp.take(r), d_smp.take(r), tl.tau_min,
+                                                tl.tau_max)
+        extra = ~torque
+        if extra.any():  # extra limits: one-sided differences of their columns
+            r, k = rows[extra], ks[extra] - (c_sq.shape[1] - self._n_limit_columns(side))
+            c1 = self._limit_columns(side, cache.sample(s[r] + h))[np.arange(r.size), k]
+            c2 = self._limit_columns(side, cache.sample(s[r] + 2 * h))[np.arange(r.size), k]
+            d_sq[extra] = (-3.0 * c_sq[r, ks[extra]] + 4.0 * c1 - c2) / (2.0 * h)
+        slopes = np.full(c0.shape, np.nan)
+        c_t = c0[rows, ks]
         with np.errstate(divide="ignore", invalid="ignore"):
-            slopes = np.where(c0 > 0, d_sq_all / (2.0 * c0), 0.0)
-        env, usable, out = _envelope_slope(c0, slopes, side, direction)
+            slopes[rows, ks] = np.where(c_t > 0, d_sq / (2.0 * c_t), 0.0)
+        usable, out = _envelope_slope(tied, slopes, side, direction)
         # several candidates meet here with different slopes (a kink or a relabelling)
         spread = np.where(usable, slopes, -np.inf).max(axis=1) - \
             np.where(usable, slopes, np.inf).min(axis=1)
@@ -457,26 +536,25 @@ class Problem:
         return np.sqrt(np.maximum(c.min(axis=1) if side == "upper" else c.max(axis=1), 0.0))
 
     def kinks(self, side: Side = "upper", s_range: tuple[float, float] = (0.0, 1.0),
-              n_scan: int = 2001) -> Array:
+              n_scan: int = SCAN_POINTS) -> Array:
         """s-values where the active constraint of C_u (or C_l) changes.
 
-        The active candidate is found on ``n_scan`` points of ``s_range``; each
-        change is located by root finding (to ~1e-13 in s) on the difference of the
-        two candidates, and breakpoints of table curves that are active are added.
+        The active candidate is found on the scan grid (:meth:`scan_points`, ``n_scan``
+        points per unit of s, the boundary table's grid by default) and the ends of
+        ``s_range``; each change is located by root finding (to ~1e-13 in s) on the
+        difference of the two candidates, and breakpoints of table curves that are
+        active are added.
         """
         lo, hi = float(s_range[0]), float(s_range[1])
         if not hi > lo:
             return np.empty(0)
-        n_grid = max(int(n_scan), 3)
-        if 0.0 <= lo and hi <= 1.0 and n_grid / (hi - lo) <= TABLE_POINTS - 1:
-            # the problem's table is at least as fine: scan its candidates
-            tab_s, tab_cols = self._table(TABLE_POINTS)
-            inner = (tab_s > lo) & (tab_s < hi)
+        inner, rows = self.scan_points(lo, hi, n_scan)
+        grid = np.concatenate([[lo], inner, [hi]])
+        if rows[0] >= 0:
             ends = self.columns(self.sample([lo, hi])).side(side)
-            grid = np.concatenate([[lo], tab_s[inner], [hi]])
-            cols = np.concatenate([ends[:1], tab_cols.side(side)[inner], ends[1:]])
+            cols = np.concatenate([ends[:1], self._table(n_scan + 1)[1].side(side)[rows],
+                                   ends[1:]])
         else:
-            grid = np.linspace(lo, hi, n_grid)
             cols = self.columns(self.sample(grid)).side(side)
         active = self._active(cols, side)
         out: list[float] = []

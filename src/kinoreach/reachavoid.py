@@ -23,7 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 from ._validation import as_s_array, as_scalar
 from .errors import InfeasibleError, InvalidInputError, IntegrationError
 from .flow import IntegrationOptions, Trajectory, integrate_backward
-from .problem import Problem, Side
+from .dynamics import PathSample
+from .problem import SCAN_POINTS, Problem, Side
 from .roots import illinois
 
 Array = NDArray[np.float64]
@@ -86,22 +87,27 @@ def condition_s(problem: Problem, side: Side, s: ArrayLike, direction: str = "ri
     (``direction``) derivative of the boundary curve and x = (s, C(s)).
     """
     s_arr, _ = as_s_array(s)
-    smp, x2, m = problem.boundary_with_slope(side, s_arr, direction)
+    return _condition(problem, side, *problem.boundary_with_slope(side, s_arr, direction))
+
+
+def _condition(problem: Problem, side: Side, smp: PathSample, x2: Array, m: Array) -> Array:
     D, A = problem.accel_bounds_at(smp, x2)
     with np.errstate(invalid="ignore"):
-        S = D - m * x2 if side == "upper" else m * x2 - A
+        S = D - m * x2 if side == "upper" else m * x2 - A  # condition (21)
     # an unbounded stretch of C_u is never reached: count it as I_in
     return np.where(np.isfinite(x2), S, -np.inf)
 
 
 def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
-                      n_scan: int = 2001) -> list[BoundaryInterval]:
+                      n_scan: int = SCAN_POINTS) -> list[BoundaryInterval]:
     """Partition [s_lo, s_hi] of V^u or V^l into I_in / I_out (Definition 5).
 
     The stretch is split at the kinks of the boundary; on each smooth piece S is
-    continuous, its sign is sampled on a grid of spacing about (s_hi − s_lo)/n_scan
-    (one-sided values at the kinks) and every sign change is refined to 1e-13 in s by
-    a vectorised Illinois iteration that evaluates S only inside the piece.
+    continuous, its sign is sampled on the problem's scan grid (``n_scan`` points per
+    unit of s, :meth:`~kinoreach.Problem.scan_points`; values on the boundary table
+    are computed once per problem) and at the piece's ends (one-sided values at the
+    kinks), and every sign change is refined to 1e-13 in s by a vectorised Illinois
+    iteration that evaluates S only inside the piece.
     Intervals are returned left to right; adjacent intervals of the same kind are
     separate only at kinks.
     """
@@ -112,15 +118,21 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
     segs = [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a > 1e-13]
     if not segs:
         return []
-    grids = [np.linspace(a, b, max(int(n_scan * (b - a) / (s_hi - s_lo)), 5)) for a, b in segs]
-    # one batch with right derivatives (interiors and left ends), one with left ones
-    right = np.concatenate([g[:-1] for g in grids])
-    S_right = condition_s(problem, side, right, "right")
-    S_left = condition_s(problem, side, np.array([g[-1] for g in grids]), "left")
-    values, offset = [], 0
-    for k, g in enumerate(grids):
-        values.append(np.append(S_right[offset:offset + g.size - 1], S_left[k]))
-        offset += g.size - 1
+    inner = [problem.scan_points(a, b, n_scan) for a, b in segs]
+    grids = [np.concatenate([[a], pts, [b]]) for (a, b), (pts, _) in zip(segs, inner)]
+    S_table = _condition(problem, side, *problem.table_with_slope(side, n_scan + 1))
+    # one batch with right derivatives (left ends, points off the table), one with left
+    fresh = np.concatenate([[a] for a, _ in segs] + [pts[rows < 0] for pts, rows in inner])
+    S_fresh = condition_s(problem, side, fresh, "right")
+    S_left = condition_s(problem, side, np.array([b for _, b in segs]), "left")
+    values, offset = [], len(segs)
+    for k, (pts, rows) in enumerate(inner):
+        S_in = np.empty(pts.size)
+        on = rows >= 0
+        S_in[on] = S_table[rows[on]]
+        S_in[~on] = S_fresh[offset:offset + int((~on).sum())]
+        offset += int((~on).sum())
+        values.append(np.concatenate([[S_fresh[k]], S_in, [S_left[k]]]))
     brackets = [(k, j) for k, S in enumerate(values)
                 for j in np.flatnonzero((S[1:] > 0) != (S[:-1] > 0))]
     roots: dict[tuple[int, int], float] = {}
@@ -402,7 +414,7 @@ def _label(end: str) -> BoundaryLabel:
 # ------------------------------------------------------------------ Algorithm 1
 def reach_avoid_set(problem: Problem, target: Target, eps: float = 0.01, *,
                     options: IntegrationOptions | None = None,
-                    n_scan: int = 2001) -> ReachAvoidSet:
+                    n_scan: int = SCAN_POINTS) -> ReachAvoidSet:
     """Compute R_ε(X_T) with Algorithm 1 and Algorithm 2 of the paper.
 
     Parameters
@@ -416,7 +428,9 @@ def reach_avoid_set(problem: Problem, target: Target, eps: float = 0.01, *,
     options
         Integrator tolerances (:class:`~kinoreach.flow.IntegrationOptions`).
     n_scan
-        Sampling points used to find kinks and roots of S (per unit of s).
+        Density of the grid on which kinks and sign changes of S are looked for
+        (points per unit of s; the default grid is the problem's boundary table, so it
+        is evaluated once per problem).
 
     Raises
     ------
@@ -436,15 +450,14 @@ def reach_avoid_set(problem: Problem, target: Target, eps: float = 0.01, *,
     grid, lo_sq, up_sq = problem.boundary_table()  # X must be non-empty on [0, c]
     on = grid <= c
     problem.check_nonempty(grid[on], lo_sq[on], up_sq[on])
-    scan = max(int(n_scan * c), 64)
     t_u = integrate_backward(problem, c, target.sd_max, 0.0, 0.0, options)  # lines 3-4
     t_l = integrate_backward(problem, c, target.sd_min, 1.0, 0.0, options)  # lines 5-6
     # lines 7-21: Z_l is extended along V^l down to x_d when x_d is on V^l (line 8),
     # Z_u along V^u down to where Z_l meets V^u (line 11, read geometrically)
     lower = _sweep(problem, "lower", t_l, t_u.s_end if t_u.end == "lower" else 0.0, eps,
-                   options, scan)
+                   options, n_scan)
     upper = _sweep(problem, "upper", t_u, lower.s_end if lower.end == "upper" else 0.0, eps,
-                   options, scan)
+                   options, n_scan)
     s_min = max(upper.s_end if upper.end == "lower" else 0.0,
                 lower.s_end if lower.end == "upper" else 0.0)
     if not s_min < c:

@@ -19,7 +19,7 @@ Schema (``?`` = optional)::
                  ee_speed? = { frame = "tool0", max = v },
                  velocity_curve? = [[s, sd], ...], lower_curve? = [[s, sd], ...]
     [target]     s, sd_min, sd_max
-    [solver]?    eps? = 0.01, rtol? = 1e-10, atol? = 1e-10, n_scan? = 2001
+    [solver]?    eps? = 0.01, rtol? = 1e-10, atol? = 1e-10, n_scan? = 2000
     [simulate]?  x0? = [s, sd], rate? = 1000 (Hz), t_max? = 60 (s)
 """
 
@@ -197,7 +197,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>",
     solver = {"eps": ck.number(sv.get("eps", 0.01), "solver.eps", positive=True),
               "rtol": ck.number(sv.get("rtol", 1e-10), "solver.rtol", positive=True),
               "atol": ck.number(sv.get("atol", 1e-10), "solver.atol", positive=True),
-              "n_scan": ck.integer(sv.get("n_scan", 2001), "solver.n_scan", 64, 10 ** 6)}
+              "n_scan": ck.integer(sv.get("n_scan", 2000), "solver.n_scan", 64, 10 ** 6)}
     sm = ck.table(data.get("simulate", {}), "simulate", {"x0", "rate", "t_max"})
     simulate: dict[str, Any] = {
         "rate": ck.number(sm.get("rate", 1000.0), "simulate.rate", positive=True),
