@@ -8,10 +8,17 @@ the path coordinate s as the independent variable and y = ṡ² as the state:
 
 Because ṡ > 0 in the interior of X the orbits are the same curves as those of (11)
 and (12) in time, but they do not stall as ṡ → 0 (the lower boundary C_l = 0 is
-crossed transversally), and a boundary of R_ε becomes a function of s with dense
-output. The integrator is adaptive (DOP853 by default) and boundary hits are located
-exactly by event root finding on the dense output; time along a trajectory, where
-needed, is recovered as t = ∫ ds / ṡ.
+crossed transversally; with constant torque limits u is affine in y and is continued
+below y = 0, so the crossing step is smooth), and a boundary of R_ε becomes a
+function of s with dense output. The integrator is adaptive (DOP853 by default) and
+boundary hits are located exactly by event root finding on the dense output; time
+along a trajectory, where needed, is recovered as t = ∫ ds / ṡ.
+
+u is only piecewise smooth: D = max_i D_i and A = min_i A_i have kinks where the
+active joint changes, and an adaptive step across a kink shrinks to ~1e-6 of s at
+rtol = 1e-10. A trajectory is therefore integrated in segments with the active joints
+frozen (each segment's right-hand side is smooth) and restarted where an event finds
+that another joint takes over; the segments' dense outputs are joined into one.
 """
 
 from __future__ import annotations
@@ -25,11 +32,15 @@ from numpy.typing import NDArray
 from scipy.integrate import OdeSolution, solve_ivp
 from scipy.optimize import brentq
 
+from .constraints import accel_candidates
 from .errors import IntegrationError
 from .problem import Problem
 
 Array = NDArray[np.float64]
 EndReason = Literal["upper", "lower", "start", "stop"]
+
+#: most restarts of one trajectory at switches of the active joint
+MAX_SEGMENTS = 10000
 
 
 @dataclass(frozen=True)
@@ -88,15 +99,132 @@ class Trajectory:
         return np.append(pts, st[-1])
 
 
-def _rhs(problem: Problem, lam: float):
-    def fun(s: float, y: Array) -> Array:
-        sd = math.sqrt(max(float(y[0]), 0.0))
-        D, A = problem.accel_point(s, sd)
-        u = D + lam * (A - D)
-        if not np.isfinite(u):
-            raise IntegrationError(f"non-finite acceleration at s = {s:.9g}, sd = {sd:.6g}")
+def _argmax(v: list[float]) -> int:
+    return max(range(len(v)), key=v.__getitem__)
+
+
+def _argmin(v: list[float]) -> int:
+    return min(range(len(v)), key=v.__getitem__)
+
+
+def _blend(lam: float, d: float, a: float) -> float:
+    """u = D + λ(A − D) (10), without 0·inf where only one bound is used."""
+    return d if lam == 0.0 else a if lam == 1.0 else d + lam * (a - d)
+
+
+def _mode(problem: Problem, lam: float, s: float, y: float) -> tuple[int, int]:
+    """The joints attaining D = max D_i and A = min A_i just left of (s, y), where the
+    backward trajectory goes next (at a switch two joints are tied at (s, y))."""
+    D, A = problem.accel_candidates_point(s, y)
+    u = _blend(lam, max(D), min(A))
+    delta = 1e-8 * max(1.0, abs(s))
+    D, A = problem.accel_candidates_point(s - delta, y - delta * 2.0 * u)
+    return _argmax(D), _argmin(A)
+
+
+def _segment(problem: Problem, lam: float, mode: tuple[int, int] | None):
+    """Right-hand side dy/ds = 2u(s, y) (10) and the switch event of one segment.
+
+    With ``mode = (kD, kA)`` the segment uses D = D_kD and A = A_kA: each is smooth,
+    so the integrator keeps large steps up to a switch of the active joint (where the
+    true u only has a kink), which the switch event locates and where the caller
+    restarts with the new mode. ``mode=None`` uses max D_i and min A_i throughout.
+    """
+    last: list = [None, None, None]
+
+    def candidates(s: float, y: float) -> tuple[list[float], list[float]]:
+        if last[0] != s or last[1] != y:
+            last[:] = [s, y, problem.accel_candidates_point(s, y)]
+        return last[2]
+
+    def fun(s: float, yv: Array) -> Array:
+        D, A = candidates(s, float(yv[0]))
+        u = math.nan
+        if mode is not None:
+            u = _blend(lam, D[mode[0]], A[mode[1]])
+        if not math.isfinite(u):  # unfrozen, or a frozen joint lost its inertia here
+            u = _blend(lam, max(D), min(A))
+        if not math.isfinite(u):
+            raise IntegrationError(f"non-finite acceleration at s = {s:.9g}, sd^2 = {yv[0]:.6g}")
         return np.array([2.0 * u])
-    return fun
+
+    def switch(s: float, yv: Array) -> float:
+        """≥ 0 while the frozen joints are still the active ones (eqs. (2)–(3))."""
+        D, A = candidates(s, float(yv[0]))
+        assert mode is not None
+        kD, kA = mode
+        g = math.inf
+        if lam < 1.0:
+            g = D[kD] - max(d for i, d in enumerate(D) if i != kD) if len(D) > 1 else 1.0
+        if lam > 0.0 and len(A) > 1:
+            g = min(g, min(a for i, a in enumerate(A) if i != kA) - A[kA])
+        return g if math.isfinite(g) else (1.0 if g > 0 else -1.0)
+
+    switch.terminal = True  # type: ignore[attr-defined]
+    switch.direction = -1.0  # type: ignore[attr-defined]
+    return fun, switch
+
+
+def _leaves_at_start(problem: Problem, lam: float, s: float, y: float) -> EndReason | None:
+    """``"upper"``/``"lower"`` if (s, ṡ² = y) is on V^u/V^l and the backward flow
+    leaves X there at once (going left, y falls slower than C_u² or faster than
+    C_l²: condition (21) fails), else None."""
+    lo_sq, up_sq = (problem.boundary_sq_point(side, s) for side in ("lower", "upper"))
+    D, A = problem.accel_candidates_point(s, y)
+    u = _blend(lam, max(D), min(A))
+    if math.isfinite(up_sq) and y >= up_sq * (1.0 - 1e-12):
+        _, c, m = problem.boundary_with_slope("upper", np.array([s]), "left")
+        if u < c[0] * m[0]:
+            return "upper"
+    if y <= lo_sq * (1.0 + 1e-12) + 1e-300:
+        _, c, m = problem.boundary_with_slope("lower", np.array([s]), "left")
+        if u > c[0] * m[0]:
+            return "lower"
+    return None
+
+
+def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
+                      sol: OdeSolution, s_hi: float, s_lo: float, switch) -> float | None:
+    """First s, going left from ``s_hi``, where the frozen joints of a segment are not
+    the active ones, looked for on the problem's table grid in (s_lo, s_hi).
+
+    The switch event is tested only at the integrator's steps, so another joint can
+    take over and hand back inside one step (next to a zero-inertia point D_i rises
+    from −inf within a fraction of a step). Returns the switch, refined by Brent's
+    method on the dense output, or None if the frozen joints are active at every
+    grid point.
+    """
+    smp = problem.table_sample()
+    idx = np.flatnonzero((smp.s > s_lo) & (smp.s < s_hi))[::-1]
+    if not idx.size:
+        return None
+    y = sol(smp.s[idx])[0]
+    D, A = accel_candidates(smp.take(idx), np.sqrt(np.maximum(y, 0.0)), problem.torque)
+    kD, kA = mode
+    rows = np.arange(idx.size)
+    g = np.full(idx.size, np.inf)
+    with np.errstate(invalid="ignore"):
+        if lam < 1.0 and D.shape[1] > 1:
+            others = D.copy()
+            others[rows, kD] = -np.inf
+            g = D[:, kD] - others.max(axis=1)
+        if lam > 0.0 and A.shape[1] > 1:
+            others = A.copy()
+            others[rows, kA] = np.inf
+            g = np.minimum(g, others.min(axis=1) - A[:, kA])
+    bad = ~(g >= -1e-9 * (1.0 + np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))))
+    if not bad.any():
+        return None
+    k = int(np.argmax(bad))
+    a, b = float(smp.s[idx[k]]), (s_hi if k == 0 else float(smp.s[idx[k - 1]]))
+
+    def f(s: float) -> float:
+        return switch(s, sol(s))
+
+    fa, fb = f(a), f(b)
+    if fb <= 0.0 or fa >= 0.0:
+        return b
+    return float(brentq(f, a, b, xtol=1e-14))
 
 
 def _first_exit_on_grid(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
@@ -157,11 +285,52 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     hit_upper.direction = 1.0  # type: ignore[attr-defined]
     hit_lower.terminal = True  # type: ignore[attr-defined]
     hit_lower.direction = -1.0  # type: ignore[attr-defined]
-    sol = solve_ivp(_rhs(problem, lam), (s0, s_stop), [sd0 * sd0], method=options.method,
-                    rtol=options.rtol, atol=options.atol, max_step=options.max_step,
-                    events=(hit_upper, hit_lower), dense_output=True)
-    if sol.status < 0:
-        raise IntegrationError(f"integration from s = {s0:.9g} failed: {sol.message}")
+    s_cur, y_cur = float(s0), float(sd0) * float(sd0)
+    leaving = _leaves_at_start(problem, lam, s_cur, y_cur)
+    if leaving is not None:  # on V^u or V^l with the flow pointing out of X
+        span = 1e-9 * max(1.0, abs(s_cur))
+        sol = solve_ivp(_segment(problem, lam, None)[0], (s_cur, s_cur - span), [y_cur],
+                        method=options.method, rtol=options.rtol, atol=options.atol,
+                        dense_output=True)
+        return Trajectory(lam=lam, s_start=s0, s_end=s0, sd_start=sd0, sd_end=sd0,
+                          end=leaving, solution=sol.sol, s_steps=np.array([s_cur]))
+    ts: list[float] = [float(s0)]
+    interpolants: list = []
+    steps: list[Array] = [np.array([float(s0)])]
+    mode: tuple[int, int] | None = _mode(problem, lam, s_cur, y_cur)
+    for _ in range(MAX_SEGMENTS):
+        fun, switch = _segment(problem, lam, mode)
+        events = (hit_upper, hit_lower) if mode is None else (hit_upper, hit_lower, switch)
+        sol = solve_ivp(fun, (s_cur, s_stop), [y_cur], method=options.method,
+                        rtol=options.rtol, atol=options.atol, max_step=options.max_step,
+                        events=events, dense_output=True)
+        if sol.status < 0:
+            raise IntegrationError(f"integration from s = {s_cur:.9g} failed: {sol.message}")
+        seg_ts, seg_interp, seg_t = sol.sol.ts, sol.sol.interpolants, sol.t
+        s_sw: float | None = None
+        if mode is not None:
+            s_sw = _frozen_violation(problem, lam, mode, sol.sol, s_cur, float(seg_ts[-1]),
+                                     switch)
+            if s_sw is None and sol.status == 1 and sol.t_events[2].size:
+                s_sw = float(sol.t_events[2][0])
+        if s_sw is not None:  # the segment ends at the switch
+            keep = int(np.sum(seg_ts > s_sw))
+            seg_ts, seg_interp = np.append(seg_ts[:keep], s_sw), seg_interp[:keep]
+            seg_t = np.append(seg_t[seg_t > s_sw], s_sw)
+        ts += seg_ts[1:].tolist()
+        interpolants += seg_interp
+        steps.append(np.asarray(seg_t[1:], dtype=float))
+        if s_sw is None:
+            break
+        y_sw = float(sol.sol(s_sw)[0])
+        # a switch without progress (a tangency, or a tie rounding cannot separate):
+        # finish with the max/min formula, whose only cost is smaller steps
+        mode = _mode(problem, lam, s_sw, y_sw) if s_sw < s_cur - 1e-12 else None
+        s_cur, y_cur = s_sw, y_sw
+    else:
+        raise IntegrationError(f"integration from s = {s0:.9g}: more than {MAX_SEGMENTS} "
+                               "switches of the active joint")
+    solution = OdeSolution(np.array(ts), interpolants)
     end: EndReason
     if sol.status == 1 and sol.t_events[0].size:
         end, s_end = "upper", float(sol.t_events[0][0])
@@ -169,8 +338,8 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
         end, s_end = "lower", float(sol.t_events[1][0])
     else:
         end, s_end = ("start" if s_stop <= 0.0 else "stop"), float(s_stop)
-    end, s_end = _first_exit_on_grid(problem, sol.sol, s0, s_end, end)
-    y_end = float(sol.sol(s_end)[0])
+    end, s_end = _first_exit_on_grid(problem, solution, s0, s_end, end)
+    y_end = float(solution(s_end)[0])
     return Trajectory(lam=lam, s_start=s0, s_end=s_end, sd_start=sd0,
                       sd_end=float(np.sqrt(max(y_end, 0.0))), end=end,
-                      solution=sol.sol, s_steps=np.asarray(sol.t, dtype=float))
+                      solution=solution, s_steps=np.concatenate(steps))
