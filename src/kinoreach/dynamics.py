@@ -105,7 +105,7 @@ class DynamicsCache:
         self.max_error = err
         self.s_lo, self.s_hi = float(edges[0]), float(edges[-1])
         self._panels: Array | None = None
-        self._panels_mcg = np.empty(0)
+        self._column_panels: dict[tuple[int, ...], Array] = {}
         self._dcoef: Array | None = None
         self._starts_list: list[float] = []
         self._powers = np.empty(0)
@@ -142,18 +142,22 @@ class DynamicsCache:
     def covers(self, s: Array) -> bool:
         return bool(s.size) and float(s.min()) >= self.s_lo and float(s.max()) <= self.s_hi
 
-    def point(self, s: float, dynamics_only: bool = False) -> Array:
-        """The stacked interpolant at one s, ``(6 nv,)``, or only ``[M, C, g]``
-        (``(3 nv,)``) — the integrators' hot path: a bisection on a list and one small
+    def point(self, s: float, columns: tuple[int, ...] | None = None) -> Array:
+        """The stacked interpolant at one s, ``(6 nv,)``, or only the given ``columns``
+        of it — the integrators' hot path: a bisection on a list and one small
         matrix-vector product."""
         if self._panels is None:
             self._starts_list = self.starts.tolist()
             self._panels = np.ascontiguousarray(self.coef.transpose(1, 2, 0))
-            self._panels_mcg = np.ascontiguousarray(self._panels[:, 3 * self.nv:])
             self._powers = np.arange(self.degree, -1, -1)
         k = min(max(bisect_right(self._starts_list, s) - 1, 0), len(self._starts_list) - 1)
         u = (s - self.centres[k]) / self.half[k]
-        panels = self._panels_mcg if dynamics_only else self._panels
+        if columns is None:
+            return self._panels[k] @ (u ** self._powers)
+        panels = self._column_panels.get(columns)
+        if panels is None:
+            panels = np.ascontiguousarray(self._panels[:, list(columns)])
+            self._column_panels[columns] = panels
         return panels[k] @ (u ** self._powers)
 
     def values(self, s: Array) -> Array:

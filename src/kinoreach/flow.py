@@ -137,12 +137,22 @@ def _segment(problem: Problem, lam: float, mode: tuple[int, int] | None):
             last[:] = [s, y, problem.accel_candidates_point(s, y)]
         return last[2]
 
+    def frozen(s: float, y: float) -> float:
+        assert mode is not None
+        d = a = math.nan
+        if lam < 1.0:
+            r = problem.joint_accel_point(s, y, mode[0])
+            d = r[0] if r is not None else candidates(s, y)[0][mode[0]]
+        if lam > 0.0:
+            r = problem.joint_accel_point(s, y, mode[1])
+            a = r[1] if r is not None else candidates(s, y)[1][mode[1]]
+        return _blend(lam, d, a)
+
     def fun(s: float, yv: Array) -> Array:
-        D, A = candidates(s, float(yv[0]))
-        u = math.nan
-        if mode is not None:
-            u = _blend(lam, D[mode[0]], A[mode[1]])
+        y = float(yv[0])
+        u = frozen(s, y) if mode is not None else math.nan
         if not math.isfinite(u):  # unfrozen, or a frozen joint lost its inertia here
+            D, A = candidates(s, y)
             u = _blend(lam, max(D), min(A))
         if not math.isfinite(u):
             raise IntegrationError(f"non-finite acceleration at s = {s:.9g}, sd^2 = {yv[0]:.6g}")

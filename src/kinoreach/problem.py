@@ -16,7 +16,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_s_array
-from .constraints import (accel_bounds, accel_candidates, accel_candidates_point,
+from .constraints import (ZERO_INERTIA_RTOL, accel_bounds, accel_candidates, accel_candidates_point,
                           torque_lower_slopes, torque_pair_slopes, torque_sd_limit_bisect,
                           torque_sq_bounds, torque_sq_bounds_point)
 from .dynamics import DynamicsCache, PathSample, project
@@ -161,11 +161,16 @@ class Problem:
         self._tau_lists = ((self.torque.tau_min.tolist(), self.torque.tau_max.tolist())
                            if isinstance(self.torque, ConstantTorqueLimit) else None)
         self._tables: dict[int, tuple[PathSample, BoundaryColumns]] = {}
+        self._table_envelopes: dict[int, tuple[Array, Array, Array]] = {}
         self._table_slopes: dict[tuple[Side, int], tuple[PathSample, Array, Array]] = {}
         self._table_derivs: dict[int, PathSample] = {}
         self._cache_tol = cache_tol
         self._cache: DynamicsCache | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
+        nv = robot.nv
+        self._mcg_columns = tuple(range(3 * nv, 6 * nv))  # [M, C, g] in the cache's rows
+        self._joint_columns = [(3 * nv + j, 4 * nv + j, 5 * nv + j, *range(3 * nv, 4 * nv))
+                               for j in range(nv)]  # M_j, C_j, g_j and every M_i
 
     # ------------------------------------------------------------------ dynamics
     def sample(self, s: ArrayLike) -> PathSample:
@@ -216,13 +221,27 @@ class Problem:
         limits (any y, continued affinely below 0), the array code otherwise (y ≥ 0)."""
         cache = self.dynamics_cache if self._tau_lists is not None else None
         if cache is not None and cache.s_lo <= s <= cache.s_hi:
-            mcg = cache.point(s, dynamics_only=True).tolist()
+            mcg = cache.point(s, self._mcg_columns).tolist()
             nv = self.robot.nv
             return accel_candidates_point(mcg[:nv], mcg[nv:2 * nv], mcg[2 * nv:], y,
                                           *self._tau_lists)
         smp = self.sample_point(s)
         D, A = accel_candidates(smp, np.array([math.sqrt(max(y, 0.0))]), self.torque)
         return D[0].tolist(), A[0].tolist()
+
+    def joint_accel_point(self, s: float, y: float, joint: int) -> tuple[float, float] | None:
+        """``(D_i, A_i)`` of one joint at (s, ṡ² = y), as in :meth:`accel_candidates_point`
+        (a frozen joint of the integrators); None unless the dynamics cache and
+        constant torque limits are there."""
+        cache = self.dynamics_cache if self._tau_lists is not None else None
+        if cache is None or not cache.s_lo <= s <= cache.s_hi:
+            return None
+        m, c, g, *M = cache.point(s, self._joint_columns[joint]).tolist()
+        lo, hi = self._tau_lists[0][joint], self._tau_lists[1][joint]
+        if abs(m) <= ZERO_INERTIA_RTOL * max(abs(v) for v in M):
+            return -math.inf, math.inf
+        rest = g + c * y
+        return ((lo - rest) / m, (hi - rest) / m) if m > 0 else ((hi - rest) / m, (lo - rest) / m)
 
     def accel_point(self, s: float, sd: float) -> tuple[float, float]:
         """``(D, A)`` at one state (see :meth:`accel_candidates_point`)."""
@@ -259,8 +278,14 @@ class Problem:
         problem and kept: the integrators check trajectories against it so that a
         boundary feature narrower than an integration step is not stepped over, and
         :meth:`kinks` and the S scan of the reach-avoid set read its candidates."""
-        smp, cols = self._table(n)
-        return smp.s, cols.lower.max(axis=1), cols.upper.min(axis=1)
+        env = self._table_envelopes.get(n)
+        if env is None:
+            smp, cols = self._table(n)
+            env = (smp.s.copy(), cols.lower.max(axis=1), cols.upper.min(axis=1))
+            for a in env:
+                a.setflags(write=False)  # shared by every caller
+            self._table_envelopes[n] = env
+        return env
 
     def table_sample(self, n: int = TABLE_POINTS) -> PathSample:
         """The path sample of the ``n``-point boundary table (see :meth:`boundary_table`)."""
@@ -494,9 +519,9 @@ class Problem:
             torque = ks < nv * nv
             d_sq[torque] = torque_pair_slopes(smp, d_smp, rows[torque], ks[torque] // nv,
                                               ks[torque] % nv, tl.tau_min, tl.tau_max)
-        else:  # columns "rest" (slope 0) and "torque"
+        else:  # columns "rest" and "torque"; slope 0 where no pair raises y_lo above 0
             torque = ks < 2
-            low = ks == 1
+            low = (ks == 1) & (c_sq[rows, 1] > 0.0)
             if low.any():
                 r = rows[low]
                 d_sq[low] = torque_lower_slopes(smp.take(r), d_smp.take(r), tl.tau_min,
