@@ -2,8 +2,12 @@
 timings and scaling. Run: pip install ".[bench]" && python benchmarks/bench_toppra.py
 
 Accuracy of a set = max |Z_u(s) - reference(s)| over the reference grid on
-s in [0, 0.89]. The reference is toppra's controllable set at N = 64000 with the
-O(1/N) term removed by Richardson extrapolation against N = 32000 (both printed).
+s in [0, 0.89]. The reference is toppra's controllable set at N = 96000 with the
+O(1/N) term removed by Richardson extrapolation against N = 48000 (both printed).
+toppra is compared at its own grid points, so its grid sizes are divisors of 96000;
+the smallest one at least as accurate as kinoreach gives the ratio, and the
+crossing is also interpolated (toppra's error and time both scale with 1/N and N)
+for a conservative ratio at the exact equal-accuracy grid size.
 """
 
 from __future__ import annotations
@@ -39,17 +43,21 @@ def best_of(fn, repeats):
     return min(times), out
 
 
+REF_N = 96000
+LADDER = (1000, 2000, 4000, 8000, 12000, 16000, 19200, 24000, 32000, 48000)
+
+
 def reference(robot):
-    """toppra at N = 64000 and 32000; their Richardson extrapolation (toppra's sets
-    converge as O(1/N)) is the reference, the N = 64000 grid its support."""
+    """toppra at N = REF_N and REF_N / 2; their Richardson extrapolation (toppra's sets
+    converge as O(1/N)) is the reference, the REF_N grid its support."""
     problem = ur5_problem(robot)
-    g, _, hi = controllable_sets(problem, 64000, TARGET.s, TARGET.sd_min, TARGET.sd_max)
-    g2, _, hi2 = controllable_sets(problem, 32000, TARGET.s, TARGET.sd_min, TARGET.sd_max)
-    fine = np.interp(g, g2, hi2)  # 32000 values on the 64000 grid (exact at shared points)
-    ref = np.where(np.isin(np.arange(g.size) % 2, [0]), 2 * hi - fine, hi)
+    g, _, hi = controllable_sets(problem, REF_N, TARGET.s, TARGET.sd_min, TARGET.sd_max)
+    g2, _, hi2 = controllable_sets(problem, REF_N // 2, TARGET.s, TARGET.sd_min, TARGET.sd_max)
     shared = np.arange(g.size) % 2 == 0
+    ref = hi.copy()
+    ref[shared] = 2 * hi[shared] - hi2  # exact at the shared points
     mask = (g <= S_EVAL) & shared
-    change = float(np.abs(hi[::2] - hi2)[g2 <= S_EVAL].max())
+    change = float(np.abs(hi[shared] - hi2)[g2 <= S_EVAL].max())
     return g[mask], ref[mask], change, float(np.abs(ref - hi)[mask].max())
 
 
@@ -71,8 +79,10 @@ def bench_toppra(robot, n, repeats, ref_s, ref_hi):
     def run():
         return controllable_sets(ur5_problem(robot), n, TARGET.s, TARGET.sd_min, TARGET.sd_max)
     t, (g, _, hi) = best_of(run, repeats)
-    on = np.isin(np.round(ref_s * 64000 / TARGET.s).astype(int),
-                 np.round(g * 64000 / TARGET.s).astype(int))
+    if REF_N % n:
+        raise ValueError(f"toppra grid size {n} does not divide the reference's {REF_N}")
+    on = np.isin(np.round(ref_s * REF_N / TARGET.s).astype(int),
+                 np.round(g * REF_N / TARGET.s).astype(int))
     vals = np.interp(ref_s[on], g, hi)
     return t, float(np.abs(vals - ref_hi[on]).max())
 
@@ -127,26 +137,35 @@ def main(argv=None) -> int:
     ap.add_argument("--eps", type=float, default=1e-4)
     args = ap.parse_args(argv)
     robot = kr.robots.ur5()
-    print("reference: toppra controllable sets, N = 64000 ...", flush=True)
+    print(f"reference: toppra controllable sets, N = {REF_N} ...", flush=True)
     ref_s, ref_hi, change, correction = reference(robot)
-    print(f"  max |sd_64000 - sd_32000| = {change:.2e}; Richardson correction applied to the "
-          f"N = 64000 set: {correction:.2e} (what is left is O(1/N^2) where the set is smooth)")
+    print(f"  max |sd_{REF_N} - sd_{REF_N // 2}| = {change:.2e}; Richardson correction applied "
+          f"to the N = {REF_N} set: {correction:.2e} (what is left is O(1/N^2) where the set "
+          "is smooth)")
     t_k, e_k, rnea, ras = bench_kinoreach(robot, args.eps, args.repeats, ref_s, ref_hi)
-    print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.2e}  "
+    print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.4e}  "
           f"RNEA evaluations {rnea}")
-    print(f"{'toppra N':>10} {'time ms':>10} {'error':>10}")
-    chosen = None
-    for n in (500, 1000, 2000, 4000, 8000, 16000, 32000, 64000):
+    print(f"{'toppra N':>10} {'time ms':>10} {'error':>11}")
+    rows = []
+    for n in LADDER:
         t_t, e_t = bench_toppra(robot, n, max(1, args.repeats // 2), ref_s, ref_hi)
-        print(f"{n:>10} {t_t * 1e3:10.2f} {e_t:10.2e}")
-        if chosen is None and e_t <= e_k:
-            chosen = (n, t_t, e_t)
-    if chosen:
-        n, t_t, e_t = chosen
-        print(f"equal accuracy: toppra N={n} {t_t * 1e3:.2f} ms (error {e_t:.2e}) vs kinoreach "
-              f"{t_k * 1e3:.2f} ms (error {e_k:.2e}): ratio t_toppra/t_kinoreach = {t_t / t_k:.2f}")
+        print(f"{n:>10} {t_t * 1e3:10.2f} {e_t:11.4e}")
+        rows.append((n, t_t, e_t))
+        if e_t <= e_k:
+            break
+    n, t_t, e_t = rows[-1]
+    if e_t > e_k:
+        print(f"no toppra grid up to N={n} reached kinoreach's accuracy")
     else:
-        print("no toppra grid up to N=64000 reached kinoreach's accuracy")
+        print(f"equal accuracy: toppra N={n} {t_t * 1e3:.2f} ms (error {e_t:.4e}) vs kinoreach "
+              f"{t_k * 1e3:.2f} ms (error {e_k:.4e}): ratio t_toppra/t_kinoreach = "
+              f"{t_t / t_k:.2f}")
+        if len(rows) > 1:
+            n0, t0, e0 = rows[-2]
+            n_star = n0 * e0 / e_k  # error ~ 1/N: the grid size where toppra's error = e_k
+            t_star = t0 + (t_t - t0) * (n_star - n0) / (n - n0)
+            print(f"  interpolated crossing: N = {n_star:.0f}, {t_star * 1e3:.2f} ms: "
+                  f"conservative ratio = {t_star / t_k:.2f}")
     single, vec = controller_timings(ras)
     print(f"controller: {single * 1e6:.2f} us per single-state call, {vec * 1e6:.4f} us per "
           "state vectorised (1e5 states)")

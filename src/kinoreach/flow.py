@@ -193,10 +193,20 @@ def _leaves_at_start(problem: Problem, lam: float, s: float, y: float) -> EndRea
     return None
 
 
+def _on_grid(problem: Problem, sol: OdeSolution, s_lo: float, s_hi: float
+             ) -> tuple[Array, Array]:
+    """Rows of the boundary table strictly inside (s_lo, s_hi), right to left, and the
+    dense output y there: what the grid checks of one segment look at."""
+    s = problem.table_sample().s
+    idx = np.flatnonzero((s > s_lo) & (s < s_hi))[::-1]
+    return idx, (sol(s[idx])[0] if idx.size else np.empty(0))
+
+
 def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
-                      sol: OdeSolution, s_hi: float, s_lo: float, switch) -> float | None:
+                      sol: OdeSolution, s_hi: float, on_grid: tuple[Array, Array],
+                      switch) -> float | None:
     """First s, going left from ``s_hi``, where the frozen joints of a segment are not
-    the active ones, looked for on the problem's table grid in (s_lo, s_hi).
+    the active ones, looked for at the table rows ``on_grid`` (see :func:`_on_grid`).
 
     The switch event is tested only at the integrator's steps, so another joint can
     take over and hand back inside one step (next to a zero-inertia point D_i rises
@@ -205,10 +215,9 @@ def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
     grid point.
     """
     smp = problem.table_sample()
-    idx = np.flatnonzero((smp.s > s_lo) & (smp.s < s_hi))[::-1]
+    idx, y = on_grid
     if not idx.size:
         return None
-    y = sol(smp.s[idx])[0]
     D, A = accel_candidates(smp.take(idx), np.sqrt(np.maximum(y, 0.0)), problem.torque)
     kD, kA = mode
     rows = np.arange(idx.size)
@@ -238,22 +247,20 @@ def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
 
 
 def _first_exit_on_grid(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
-                        end: EndReason) -> tuple[EndReason, float]:
+                        end: str, on_grid: tuple[Array, Array]) -> tuple[str, float]:
     """Check the dense output against X on the problem's boundary table.
 
     The integrator tests events only at its steps, so a boundary feature narrower
     than a step (a bump of a lower curve, a dip of an upper one) can be stepped over.
-    Returns the first exit, going left from s0, found on the table's grid and refined
-    by Brent's method, or the integrator's own end if the grid finds none before it.
+    Returns the first exit, going left from s0, found at the table rows ``on_grid``
+    in (s_end, s0) (see :func:`_on_grid`) and refined by Brent's method, or the
+    integrator's own end if the grid finds none before it.
     """
     grid, lo_sq, up_sq = problem.boundary_table()
-    inside = (grid > s_end) & (grid < s0)
-    if not inside.any():
+    idx, y = on_grid
+    if not idx.size:
         return end, s_end
-    g = grid[inside][::-1]
-    y = sol(g)[0]
-    up = up_sq[inside][::-1]
-    lo = lo_sq[inside][::-1]
+    g, up, lo = grid[idx], up_sq[idx], lo_sq[idx]
     tol = 1e-10 * np.maximum(np.where(np.isfinite(up), up, 1.0), 1.0)
     above = y > up + tol
     below = y < lo - tol
@@ -261,7 +268,7 @@ def _first_exit_on_grid(problem: Problem, sol: OdeSolution, s0: float, s_end: fl
     if not bad.any():
         return end, s_end
     k = int(np.argmax(bad))
-    side: EndReason = "upper" if above[k] else "lower"
+    side = "upper" if above[k] else "lower"
     right = s0 if k == 0 else float(g[k - 1])
     f = (lambda s: float(sol(s)[0]) - problem.boundary_sq_point("upper", s)) if side == "upper" \
         else (lambda s: float(sol(s)[0]) - problem.boundary_sq_point("lower", s))
@@ -317,38 +324,37 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
         if sol.status < 0:
             raise IntegrationError(f"integration from s = {s_cur:.9g} failed: {sol.message}")
         seg_ts, seg_interp, seg_t = sol.sol.ts, sol.sol.interpolants, sol.t
-        s_sw: float | None = None
+        reason = "start" if s_stop <= 0.0 else "stop"
+        if sol.status == 1:
+            reason = next(r for r, te in zip(("upper", "lower", "switch"), sol.t_events)
+                          if te.size)
+        on_grid = _on_grid(problem, sol.sol, float(seg_ts[-1]), s_cur)
+        reason, s_seg = _first_exit_on_grid(problem, sol.sol, s_cur, float(seg_ts[-1]), reason,
+                                            on_grid)
         if mode is not None:
-            s_sw = _frozen_violation(problem, lam, mode, sol.sol, s_cur, float(seg_ts[-1]),
-                                     switch)
-            if s_sw is None and sol.status == 1 and sol.t_events[2].size:
-                s_sw = float(sol.t_events[2][0])
-        if s_sw is not None:  # the segment ends at the switch
-            keep = int(np.sum(seg_ts > s_sw))
-            seg_ts, seg_interp = np.append(seg_ts[:keep], s_sw), seg_interp[:keep]
-            seg_t = np.append(seg_t[seg_t > s_sw], s_sw)
+            s_v = _frozen_violation(problem, lam, mode, sol.sol, s_cur, on_grid, switch)
+            if s_v is not None and s_v > s_seg:
+                reason, s_seg = "switch", s_v
+        if reason == "switch":  # the segment ends at the switch
+            keep = int(np.sum(seg_ts > s_seg))
+            seg_ts, seg_interp = np.append(seg_ts[:keep], s_seg), seg_interp[:keep]
+            seg_t = np.append(seg_t[seg_t > s_seg], s_seg)
         ts += seg_ts[1:].tolist()
         interpolants += seg_interp
         steps.append(np.asarray(seg_t[1:], dtype=float))
-        if s_sw is None:
+        if reason != "switch":
             break
-        y_sw = float(sol.sol(s_sw)[0])
+        y_sw = float(sol.sol(s_seg)[0])
         # a switch without progress (a tangency, or a tie rounding cannot separate):
         # finish with the max/min formula, whose only cost is smaller steps
-        mode = _mode(problem, lam, s_sw, y_sw) if s_sw < s_cur - 1e-12 else None
-        s_cur, y_cur = s_sw, y_sw
+        mode = _mode(problem, lam, s_seg, y_sw) if s_seg < s_cur - 1e-12 else None
+        s_cur, y_cur = s_seg, y_sw
     else:
         raise IntegrationError(f"integration from s = {s0:.9g}: more than {MAX_SEGMENTS} "
                                "switches of the active joint")
     solution = OdeSolution(np.array(ts), interpolants)
-    end: EndReason
-    if sol.status == 1 and sol.t_events[0].size:
-        end, s_end = "upper", float(sol.t_events[0][0])
-    elif sol.status == 1 and sol.t_events[1].size:
-        end, s_end = "lower", float(sol.t_events[1][0])
-    else:
-        end, s_end = ("start" if s_stop <= 0.0 else "stop"), float(s_stop)
-    end, s_end = _first_exit_on_grid(problem, solution, s0, s_end, end)
+    end: EndReason = reason  # type: ignore[assignment]
+    s_end = s_seg
     y_end = float(solution(s_end)[0])
     return Trajectory(lam=lam, s_start=s0, s_end=s_end, sd_start=sd0,
                       sd_end=float(np.sqrt(max(y_end, 0.0))), end=end,
