@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .dynamics import PathSample
+from .dynamics import DynamicsSlope, PathSample
 from .limits import TorqueLimit
 
 Array = NDArray[np.float64]
@@ -116,32 +116,39 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tupl
     return upper, lower
 
 
-def torque_pair_slopes(sample: PathSample, d_sample: PathSample, rows: NDArray[np.intp],
-                       i: NDArray[np.intp], j: NDArray[np.intp], tau_min: Array,
-                       tau_max: Array) -> Array:
-    """d/ds of the pair candidates −α_ij/β_ij of :func:`torque_sq_bounds` (column
-    ``i * nv + j``) at the sample rows ``rows``, one pair per entry, from the
-    s-derivatives of M, C, g in ``d_sample``. The sign pattern σ is held fixed, as it
-    is on either side of a zero-inertia point; ``nan`` where β_ij = 0."""
-    M, dM = sample.M, d_sample.M
+def torque_pair_candidates(sample: PathSample, d_sample: DynamicsSlope | None,
+                           rows: NDArray[np.intp], i: NDArray[np.intp], j: NDArray[np.intp],
+                           tau_min: Array, tau_max: Array) -> tuple[Array, Array | None]:
+    """The pair candidates −α_ij/β_ij of :func:`torque_sq_bounds` (column ``i * nv + j``)
+    and their s-derivatives at the sample rows ``rows``, one pair per entry, from the
+    s-derivatives of M, C, g in ``d_sample`` (None: values only). The sign pattern σ
+    is held fixed, as it is on either side of a zero-inertia point; ``nan`` where
+    β_ij = 0."""
+    M = sample.M
     mi, mj = M[rows, i], M[rows, j]
     si, sj = np.where(mi >= 0.0, 1.0, -1.0), np.where(mj >= 0.0, 1.0, -1.0)
     ami, amj = si * mi, sj * mj  # |M_i|, |M_j|
-    dami, damj = si * dM[rows, i], sj * dM[rows, j]
     u0 = si * (np.where(si > 0, tau_max[i], tau_min[i]) - sample.g[rows, i])
     l0 = sj * (np.where(sj > 0, tau_min[j], tau_max[j]) - sample.g[rows, j])
-    du0, dl0 = -si * d_sample.g[rows, i], -sj * d_sample.g[rows, j]
     ui, uj = -si * sample.C[rows, i], -sj * sample.C[rows, j]
-    dui, duj = -si * d_sample.C[rows, i], -sj * d_sample.C[rows, j]
     alpha = u0 * amj - l0 * ami
-    d_alpha = du0 * amj + u0 * damj - dl0 * ami - l0 * dami
     beta = ui * amj - uj * ami
+    flat = beta == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        value = np.where(flat, np.nan, -alpha / beta)
+    if d_sample is None:
+        return value, None
+    dM = d_sample.M
+    dami, damj = si * dM[rows, i], sj * dM[rows, j]
+    du0, dl0 = -si * d_sample.g[rows, i], -sj * d_sample.g[rows, j]
+    dui, duj = -si * d_sample.C[rows, i], -sj * d_sample.C[rows, j]
+    d_alpha = du0 * amj + u0 * damj - dl0 * ami - l0 * dami
     d_beta = dui * amj + ui * damj - duj * ami - uj * dami
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(beta != 0.0, (alpha * d_beta - d_alpha * beta) / (beta * beta), np.nan)
+        return value, np.where(flat, np.nan, (alpha * d_beta - d_alpha * beta) / (beta * beta))
 
 
-def torque_lower_slopes(sample: PathSample, d_sample: PathSample, tau_min: Array,
+def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Array,
                         tau_max: Array) -> Array:
     """d/ds of the lower bound y_lo of :func:`torque_sq_bounds`: the slope of the pair
     that attains it, 0 where y_lo = 0 (no pair raises it)."""
@@ -160,7 +167,8 @@ def torque_lower_slopes(sample: PathSample, d_sample: PathSample, tau_min: Array
     out = np.zeros(n)
     if raised.any():
         r = rows[raised]
-        out[r] = torque_pair_slopes(sample, d_sample, r, k[r] // nv, k[r] % nv, tau_min, tau_max)
+        out[r] = torque_pair_candidates(sample, d_sample, r, k[r] // nv, k[r] % nv, tau_min,
+                                        tau_max)[1]
     return out
 
 
@@ -229,7 +237,9 @@ def accel_candidates_point(M: list[float], C: list[float], g: list[float], y: fl
 
 def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
                            tau_min: list[float], tau_max: list[float]) -> tuple[float, float]:
-    """``(y_lo, y_hi)`` of :func:`torque_sq_bounds` at one s, in plain Python."""
+    """``(y_lo, y_hi)`` of :func:`torque_sq_bounds` at one s, in plain Python (the same
+    pairs; β_ji = −β_ij, so each unordered pair is visited once, and β_ii = 0 with
+    α_ii = |M_i| (τ_max,i − τ_min,i) ≥ 0 never bounds y)."""
     n = len(M)
     sig = [1.0 if m >= 0 else -1.0 for m in M]
     absm = [abs(m) for m in M]
@@ -241,17 +251,22 @@ def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
     alpha_tol = 1e-12 * max(abs(x) for x in u0) * max(absm)
     y_hi, y_lo = math.inf, 0.0
     for i in range(n):
-        for j in range(n):
-            alpha = u0[i] * absm[j] - l0[j] * absm[i]
+        if absm[i] * (u0[i] - l0[i]) < -alpha_tol:  # the diagonal pair (τ_max < τ_min)
+            y_lo = math.inf
+        for j in range(i + 1, n):
             beta = u1[i] * absm[j] - u1[j] * absm[i]
-            if beta < -tiny:
-                r = -alpha / beta
-                if r < y_hi:
-                    y_hi = r
+            a_ij = u0[i] * absm[j] - l0[j] * absm[i]
+            a_ji = u0[j] * absm[i] - l0[i] * absm[j]
+            if beta < -tiny:  # (i, j) bounds y from above, (j, i) from below
+                r_hi, r_lo = -a_ij / beta, a_ji / beta
             elif beta > tiny:
-                r = -alpha / beta
-                if r > y_lo:
-                    y_lo = r
-            elif alpha < -alpha_tol:
-                y_lo = math.inf
+                r_hi, r_lo = a_ji / beta, -a_ij / beta
+            else:
+                if a_ij < -alpha_tol or a_ji < -alpha_tol:
+                    y_lo = math.inf
+                continue
+            if r_hi < y_hi:
+                y_hi = r_hi
+            if r_lo > y_lo:
+                y_lo = r_lo
     return y_lo, y_hi

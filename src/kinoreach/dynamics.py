@@ -71,6 +71,19 @@ def project(model: pin.Model, data: pin.Data, path: Path, s: Array) -> PathSampl
     return PathSample(s=s, q=q, dq=dq, ddq=ddq, M=M, C=C, g=g)
 
 
+@dataclass(frozen=True)
+class DynamicsSlope:
+    """d/ds of the projected dynamics M, C, g at some points (each ``(n, nv)``)."""
+
+    M: Array
+    C: Array
+    g: Array
+
+    def take(self, rows: NDArray[np.intp]) -> "DynamicsSlope":
+        """The slopes at the rows ``rows`` only."""
+        return DynamicsSlope(M=self.M[rows], C=self.C[rows], g=self.g[rows])
+
+
 class DynamicsCache:
     """Piecewise-polynomial interpolant of the path and its projected dynamics along s.
 
@@ -166,16 +179,17 @@ class DynamicsCache:
         u = (s - self.centres[k]) / self.half[k]
         return _horner(self.coef[:, k], u)
 
-    def derivatives(self, s: Array) -> Array:
-        """d/ds of the stacked interpolant at ``s``, ``(n, 6 nv)`` (exact derivative of
-        the panel polynomials)."""
+    def derivatives(self, s: Array) -> DynamicsSlope:
+        """d/ds of M, C and g at ``s`` (exact derivatives of the panel polynomials)."""
         if self._dcoef is None:
             p = self.degree
             powers = np.arange(p, 0, -1, dtype=float)[:, None, None]
-            self._dcoef = self.coef[:-1] * powers / self.half[None, :, None]
+            self._dcoef = self.coef[:-1, :, 3 * self.nv:] * powers / self.half[None, :, None]
         k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
         u = (s - self.centres[k]) / self.half[k]
-        return _horner(self._dcoef[:, k], u)
+        y = _horner(self._dcoef[:, k], u)
+        nv = self.nv
+        return DynamicsSlope(M=y[:, :nv], C=y[:, nv:2 * nv], g=y[:, 2 * nv:])
 
     def sample(self, s: Array) -> PathSample:
         return PathSample.from_stacked(s, self.values(s))

@@ -17,9 +17,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_s_array
 from .constraints import (ZERO_INERTIA_RTOL, accel_bounds, accel_candidates, accel_candidates_point,
-                          torque_lower_slopes, torque_pair_slopes, torque_sd_limit_bisect,
+                          torque_lower_slopes, torque_pair_candidates, torque_sd_limit_bisect,
                           torque_sq_bounds, torque_sq_bounds_point)
-from .dynamics import DynamicsCache, PathSample, project
+from .dynamics import DynamicsCache, DynamicsSlope, PathSample, project
 from .errors import InfeasibleError, InvalidInputError
 from .limits import (ConstantTorqueLimit, JointVelocityLimit, StateLimit, TorqueLimit,
                      as_torque_limit)
@@ -163,7 +163,7 @@ class Problem:
         self._tables: dict[int, tuple[PathSample, BoundaryColumns]] = {}
         self._table_envelopes: dict[int, tuple[Array, Array, Array]] = {}
         self._table_slopes: dict[tuple[Side, int], tuple[PathSample, Array, Array]] = {}
-        self._table_derivs: dict[int, PathSample] = {}
+        self._table_derivs: dict[int, DynamicsSlope] = {}
         self._cache_tol = cache_tol
         self._cache: DynamicsCache | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
@@ -311,7 +311,7 @@ class Problem:
             if cache is not None and self._tau_lists is not None:
                 d_smp = self._table_derivs.get(n)
                 if d_smp is None:
-                    d_smp = PathSample.from_stacked(smp.s, cache.derivatives(smp.s))
+                    d_smp = cache.derivatives(smp.s)
                     self._table_derivs[n] = d_smp
                 fast = self._analytic_slopes(side, smp.s, "right", (smp, d_smp, cols))
             cached = fast if fast is not None else self.boundary_with_slope(side, smp.s)
@@ -493,7 +493,7 @@ class Problem:
         return smp, env, np.where(np.isfinite(env), out, 0.0)
 
     def _analytic_slopes(self, side: Side, s: Array, direction: str,
-                         given: tuple[PathSample, PathSample, BoundaryColumns] | None = None
+                         given: tuple[PathSample, DynamicsSlope, BoundaryColumns] | None = None
                          ) -> tuple[PathSample, Array, Array] | None:
         """:meth:`boundary_with_slope` from the derivatives of the dynamics cache:
         exact slopes of the tied torque candidates only, one-sided differences for
@@ -506,7 +506,7 @@ class Problem:
             return None
         if given is None:
             smp = cache.sample(s)
-            given = (smp, PathSample.from_stacked(s, cache.derivatives(s)), self.columns(smp))
+            given = (smp, cache.derivatives(s), self.columns(smp))
         smp, d_smp, cols = given
         c_sq = cols.side(side)
         c0 = np.sqrt(np.maximum(c_sq, 0.0))
@@ -517,8 +517,8 @@ class Problem:
         nv = self.robot.nv
         if side == "upper":
             torque = ks < nv * nv
-            d_sq[torque] = torque_pair_slopes(smp, d_smp, rows[torque], ks[torque] // nv,
-                                              ks[torque] % nv, tl.tau_min, tl.tau_max)
+            d_sq[torque] = torque_pair_candidates(smp, d_smp, rows[torque], ks[torque] // nv,
+                                                  ks[torque] % nv, tl.tau_min, tl.tau_max)[1]
         else:  # columns "rest" and "torque"; slope 0 where no pair raises y_lo above 0
             torque = ks < 2
             low = (ks == 1) & (c_sq[rows, 1] > 0.0)
@@ -555,6 +555,45 @@ class Problem:
                 out[bad] = (-3.0 * env[bad] + 4.0 * e1 - e2) / (2.0 * h)
         out = np.where(np.isfinite(out) & np.isfinite(env), out, 0.0)
         return smp, env, out
+
+    def candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp]
+                             ) -> tuple[PathSample, Array, Array] | None:
+        """``(sample, C_k(s), dC_k/ds)`` of the candidate columns ``k`` (one per point):
+        the boundary on a smooth piece whose active candidate is known. None unless
+        ``k`` are torque pairs of C_u and the dynamics cache and constant limits are
+        there."""
+        cache = self.dynamics_cache
+        nv = self.robot.nv
+        if side != "upper" or cache is None or self._tau_lists is None or not s.size or \
+                k.min() < 0 or k.max() >= nv * nv or not cache.covers(s):
+            return None
+        smp = cache.sample(s)
+        d_smp = cache.derivatives(s)
+        tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
+        y, dy = torque_pair_candidates(smp, d_smp, np.arange(s.size), k // nv, k % nv,
+                                       tl.tau_min, tl.tau_max)
+        c = np.sqrt(np.maximum(y, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return smp, c, np.where(c > 0, dy / (2.0 * c), 0.0)
+
+    def _pair_values(self, side: Side, s: Array, ka: NDArray[np.intp], kb: NDArray[np.intp]
+                     ) -> tuple[Array, Array] | None:
+        """Candidates ``ka`` and ``kb`` of C_u² at ``s`` (one pair each per point), if
+        both are torque pairs and the cache and constant limits are there."""
+        nv = self.robot.nv
+        cache = self.dynamics_cache
+        if side != "upper" or cache is None or self._tau_lists is None or \
+                max(ka.max(), kb.max()) >= nv * nv or not cache.covers(s):
+            return None
+        smp = cache.sample(s)
+        tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
+        r = np.arange(s.size)
+        return (torque_pair_candidates(smp, None, r, ka // nv, ka % nv, tl.tau_min, tl.tau_max)[0],
+                torque_pair_candidates(smp, None, r, kb // nv, kb % nv, tl.tau_min, tl.tau_max)[0])
+
+    def table_active(self, side: Side, n: int = TABLE_POINTS) -> Array:
+        """Index of the active candidate of C_u (or C_l) at each point of the table."""
+        return self._active(self._table(n)[1].side(side), side)
 
     def _envelope(self, side: Side, smp: PathSample) -> Array:
         c = self.columns(smp).side(side)
@@ -595,18 +634,27 @@ class Problem:
                 ka_c, kb_c = ka[idx], kb[idx]
 
                 def diff(x: Array, k: Array) -> Array:
-                    c = self.columns(self.sample(x)).side(side)
                     r = np.arange(x.size)
+                    pair = self._pair_values(side, x, ka_c[k], kb_c[k])
+                    if pair is not None:
+                        return pair[0] - pair[1]
+                    c = self.columns(self.sample(x)).side(side)
                     with np.errstate(invalid="ignore"):
                         return c[r, ka_c[k]] - c[r, kb_c[k]]
 
                 out += illinois(diff, grid[switch[idx]], grid[switch[idx] + 1], fa[idx], fb[idx],
                                 xtol=1e-14).tolist()
-            # the switch went through a third candidate: bisect on "still ka active"
             other = np.flatnonzero(~crossing)
             if other.size:
-                out += self._bisect_switch(side, grid[switch[other]], grid[switch[other] + 1],
-                                           ka[other]).tolist()
+                a_o, b_o = grid[switch[other]], grid[switch[other] + 1]
+                # the active pair is relabelled where a joint they share loses its inertia
+                zero = self._shared_zero_inertia(side, a_o, b_o, ka[other], kb[other])
+                out += zero[np.isfinite(zero)].tolist()
+                rest = ~np.isfinite(zero)
+                # the switch went through a third candidate: bisect on "still ka active"
+                if rest.any():
+                    out += self._bisect_switch(side, a_o[rest], b_o[rest],
+                                               ka[other][rest]).tolist()
         for lim_index, lim in enumerate(self.limits):
             bps = lim.breakpoints()
             if bps.size == 0:
@@ -633,6 +681,34 @@ class Problem:
     @staticmethod
     def _active(cols: Array, side: Side) -> Array:
         return cols.argmin(axis=1) if side == "upper" else cols.argmax(axis=1)
+
+    def _shared_zero_inertia(self, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+                             kb: NDArray[np.intp]) -> Array:
+        """Where the torque pairs ``ka`` → ``kb`` of C_u switch because a joint m they
+        share has M_m = 0 in [a, b] (all pairs with m meet the zero-inertia state
+        constraint there): that zero of M_m, to 1e-14; nan where this is not the case."""
+        out = np.full(a.size, np.nan)
+        nv = self.robot.nv
+        cache = self.dynamics_cache
+        if side != "upper" or cache is None or not self.torque.is_constant or \
+                not cache.covers(np.concatenate([a, b])):
+            return out
+        Ma, Mb = cache.sample(a).M, cache.sample(b).M
+        joint = np.full(a.size, -1)
+        for k in range(a.size):
+            if ka[k] >= nv * nv or kb[k] >= nv * nv:
+                continue
+            shared = {int(ka[k]) // nv, int(ka[k]) % nv} & {int(kb[k]) // nv, int(kb[k]) % nv}
+            for m in sorted(shared):
+                if Ma[k, m] * Mb[k, m] < 0:
+                    joint[k] = m
+                    break
+        on = np.flatnonzero(joint >= 0)
+        if on.size:
+            m_on = joint[on]
+            out[on] = illinois(lambda x, i: cache.sample(x).M[np.arange(x.size), m_on[i]],
+                               a[on], b[on], Ma[on, m_on], Mb[on, m_on], xtol=1e-14)
+        return out
 
     def _bisect_switch(self, side: Side, a: Array, b: Array, ka: Array) -> Array:
         """Where candidate ka stops being the active one in each [a, b] (vectorised):

@@ -121,18 +121,24 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
     inner = [problem.scan_points(a, b, n_scan) for a, b in segs]
     grids = [np.concatenate([[a], pts, [b]]) for (a, b), (pts, _) in zip(segs, inner)]
     S_table = _condition(problem, side, *problem.table_with_slope(side, n_scan + 1))
-    # one batch with right derivatives (left ends, points off the table), one with left
-    fresh = np.concatenate([[a] for a, _ in segs] + [pts[rows < 0] for pts, rows in inner])
-    S_fresh = condition_s(problem, side, fresh, "right")
-    S_left = condition_s(problem, side, np.array([b for _, b in segs]), "left")
-    values, offset = [], len(segs)
+    # a piece's active candidate is the one of its table rows (−1: a piece narrower
+    # than the grid); at the piece's ends it gives the one-sided values of S
+    active = problem.table_active(side, n_scan + 1)
+    first = np.array([active[rows[0]] if rows[0] >= 0 else -1 for _, rows in inner])
+    last = np.array([active[rows[-1]] if rows[-1] >= 0 else -1 for _, rows in inner])
+    S_a = _condition_with(problem, side, np.array([a for a, _ in segs]), first, "right")
+    S_b = _condition_with(problem, side, np.array([b for _, b in segs]), last, "left")
+    off = [pts[rows < 0] for pts, rows in inner]
+    S_off = condition_s(problem, side, np.concatenate(off)) if sum(o.size for o in off) \
+        else np.empty(0)
+    values, offset = [], 0
     for k, (pts, rows) in enumerate(inner):
         S_in = np.empty(pts.size)
         on = rows >= 0
         S_in[on] = S_table[rows[on]]
-        S_in[~on] = S_fresh[offset:offset + int((~on).sum())]
-        offset += int((~on).sum())
-        values.append(np.concatenate([[S_fresh[k]], S_in, [S_left[k]]]))
+        S_in[~on] = S_off[offset:offset + off[k].size]
+        offset += off[k].size
+        values.append(np.concatenate([[S_a[k]], S_in, [S_b[k]]]))
     brackets = [(k, j) for k, S in enumerate(values)
                 for j in np.flatnonzero((S[1:] > 0) != (S[:-1] > 0))]
     roots: dict[tuple[int, int], float] = {}
@@ -145,8 +151,9 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         big = np.nanmax(np.abs(np.concatenate([fa, fb])[np.isfinite(np.concatenate([fa, fb]))]),
                         initial=1.0)
         fa, fb = np.clip(fa, -10 * big, 10 * big), np.clip(fb, -10 * big, 10 * big)
-        found = illinois(lambda x, _: np.clip(condition_s(problem, side, x), -10 * big, 10 * big),
-                         a, b, fa, fb)
+        cand = np.array([first[k] for k, _ in brackets])
+        found = illinois(lambda x, idx: np.clip(_condition_with(problem, side, x, cand[idx]),
+                                                -10 * big, 10 * big), a, b, fa, fb)
         roots = {key: float(r) for key, r in zip(brackets, found)}
     out: list[BoundaryInterval] = []
     for k, ((a0, b0), S) in enumerate(zip(segs, values)):
@@ -156,6 +163,23 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
             if hi_ - lo_ > 1e-13:
                 out.append(BoundaryInterval(side, float(lo_), float(hi_), "out" if state else "in"))
             state = not state
+    return out
+
+
+def _condition_with(problem: Problem, side: Side, s: Array, cand: NDArray[np.intp],
+                    direction: str = "right") -> Array:
+    """S at ``s`` on a piece whose active candidate ``cand`` is known (≥ 0), which
+    is then the only one evaluated; :func:`condition_s` with one-sided slopes
+    (``direction``) where it is not (−1) or not a torque pair of C_u."""
+    out = np.empty(s.size)
+    known = cand >= 0
+    got = problem.candidate_with_slope(side, s[known], cand[known]) if known.any() else None
+    if got is not None:
+        out[known] = _condition(problem, side, *got)
+    else:
+        known[:] = False
+    if not known.all():
+        out[~known] = condition_s(problem, side, s[~known], direction)
     return out
 
 

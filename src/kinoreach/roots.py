@@ -31,9 +31,13 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         inside = np.isfinite(c) & (c > lo) & (c < hi)
         mid = 0.5 * (a + b)
-        # a secant step that barely moves stalls regula falsi: bisect those
-        stall = np.abs(c - b) < 1e-3 * np.abs(b - a)
+        # a secant step that barely moves stalls regula falsi: bisect those, unless b
+        # is already within xtol of the root, where a step of 0.9 xtol towards a
+        # closes the bracket (as in Dekker's method)
+        near = np.abs(c - b) < 0.5 * xtol
+        stall = ~near & (np.abs(c - b) < 1e-3 * np.abs(b - a))
         c = np.where(inside & ~stall, c, mid)
+        c = np.where(near, b + 0.9 * xtol * np.sign(a - b), c)
         c = np.where(todo, c, b)
         fc = fb.copy()
         if todo.any():
