@@ -93,25 +93,24 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tupl
     sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
     absM = np.abs(sample.M)
     u0 = sigma * (tau_hi - sample.g)
-    u1 = -sigma * sample.C
     l0 = sigma * (tau_lo - sample.g)
-    l1 = -sigma * sample.C
-    alpha = u0[:, :, None] * absM[:, None, :] - l0[:, None, :] * absM[:, :, None]
-    beta = u1[:, :, None] * absM[:, None, :] - l1[:, None, :] * absM[:, :, None]
-    alpha = alpha.reshape(n, nv * nv)
-    beta = beta.reshape(n, nv * nv)
+    u1 = -sigma * sample.C
+    alpha = (u0[:, :, None] * absM[:, None, :]).reshape(n, nv * nv)
+    alpha -= (absM[:, :, None] * l0[:, None, :]).reshape(n, nv * nv)
+    beta = (u1[:, :, None] * absM[:, None, :]).reshape(n, nv * nv)
+    beta -= (absM[:, :, None] * u1[:, None, :]).reshape(n, nv * nv)
     # relative floor on β: below it the pair is speed-independent to working precision
-    scale = np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True) + 1e-300
-    tiny = 1e-14 * scale
+    tiny = 1e-14 * (np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True)
+                    + 1e-300)
     neg = beta < -tiny
     pos = beta > tiny
     with np.errstate(divide="ignore", invalid="ignore"):
-        root = -alpha / np.where(neg | pos, beta, 1.0)
+        root = np.divide(alpha, beta)
+    np.negative(root, out=root)
     upper = np.where(neg, root, np.inf)
-    lower = np.where(pos, root, 0.0).max(axis=1)
-    lower = np.maximum(lower, 0.0)
+    lower = np.maximum(np.where(pos, root, 0.0).max(axis=1), 0.0)
     alpha_tol = 1e-12 * (np.abs(u0).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True))
-    flat_bad = ~(neg | pos) & (alpha < -alpha_tol)
+    flat_bad = (alpha < -alpha_tol) & ~(neg | pos)
     lower = np.where(flat_bad.any(axis=1), np.inf, lower)
     return upper, lower
 

@@ -145,7 +145,8 @@ class DynamicsCache:
         # coefficients per panel: solve V c = y (V is well conditioned at Chebyshev nodes)
         coef = np.linalg.solve(vander, y.transpose(1, 0, 2).reshape(p + 1, -1))
         coef = coef.reshape(p + 1, lo.size, -1)
-        approx = np.stack([_horner(coef, np.full(lo.size, u)) for u in checks], axis=1)
+        panels = np.arange(lo.size)
+        approx = np.stack([_horner(coef, panels, np.full(lo.size, u)) for u in checks], axis=1)
         nv = self.nv
         group = np.abs(exact).reshape(-1, 6, nv).max(axis=(0, 2))
         scale = np.repeat(np.maximum(group, 1e-12), nv)
@@ -177,7 +178,7 @@ class DynamicsCache:
         """The stacked interpolant ``[q, q', q'', M, C, g]`` at ``s``, ``(n, 6 nv)``."""
         k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
         u = (s - self.centres[k]) / self.half[k]
-        return _horner(self.coef[:, k], u)
+        return _horner(self.coef, k, u)
 
     def derivatives(self, s: Array) -> DynamicsSlope:
         """d/ds of M, C and g at ``s`` (exact derivatives of the panel polynomials)."""
@@ -187,7 +188,7 @@ class DynamicsCache:
             self._dcoef = self.coef[:-1, :, 3 * self.nv:] * powers / self.half[None, :, None]
         k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
         u = (s - self.centres[k]) / self.half[k]
-        y = _horner(self._dcoef[:, k], u)
+        y = _horner(self._dcoef, k, u)
         nv = self.nv
         return DynamicsSlope(M=y[:, :nv], C=y[:, nv:2 * nv], g=y[:, 2 * nv:])
 
@@ -195,15 +196,14 @@ class DynamicsCache:
         return PathSample.from_stacked(s, self.values(s))
 
 
-def _horner(coef: Array, u: Array) -> Array:
-    """Evaluate per-panel polynomials ``coef`` (deg+1, n, m) at local ``u`` (n,)."""
-    if coef.ndim == 3 and coef.shape[1] != u.shape[0]:
-        raise ValueError("coefficient panels and points differ")
-    out = coef[0].copy()
+def _horner(coef: Array, k: NDArray[np.intp], u: Array) -> Array:
+    """Evaluate the per-panel polynomials ``coef`` (deg+1, n_panels, m) of the panels
+    ``k`` at local ``u`` (both (n,)); one row gather per degree keeps it in cache."""
+    out = coef[0].take(k, axis=0)
     uu = u[:, None]
     for c in coef[1:]:
         out *= uu
-        out += c
+        out += c.take(k, axis=0)
     return out
 
 

@@ -532,22 +532,33 @@ class Problem:
             c1 = self._limit_columns(side, cache.sample(s[r] + h))[np.arange(r.size), k]
             c2 = self._limit_columns(side, cache.sample(s[r] + 2 * h))[np.arange(r.size), k]
             d_sq[extra] = (-3.0 * c_sq[r, ks[extra]] + 4.0 * c1 - c2) / (2.0 * h)
-        slopes = np.full(c0.shape, np.nan)
         c_t = c0[rows, ks]
         with np.errstate(divide="ignore", invalid="ignore"):
-            slopes[rows, ks] = np.where(c_t > 0, d_sq / (2.0 * c_t), 0.0)
-        usable, out = _envelope_slope(tied, slopes, side, direction)
+            slope_t = np.where(c_t > 0, d_sq / (2.0 * c_t), 0.0)
+        # one-sided slope of the envelope: the min (right of a min, left of a max) or
+        # the max of its tied candidates' slopes, over the finite ones only
+        use = np.isfinite(slope_t)
+        r_u, k_u, sl_u = rows[use], ks[use], slope_t[use]
+        lo, hi = np.full(s.size, np.inf), np.full(s.size, -np.inf)
+        np.minimum.at(lo, r_u, sl_u)
+        np.maximum.at(hi, r_u, sl_u)
+        out = lo if (side == "upper") == (direction == "right") else hi
         # several candidates meet here with different slopes (a kink or a relabelling)
-        spread = np.where(usable, slopes, -np.inf).max(axis=1) - \
-            np.where(usable, slopes, np.inf).min(axis=1)
-        multi = np.flatnonzero((usable.sum(axis=1) > 1) & (spread > 1e-9 * (1.0 + np.abs(out))))
+        count = np.bincount(r_u, minlength=s.size)
+        with np.errstate(invalid="ignore"):
+            multi = np.flatnonzero((count > 1) & (hi - lo > 1e-9 * (1.0 + np.abs(out))))
         if multi.size:
             # where some M_i changes sign a tied candidate may stop existing next to
             # s: keep the one active at s + h
+            at = np.searchsorted(multi, r_u)
+            sel = (at < multi.size) & (multi[np.minimum(at, multi.size - 1)] == r_u)
+            dense = np.full((multi.size, c0.shape[1]), np.nan)
+            dense[at[sel], k_u[sel]] = sl_u[sel]
             nxt = self.columns(cache.sample(s[multi] + h)).side(side)
             k_next = self._active(nxt, side)
-            ok = usable[multi, k_next]
-            out[multi[ok]] = slopes[multi[ok], k_next[ok]]
+            pick = dense[np.arange(multi.size), k_next]
+            ok = np.isfinite(pick)
+            out[multi[ok]] = pick[ok]
             bad = multi[~ok]
             if bad.size:  # fall back to differences of the envelope
                 e1 = self._envelope(side, cache.sample(s[bad] + h))
