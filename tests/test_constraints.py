@@ -185,3 +185,47 @@ def test_bad_state_inputs(ur5_problem, call, field):
 def test_nonpositive_energy_refused(e):
     with pytest.raises(kr.InvalidInputError, match="limits.kinetic_energy"):
         kr.KineticEnergyLimit(e)
+
+
+@given(s=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=20), y=st.floats(-5.0, 80.0),
+       robot=st.sampled_from(["ur5", "planar2r"]))
+def test_point_forms_match_the_array_forms(ur5, s, y, robot):
+    """The integrators' plain-Python hot paths equal the vectorised formulas."""
+    from kinoreach.constraints import accel_candidates, torque_sq_bounds, torque_sq_bounds_point
+    if robot == "ur5":
+        problem = kr.Problem(ur5, kr.JointLine([0.3, -1.2, 1.0, 0.4, 0.8, -0.6], np.zeros(6)))
+    else:
+        problem = kr.Problem(kr.robots.planar2r(), kr.JointLine([0.3, 0.2], [1.4, -0.9]))
+    smp = problem.sample(s)
+    tmin, tmax = problem.torque.tau_min, problem.torque.tau_max
+    up, lo = torque_sq_bounds(smp, tmin, tmax)
+    D, A = accel_candidates(smp, np.full(len(s), np.sqrt(max(y, 0.0))), problem.torque)
+    for k, sk in enumerate(s):
+        y_lo, y_hi = torque_sq_bounds_point(smp.M[k].tolist(), smp.C[k].tolist(),
+                                            smp.g[k].tolist(), tmin.tolist(), tmax.tolist())
+        assert y_lo == pytest.approx(lo[k], rel=1e-13) and y_hi == pytest.approx(up[k].min(), rel=1e-13)
+        Dp, Ap = problem.accel_candidates_point(sk, max(y, 0.0))
+        np.testing.assert_allclose(Dp, D[k], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(Ap, A[k], rtol=1e-9, atol=1e-9)
+        for j in range(problem.robot.nv):
+            assert problem.joint_accel_point(sk, max(y, 0.0), j) == (Dp[j], Ap[j])
+
+
+def test_known_candidate_equals_the_envelope_inside_pieces(ur5_problem):
+    """candidate_with_slope (one pair) = boundary_with_slope (all pairs) off the kinks."""
+    s = np.linspace(0.01, 0.99, 400)
+    kinks = ur5_problem.kinks()
+    s = s[np.min(np.abs(s[:, None] - kinks[None, :]), axis=1) > 1e-4]
+    k = ur5_problem.columns(ur5_problem.sample(s)).upper.argmin(axis=1)
+    _, c, m = ur5_problem.candidate_with_slope("upper", s, k)
+    _, c_ref, m_ref = ur5_problem.boundary_with_slope("upper", s)
+    np.testing.assert_allclose(c, c_ref, rtol=1e-12)
+    np.testing.assert_allclose(m, m_ref, rtol=1e-9, atol=1e-9)
+
+
+def test_kink_at_a_zero_inertia_point_is_the_zero_of_m(ur5_problem):
+    """The active pair changes from torque[1|4] to torque[4|3] where M_4 = 0."""
+    from scipy.optimize import brentq
+    z = brentq(lambda x: ur5_problem.path_dynamics([x])[0][0, 4], 0.236, 0.238, xtol=1e-15)
+    kinks = ur5_problem.kinks("upper", (0.2, 0.3))
+    assert np.min(np.abs(kinks - z)) < 1e-12

@@ -7,21 +7,35 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import IntegrationError
+
 Array = NDArray[np.float64]
+
+#: iterations after which a bracket that has not halved is bisected
+SLOW_ITERATIONS = 3
 
 
 def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, fa: Array,
-             fb: Array, *, xtol: float = 1e-13, max_iter: int = 100) -> Array:
+             fb: Array, *, xtol: float = 1e-13, max_iter: int = 200) -> Array:
     """Roots of ``f`` in the brackets ``[a_k, b_k]`` (``fa_k · fb_k < 0``), all at once.
 
     ``f(x, k)`` returns the k-th functions at the points ``x`` (``k`` the indices of
     the brackets still open, so each bracket may have its own function); it is evaluated
     only strictly inside the brackets, so the end values may be one-sided limits (at a
-    kink). Converges superlinearly; falls back to bisection where a secant step would
-    leave the bracket. Returns points within ``xtol`` of a sign change.
+    kink). Converges superlinearly at simple roots; falls back to bisection where a
+    secant step would leave the bracket, or where the bracket has not halved in
+    ``SLOW_ITERATIONS`` iterations (regula falsi is only linear at a multiple root).
+    Returns points within ``xtol`` of a sign change.
+
+    Raises
+    ------
+    IntegrationError
+        A bracket is still wider than ``xtol`` after ``max_iter`` iterations.
     """
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
+    nudged = np.zeros(a.shape, dtype=bool)
+    widths = [np.abs(b - a)]  # bracket widths, newest last
     for _ in range(max_iter):
         todo = (np.abs(b - a) > xtol) & (fb != 0.0)
         if not todo.any():
@@ -30,14 +44,19 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
             c = b - fb * (b - a) / (fb - fa)
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         inside = np.isfinite(c) & (c > lo) & (c < hi)
-        mid = 0.5 * (a + b)
-        # a secant step that barely moves stalls regula falsi: bisect those, unless b
-        # is already within xtol of the root, where a step of 0.9 xtol towards a
-        # closes the bracket (as in Dekker's method)
-        near = np.abs(c - b) < 0.5 * xtol
-        stall = ~near & (np.abs(c - b) < 1e-3 * np.abs(b - a))
-        c = np.where(inside & ~stall, c, mid)
-        c = np.where(near, b + 0.9 * xtol * np.sign(a - b), c)
+        # a secant step within xtol of an end means that end is within xtol of the
+        # root: a step of 0.9 xtol from it towards the other end closes the bracket
+        # (as in Dekker's method); if it does not, the root is flat: bisect next
+        near_b = (np.abs(c - b) < 0.5 * xtol) & ~nudged
+        near_a = (np.abs(c - a) < 0.5 * xtol) & ~nudged & ~near_b
+        slow = (np.abs(b - a) > 0.5 * widths[0]) if len(widths) > SLOW_ITERATIONS \
+            else np.zeros(a.shape, dtype=bool)
+        c = np.where(inside & ~slow, c, 0.5 * (a + b))
+        c = np.where(near_b & ~slow, b + 0.9 * xtol * np.sign(a - b), c)
+        c = np.where(near_a & ~slow, a + 0.9 * xtol * np.sign(b - a), c)
+        nudged = (near_a | near_b) & ~slow
+        if slow.any():  # restart the window where it bisected
+            widths = [np.where(slow, np.abs(b - a), w) for w in widths]
         c = np.where(todo, c, b)
         fc = fb.copy()
         if todo.any():
@@ -45,4 +64,10 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
         same = np.sign(fc) == np.sign(fb)
         a, fa = np.where(same, a, b), np.where(same, 0.5 * fa, fb)
         b, fb = c, fc
+        widths = (widths + [np.abs(b - a)])[-(SLOW_ITERATIONS + 1):]
+    open_ = (np.abs(b - a) > xtol) & (fb != 0.0)
+    if open_.any():
+        k = int(np.argmax(open_))
+        raise IntegrationError(f"root finding: bracket [{min(a[k], b[k]):.15g}, "
+                               f"{max(a[k], b[k]):.15g}] still open after {max_iter} iterations")
     return b

@@ -1,0 +1,35 @@
+"""The vectorised bracketing root finder."""
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from kinoreach.roots import illinois
+
+
+def counted(f):
+    calls = []
+
+    def g(x, k):
+        calls.append(x.size)
+        return f(x, k)
+    return g, calls
+
+
+def test_linear_roots_close_their_brackets_in_a_few_calls():
+    """A secant step landing on the root must not be followed by ~35 bisections."""
+    a, b = np.array([0.0, 0.2]), np.array([1.0, 0.9])
+    slope = np.array([1e-4, 3.0])
+    root = np.array([0.3141592653589793, 0.5])
+    g, calls = counted(lambda x, k: slope[k] * (x - root[k]))
+    out = illinois(g, a, b, slope * (a - root), slope * (b - root))
+    np.testing.assert_allclose(out, root, atol=1e-13)
+    assert len(calls) <= 4
+
+
+@given(c=st.floats(0.05, 0.95), p=st.sampled_from([1, 3, 5]), scale=st.floats(1e-6, 1e6))
+def test_roots_of_monotone_functions_to_xtol(c, p, scale):
+    f = lambda x, k: scale * np.sign(x - c) * np.abs(x - c) ** p  # noqa: E731
+    out = illinois(f, np.array([0.0]), np.array([1.0]), f(np.array([0.0]), 0),
+                   f(np.array([1.0]), 0), xtol=1e-13)
+    assert abs(out[0] - c) <= 2e-13 or abs(f(out, 0)[0]) == 0.0
