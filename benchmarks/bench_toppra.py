@@ -133,7 +133,8 @@ def scaling_pieces(repeats):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=10,
+                    help="best of this many runs for kinoreach and for each toppra grid")
     ap.add_argument("--eps", type=float, default=1e-4)
     args = ap.parse_args(argv)
     robot = kr.robots.ur5()
@@ -148,7 +149,7 @@ def main(argv=None) -> int:
     print(f"{'toppra N':>10} {'time ms':>10} {'error':>11}")
     rows = []
     for n in LADDER:
-        t_t, e_t = bench_toppra(robot, n, max(1, args.repeats // 2), ref_s, ref_hi)
+        t_t, e_t = bench_toppra(robot, n, args.repeats, ref_s, ref_hi)
         print(f"{n:>10} {t_t * 1e3:10.2f} {e_t:11.4e}")
         rows.append((n, t_t, e_t))
         if e_t <= e_k:

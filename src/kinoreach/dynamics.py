@@ -40,8 +40,8 @@ class PathSample:
     def __len__(self) -> int:
         return int(self.s.shape[0])
 
-    def take(self, rows: NDArray[np.intp]) -> "PathSample":
-        """The sample at the rows ``rows`` only."""
+    def take(self, rows: NDArray[np.intp] | slice) -> "PathSample":
+        """The sample at the rows ``rows`` only (views for a slice)."""
         return PathSample(s=self.s[rows], q=self.q[rows], dq=self.dq[rows], ddq=self.ddq[rows],
                           M=self.M[rows], C=self.C[rows], g=self.g[rows])
 

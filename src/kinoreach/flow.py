@@ -218,7 +218,10 @@ def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
     idx, y = on_grid
     if not idx.size:
         return None
-    D, A = accel_candidates(smp.take(idx), np.sqrt(np.maximum(y, 0.0)), problem.torque)
+    # idx is a descending run of rows: evaluate on the (ascending) view, then reverse
+    view = smp.take(slice(int(idx[-1]), int(idx[0]) + 1))
+    D, A = accel_candidates(view, np.sqrt(np.maximum(y[::-1], 0.0)), problem.torque)
+    D, A = D[::-1], A[::-1]
     kD, kA = mode
     rows = np.arange(idx.size)
     g = np.full(idx.size, np.inf)

@@ -164,6 +164,7 @@ class Problem:
         self._table_envelopes: dict[int, tuple[Array, Array, Array]] = {}
         self._table_slopes: dict[tuple[Side, int], tuple[PathSample, Array, Array]] = {}
         self._table_derivs: dict[int, DynamicsSlope] = {}
+        self._table_active: dict[tuple[Side, int], Array] = {}
         self._cache_tol = cache_tol
         self._cache: DynamicsCache | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
@@ -571,12 +572,18 @@ class Problem:
                              ) -> tuple[PathSample, Array, Array] | None:
         """``(sample, C_k(s), dC_k/ds)`` of the candidate columns ``k`` (one per point):
         the boundary on a smooth piece whose active candidate is known. None unless
-        ``k`` are torque pairs of C_u and the dynamics cache and constant limits are
-        there."""
+        ``k`` are torque pairs of C_u, or the column "rest" (C_l = 0) of C_l, and the
+        dynamics cache and constant limits are there."""
         cache = self.dynamics_cache
         nv = self.robot.nv
-        if side != "upper" or cache is None or self._tau_lists is None or not s.size or \
-                k.min() < 0 or k.max() >= nv * nv or not cache.covers(s):
+        if cache is None or self._tau_lists is None or not s.size or k.min() < 0 or \
+                not cache.covers(s):
+            return None
+        if side == "lower":
+            if k.max() > 0:
+                return None
+            return cache.sample(s), np.zeros(s.size), np.zeros(s.size)
+        if k.max() >= nv * nv:
             return None
         smp = cache.sample(s)
         d_smp = cache.derivatives(s)
@@ -603,8 +610,15 @@ class Problem:
                 torque_pair_candidates(smp, None, r, kb // nv, kb % nv, tl.tau_min, tl.tau_max)[0])
 
     def table_active(self, side: Side, n: int = TABLE_POINTS) -> Array:
-        """Index of the active candidate of C_u (or C_l) at each point of the table."""
-        return self._active(self._table(n)[1].side(side), side)
+        """Index of the active candidate of C_u (or C_l) at each point of the table
+        (kept, read-only)."""
+        key = (side, n)
+        active = self._table_active.get(key)
+        if active is None:
+            active = self._active(self._table(n)[1].side(side), side)
+            active.setflags(write=False)
+            self._table_active[key] = active
+        return active
 
     def _envelope(self, side: Side, smp: PathSample) -> Array:
         c = self.columns(smp).side(side)
@@ -625,20 +639,32 @@ class Problem:
             return np.empty(0)
         inner, rows = self.scan_points(lo, hi, n_scan)
         grid = np.concatenate([[lo], inner, [hi]])
-        if rows[0] >= 0:
+        if rows[0] >= 0:  # the table's rows between the two ends
             ends = self.columns(self.sample([lo, hi])).side(side)
-            cols = np.concatenate([ends[:1], self._table(n_scan + 1)[1].side(side)[rows],
-                                   ends[1:]])
+            tab = self._table(n_scan + 1)[1].side(side)
+            active = np.concatenate([self._active(ends[:1], side),
+                                     self.table_active(side, n_scan + 1)[rows],
+                                     self._active(ends[1:], side)])
+
+            def cols(i: NDArray[np.intp]) -> Array:  # candidates at grid points i
+                out = tab[rows[np.clip(i - 1, 0, rows.size - 1)]]
+                out[i == 0], out[i == grid.size - 1] = ends[0], ends[1]
+                return out
         else:
-            cols = self.columns(self.sample(grid)).side(side)
-        active = self._active(cols, side)
+            cols_all = self.columns(self.sample(grid)).side(side)
+            active = self._active(cols_all, side)
+
+            def cols(i: NDArray[np.intp]) -> Array:
+                return cols_all[i]
         out: list[float] = []
         switch = np.flatnonzero(active[1:] != active[:-1])
         if switch.size:
             ka, kb = active[switch], active[switch + 1]
+            r = np.arange(switch.size)
+            c_a, c_b = cols(switch), cols(switch + 1)
             with np.errstate(invalid="ignore"):
-                fa = cols[switch, ka] - cols[switch, kb]
-                fb = cols[switch + 1, ka] - cols[switch + 1, kb]
+                fa = c_a[r, ka] - c_a[r, kb]
+                fb = c_b[r, ka] - c_b[r, kb]
             crossing = np.isfinite(fa) & np.isfinite(fb) & (fa * fb < 0)
             idx = np.flatnonzero(crossing)
             if idx.size:
