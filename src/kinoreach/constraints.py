@@ -81,6 +81,14 @@ def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
     return U[:, :, None] * absM[:, None, :] - L[:, None, :] * absM[:, :, None]
 
 
+def _pair_form(a: Array, absM: Array, b: Array) -> Array:
+    """``a_i |M_j| − |M_i| b_j`` for all pairs, ``(n, nv*nv)`` with column i*nv + j."""
+    n = a.shape[0]
+    out = np.einsum("ni,nj->nij", a, absM).reshape(n, -1)
+    out -= np.einsum("ni,nj->nij", absM, b).reshape(n, -1)
+    return out
+
+
 def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tuple[Array, Array]:
     """Closed-form ṡ² bounds from constant torque limits.
 
@@ -95,10 +103,8 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tupl
     u0 = sigma * (tau_hi - sample.g)
     l0 = sigma * (tau_lo - sample.g)
     u1 = -sigma * sample.C
-    alpha = (u0[:, :, None] * absM[:, None, :]).reshape(n, nv * nv)
-    alpha -= (absM[:, :, None] * l0[:, None, :]).reshape(n, nv * nv)
-    beta = (u1[:, :, None] * absM[:, None, :]).reshape(n, nv * nv)
-    beta -= (absM[:, :, None] * u1[:, None, :]).reshape(n, nv * nv)
+    alpha = _pair_form(u0, absM, l0)
+    beta = _pair_form(u1, absM, u1)
     # relative floor on β: below it the pair is speed-independent to working precision
     tiny = 1e-14 * (np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True)
                     + 1e-300)
@@ -155,8 +161,7 @@ def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Ar
     sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
     absM = np.abs(sample.M)
     u0, l0, u1 = sigma * (tau_hi - sample.g), sigma * (tau_lo - sample.g), -sigma * sample.C
-    alpha = (u0[:, :, None] * absM[:, None, :] - l0[:, None, :] * absM[:, :, None]).reshape(n, -1)
-    beta = (u1[:, :, None] * absM[:, None, :] - u1[:, None, :] * absM[:, :, None]).reshape(n, -1)
+    alpha, beta = _pair_form(u0, absM, l0), _pair_form(u1, absM, u1)
     scale = np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True) + 1e-300
     with np.errstate(divide="ignore", invalid="ignore"):
         root = np.where(beta > 1e-14 * scale, -alpha / beta, -np.inf)

@@ -120,7 +120,13 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         return []
     inner = [problem.scan_points(a, b, n_scan) for a, b in segs]
     grids = [np.concatenate([[a], pts, [b]]) for (a, b), (pts, _) in zip(segs, inner)]
-    S_table = _condition(problem, side, *problem.table_with_slope(side, n_scan + 1))
+    # S on the table rows of the stretch (one contiguous run)
+    used = np.concatenate([rows[rows >= 0] for _, rows in inner])
+    r0 = int(used.min()) if used.size else 0
+    run = slice(r0, int(used.max()) + 1 if used.size else 0)
+    smp_t, c_t, m_t = problem.table_with_slope(side, n_scan + 1)
+    S_table = np.empty(0) if not used.size else \
+        _condition(problem, side, smp_t.take(run), c_t[run], m_t[run])
     # a piece's active candidate is the one of its table rows (−1: a piece narrower
     # than the grid); at the piece's ends it gives the one-sided values of S
     active = problem.table_active(side, n_scan + 1)
@@ -135,7 +141,7 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
     for k, (pts, rows) in enumerate(inner):
         S_in = np.empty(pts.size)
         on = rows >= 0
-        S_in[on] = S_table[rows[on]]
+        S_in[on] = S_table[rows[on] - r0]
         S_in[~on] = S_off[offset:offset + off[k].size]
         offset += off[k].size
         values.append(np.concatenate([[S_a[k]], S_in, [S_b[k]]]))
