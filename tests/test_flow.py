@@ -36,13 +36,27 @@ def test_frozen_segments_match_the_max_min_flow(ur5_problem, s0, lam, switches):
     assert np.count_nonzero(np.diff(active)) == switches
 
 
-def test_a_start_on_the_upper_boundary_that_leaves_x_ends_there():
-    """A target at s = 1 with sd_max = C_u(1) = 3.4e8: the flow leaves X at once."""
+def test_a_start_on_the_upper_boundary_that_leaves_x_ends_there(ur5_problem):
+    """On V^u inside an I_in of the UR5 (S < 0 at s = 0.1: forward, the extreme input
+    enters X) the backward flow leaves X at once; inside the I_out [0, 0.0616] it
+    runs on inside X."""
+    from kinoreach.reachavoid import condition_s
+    for s0, leaves in ((0.1, True), (0.05, False)):
+        assert (condition_s(ur5_problem, "upper", [s0])[0] < 0) == leaves
+        cu = ur5_problem.velocity_limit([s0])[0]
+        tr = integrate_backward(ur5_problem, s0, cu, 0.0, 0.0)
+        assert (tr.s_end == s0) == leaves
+        assert tr.end == "upper" or not leaves
+
+
+def test_round_off_velocity_limits_are_unbounded():
+    """C(1) = 0 exactly for this 2R path (the RNEA gives ~1e-16): C_u(1) was 3.4e8 from
+    round-off, and is unbounded under the β floor; just before, it is finite."""
     robot = kr.robots.planar2r(lengths=(0.4, 0.3), masses=(0.5, 1.0), gravity=False,
                                torque_limits=(15.0, 5.0))
     problem = kr.Problem(robot, kr.JointSpline([(0.0, 1.0), (1.0, 1.0), (0.0, 0.0)]),
                          alpha0=0.2)
-    cu = problem.velocity_limit([1.0])[0]
-    assert cu > 1e8
-    tr = integrate_backward(problem, 1.0, cu, 0.0, 0.0)
-    assert tr.end == "upper" and tr.s_end == 1.0 and tr.sd_end == cu
+    cu = problem.velocity_limit([0.99, 1.0])
+    assert np.isfinite(cu[0]) and cu[0] < 1e3 and np.isinf(cu[1])
+    with pytest.raises(kr.InvalidInputError, match="sd0"):
+        integrate_backward(problem, 1.0, float(cu[1]), 0.0, 0.0)

@@ -40,13 +40,16 @@ def build(case):
 @given(case=cases(), seed=st.integers(0, 2 ** 16))
 # found by hypothesis: a joint that takes over D inside one integration step next to a
 # zero-inertia point (missed by the switch event alone); a target at the end of the
-# path on V^u, where C_u(1) = 3.4e8 and the flow leaves X at once
+# path on V^u, where C_u(1) = 3.4e8 and the flow leaves X at once; a switch of the
+# active joint exactly at s = 0
 @example(case=dict(lengths=(1.0, 0.3), masses=(1.0, 0.3), gravity=False, torque=(15.0, 5.0),
                    waypoints=[(0.75, -2.0), (0.0, 1.0), (0.0, 0.0)], c=0.375, f1=0.0, f2=1.0),
          seed=0)
 @example(case=dict(lengths=(0.4, 0.3), masses=(0.5, 1.0), gravity=False, torque=(15.0, 5.0),
                    waypoints=[(0.0, 1.0), (1.0, 1.0), (0.0, 0.0)], c=1.0, f1=0.0, f2=1.0),
          seed=0)
+@example(case=dict(lengths=(0.4, 0.3), masses=(0.5, 0.3), gravity=False, torque=(15.0, 5.0),
+                   waypoints=[(0.0, 0.0), (0.0, 1.0)], c=1.0, f1=0.0, f2=0.1), seed=0)
 def test_states_of_the_set_reach_the_target_and_states_above_cannot(case, seed):
     try:
         problem, target, ras = build(case)

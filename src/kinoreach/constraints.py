@@ -32,6 +32,14 @@ from .limits import TorqueLimit
 
 Array = NDArray[np.float64]
 
+#: A pair whose speed coefficient |β_ij(s)| is below BETA_FLOOR_RTOL times the largest
+#: max_i |C_i| · max_j |M_j| along the path is speed-independent (the problem passes
+#: this ``beta_floor``): where C(s) is at the round-off level of the RNEA (e.g. a
+#: stretched arm at the end of a path without gravity, where C = 0 exactly) the
+#: velocity limit −α/β would be set by round-off (3.4e9 in one case) and is unbounded
+#: instead; any genuine limit so removed is above 1e6 times the path's typical ones.
+BETA_FLOOR_RTOL = 1e-12
+
 #: A joint with |M_i(s)| ≤ ZERO_INERTIA_RTOL · max_j |M_j(s)| is treated as a
 #: zero-inertia joint in A and D: it is left out of the min/max (its constraint acts
 #: on the state only, through G_ij). Why it is safe: leaving joint i out changes the
@@ -89,13 +97,16 @@ def _pair_form(a: Array, absM: Array, b: Array) -> Array:
     return out
 
 
-def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tuple[Array, Array]:
+def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array,
+                     beta_floor: float = 0.0) -> tuple[Array, Array]:
     """Closed-form ṡ² bounds from constant torque limits.
 
     Returns ``(upper, lower)``: ``upper`` has shape ``(n, nv*nv)``, one candidate
     ṡ² ≤ −α_ij/β_ij per pair with β_ij < 0 (``inf`` otherwise), so that
     ``upper.min(axis=1)`` is y_hi; ``lower`` has shape ``(n,)``, y_lo ≥ 0. Where
     some pair cannot be met at any speed (β_ij = 0 and α_ij < 0) ``lower`` is ``inf``.
+    A pair with |β_ij| below 1e-14 of the sample's own scale, or below ``beta_floor``
+    (see :data:`BETA_FLOOR_RTOL`), is speed-independent.
     """
     n, nv = sample.M.shape
     sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
@@ -106,8 +117,8 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array) -> tupl
     alpha = _pair_form(u0, absM, l0)
     beta = _pair_form(u1, absM, u1)
     # relative floor on β: below it the pair is speed-independent to working precision
-    tiny = 1e-14 * (np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True)
-                    + 1e-300)
+    tiny = np.maximum(1e-14 * (np.abs(u1).max(axis=1, keepdims=True)
+                               * absM.max(axis=1, keepdims=True) + 1e-300), beta_floor)
     neg = beta < -tiny
     pos = beta > tiny
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -154,7 +165,7 @@ def torque_pair_candidates(sample: PathSample, d_sample: DynamicsSlope | None,
 
 
 def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Array,
-                        tau_max: Array) -> Array:
+                        tau_max: Array, beta_floor: float = 0.0) -> Array:
     """d/ds of the lower bound y_lo of :func:`torque_sq_bounds`: the slope of the pair
     that attains it, 0 where y_lo = 0 (no pair raises it)."""
     n, nv = sample.M.shape
@@ -164,7 +175,7 @@ def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Ar
     alpha, beta = _pair_form(u0, absM, l0), _pair_form(u1, absM, u1)
     scale = np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True) + 1e-300
     with np.errstate(divide="ignore", invalid="ignore"):
-        root = np.where(beta > 1e-14 * scale, -alpha / beta, -np.inf)
+        root = np.where(beta > np.maximum(1e-14 * scale, beta_floor), -alpha / beta, -np.inf)
     k = root.argmax(axis=1)
     rows = np.arange(n)
     raised = np.isfinite(root[rows, k]) & (root[rows, k] > 0)
@@ -240,7 +251,8 @@ def accel_candidates_point(M: list[float], C: list[float], g: list[float], y: fl
 
 
 def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
-                           tau_min: list[float], tau_max: list[float]) -> tuple[float, float]:
+                           tau_min: list[float], tau_max: list[float],
+                           beta_floor: float = 0.0) -> tuple[float, float]:
     """``(y_lo, y_hi)`` of :func:`torque_sq_bounds` at one s, in plain Python (the same
     pairs; β_ji = −β_ij, so each unordered pair is visited once, and β_ii = 0 with
     α_ii = |M_i| (τ_max,i − τ_min,i) ≥ 0 never bounds y)."""
@@ -251,7 +263,7 @@ def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
     l0 = [s_ * ((lo if s_ > 0 else hi) - gg) for s_, hi, lo, gg in zip(sig, tau_max, tau_min, g)]
     u1 = [-s_ * c for s_, c in zip(sig, C)]
     scale = max(abs(x) for x in u1) * max(absm) + 1e-300
-    tiny = 1e-14 * scale
+    tiny = max(1e-14 * scale, beta_floor)
     alpha_tol = 1e-12 * max(abs(x) for x in u0) * max(absm)
     y_hi, y_lo = math.inf, 0.0
     for i in range(n):

@@ -33,7 +33,7 @@ from scipy.integrate import OdeSolution, solve_ivp
 from scipy.optimize import brentq
 
 from .constraints import accel_candidates
-from .errors import IntegrationError
+from .errors import IntegrationError, InvalidInputError
 from .problem import Problem
 
 Array = NDArray[np.float64]
@@ -178,7 +178,7 @@ def _segment(problem: Problem, lam: float, mode: tuple[int, int] | None):
 def _leaves_at_start(problem: Problem, lam: float, s: float, y: float) -> EndReason | None:
     """``"upper"``/``"lower"`` if (s, ṡ² = y) is on V^u/V^l and the backward flow
     leaves X there at once (going left, y falls slower than C_u² or faster than
-    C_l²: condition (21) fails), else None."""
+    C_l²: S < 0 in condition (21), the forward flow enters X there), else None."""
     lo_sq, up_sq = (problem.boundary_sq_point(side, s) for side in ("lower", "upper"))
     D, A = problem.accel_candidates_point(s, y)
     u = _blend(lam, max(D), min(A))
@@ -294,6 +294,8 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     """
     if not s0 > s_stop:
         raise IntegrationError(f"backward trajectory needs s0 > s_stop, got {s0} <= {s_stop}")
+    if not (math.isfinite(sd0) and sd0 >= 0.0):
+        raise InvalidInputError(f"sd0: expected a finite path velocity >= 0, got {sd0}")
 
     def hit_upper(s: float, y: Array) -> float:
         return float(y[0] - problem.boundary_sq_point("upper", s))
@@ -338,6 +340,8 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
             s_v = _frozen_violation(problem, lam, mode, sol.sol, s_cur, on_grid, switch)
             if s_v is not None and s_v > s_seg:
                 reason, s_seg = "switch", s_v
+        if reason == "switch" and s_seg <= s_stop:  # a switch at the end is no switch
+            reason = "start" if s_stop <= 0.0 else "stop"
         if reason == "switch":  # the segment ends at the switch
             keep = int(np.sum(seg_ts > s_seg))
             seg_ts, seg_interp = np.append(seg_ts[:keep], s_seg), seg_interp[:keep]

@@ -16,9 +16,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ._validation import as_s_array
-from .constraints import (ZERO_INERTIA_RTOL, accel_bounds, accel_candidates, accel_candidates_point,
-                          torque_lower_slopes, torque_pair_candidates, torque_sd_limit_bisect,
-                          torque_sq_bounds, torque_sq_bounds_point)
+from .constraints import (BETA_FLOOR_RTOL, ZERO_INERTIA_RTOL, accel_bounds, accel_candidates,
+                          accel_candidates_point, torque_lower_slopes, torque_pair_candidates,
+                          torque_sd_limit_bisect, torque_sq_bounds, torque_sq_bounds_point)
 from .dynamics import DynamicsCache, DynamicsSlope, PathSample, project
 from .errors import InfeasibleError, InvalidInputError
 from .limits import (ConstantTorqueLimit, JointVelocityLimit, StateLimit, TorqueLimit,
@@ -165,6 +165,7 @@ class Problem:
         self._table_slopes: dict[tuple[Side, int], tuple[PathSample, Array, Array]] = {}
         self._table_derivs: dict[int, DynamicsSlope] = {}
         self._table_active: dict[tuple[Side, int], Array] = {}
+        self._beta_floor: float | None = None
         self._cache_tol = cache_tol
         self._cache: DynamicsCache | None = None
         self._upper_labels, self._lower_labels = self._column_labels()
@@ -195,6 +196,16 @@ class Problem:
             self._cache = DynamicsCache(self.model, self.data, self.path, tol=self._cache_tol)
             self.n_evaluations += self._cache.n_evaluations
         return self._cache
+
+    @property
+    def beta_floor(self) -> float:
+        """:data:`~kinoreach.constraints.BETA_FLOOR_RTOL` times the largest
+        max_i |C_i| · max_j |M_j| on 201 points of the path (computed once)."""
+        if self._beta_floor is None:
+            smp = self.sample(np.linspace(0.0, 1.0, 201))
+            scale = float((np.abs(smp.C).max(axis=1) * np.abs(smp.M).max(axis=1)).max())
+            self._beta_floor = BETA_FLOOR_RTOL * scale
+        return self._beta_floor
 
     def sample_point(self, s: float) -> PathSample:
         """:meth:`sample` at one s, remembering the last point (the integrators ask
@@ -262,7 +273,8 @@ class Problem:
         if terms is None:
             cols = self.columns(self.sample_point(s))
             return float(cols.lower[0].max()), float(cols.upper[0].min())
-        lo, up = torque_sq_bounds_point(terms[0], terms[1], terms[2], *self._tau_lists)
+        lo, up = torque_sq_bounds_point(terms[0], terms[1], terms[2], *self._tau_lists,
+                                        self.beta_floor)
         if self.limits:
             smp = PathSample.from_stacked(np.array([s]), terms[3][None, :])
             for lim in self.limits:
@@ -380,7 +392,7 @@ class Problem:
         n = len(smp)
         if self.torque.is_constant:
             tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
-            up_t, low_t = torque_sq_bounds(smp, tl.tau_min, tl.tau_max)
+            up_t, low_t = torque_sq_bounds(smp, tl.tau_min, tl.tau_max, self.beta_floor)
         else:
             guess = np.full(n, 10.0)
             sd_hi = torque_sd_limit_bisect(smp, self.torque, guess)
@@ -526,7 +538,7 @@ class Problem:
             if low.any():
                 r = rows[low]
                 d_sq[low] = torque_lower_slopes(smp.take(r), d_smp.take(r), tl.tau_min,
-                                                tl.tau_max)
+                                                tl.tau_max, self.beta_floor)
         extra = ~torque
         if extra.any():  # extra limits: one-sided differences of their columns
             r, k = rows[extra], ks[extra] - (c_sq.shape[1] - self._n_limit_columns(side))
