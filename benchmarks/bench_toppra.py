@@ -144,7 +144,7 @@ def main(argv=None) -> int:
           f"to the N = {REF_N} set: {correction:.2e} (what is left is O(1/N^2) where the set "
           "is smooth)")
     t_k, e_k, rnea, ras = bench_kinoreach(robot, args.eps, args.repeats, ref_s, ref_hi)
-    print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.4e}  "
+    print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.6e}  "
           f"RNEA evaluations {rnea}")
     print(f"{'toppra N':>10} {'time ms':>10} {'error':>11}")
     rows = []

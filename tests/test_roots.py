@@ -1,7 +1,6 @@
 """The vectorised bracketing root finder."""
 
 import numpy as np
-import pytest
 from hypothesis import given, strategies as st
 
 from kinoreach.roots import illinois

@@ -124,7 +124,7 @@ class JointSpline(Path):
         try:
             wp = np.asarray(waypoints, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise InvalidInputError(f"path.waypoints: expected a 2-D array of numbers") from exc
+            raise InvalidInputError("path.waypoints: expected a 2-D array of numbers") from exc
         if wp.ndim != 2 or wp.shape[0] < 2:
             raise InvalidInputError(f"path.waypoints: expected shape (m >= 2, nv), got {wp.shape}")
         if not np.all(np.isfinite(wp)):
