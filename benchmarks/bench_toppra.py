@@ -6,13 +6,15 @@ s in [0, 0.89]. The reference is toppra's controllable set at N = 96000 with the
 O(1/N) term removed by Richardson extrapolation against N = 48000 (both printed).
 toppra is compared at its own grid points, so its grid sizes are divisors of 96000;
 the smallest one at least as accurate as kinoreach gives the ratio, and the
-crossing is also interpolated (toppra's error and time both scale with 1/N and N)
-for a conservative ratio at the exact equal-accuracy grid size.
+crossing is also interpolated (toppra's error scales with 1/N, its time with N: the
+median time per grid point of the ladder) for a conservative ratio at the exact
+equal-accuracy grid size.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import time
 import timeit
@@ -35,6 +37,9 @@ def ur5_problem(robot=None):
 
 
 def best_of(fn, repeats):
+    """Best wall time of ``repeats`` calls, after collecting the garbage earlier
+    measurements left (toppra's N = 96000 reference leaves a large heap)."""
+    gc.collect()
     times, out = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -143,9 +148,8 @@ def main(argv=None) -> int:
     print(f"  max |sd_{REF_N} - sd_{REF_N // 2}| = {change:.2e}; Richardson correction applied "
           f"to the N = {REF_N} set: {correction:.2e} (what is left is O(1/N^2) where the set "
           "is smooth)")
-    t_k, e_k, rnea, ras = bench_kinoreach(robot, args.eps, args.repeats, ref_s, ref_hi)
-    print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:9.2f} ms  error {e_k:.6e}  "
-          f"RNEA evaluations {rnea}")
+    _, e_k, rnea, _ = bench_kinoreach(robot, args.eps, 1, ref_s, ref_hi)
+    print(f"kinoreach eps={args.eps:g}: error {e_k:.6e}, RNEA evaluations {rnea}")
     print(f"{'toppra N':>10} {'time ms':>10} {'error':>11}")
     rows = []
     for n in LADDER:
@@ -154,6 +158,11 @@ def main(argv=None) -> int:
         rows.append((n, t_t, e_t))
         if e_t <= e_k:
             break
+    # timed after the ladder: for some seconds after the N = 96000 reference both
+    # tools run up to 1.5x slower on this machine (the ladder's first rows show it)
+    t_k, _, _, ras = bench_kinoreach(robot, args.eps, args.repeats, ref_s, ref_hi)
+    print(f"kinoreach eps={args.eps:g}: {t_k * 1e3:.2f} ms (best of {args.repeats}, a fresh "
+          "Problem each run)")
     n, t_t, e_t = rows[-1]
     if e_t > e_k:
         print(f"no toppra grid up to N={n} reached kinoreach's accuracy")
@@ -162,11 +171,15 @@ def main(argv=None) -> int:
               f"{t_k * 1e3:.2f} ms (error {e_k:.4e}): ratio t_toppra/t_kinoreach = "
               f"{t_t / t_k:.2f}")
         if len(rows) > 1:
-            n0, t0, e0 = rows[-2]
+            n0, _, e0 = rows[-2]
             n_star = n0 * e0 / e_k  # error ~ 1/N: the grid size where toppra's error = e_k
-            t_star = t0 + (t_t - t0) * (n_star - n0) / (n - n0)
-            print(f"  interpolated crossing: N = {n_star:.0f}, {t_star * 1e3:.2f} ms: "
-                  f"conservative ratio = {t_star / t_k:.2f}")
+            # toppra's time is linear in N: the median time per grid point of the
+            # ladder (N >= 4000) is robust to one slow run on a shared machine
+            per_point = float(np.median([tt / nn for nn, tt, _ in rows if nn >= 4000]))
+            t_star = n_star * per_point
+            print(f"  interpolated crossing: N = {n_star:.0f}, {t_star * 1e3:.2f} ms "
+                  f"({per_point * 1e6:.2f} us per grid point): conservative ratio = "
+                  f"{t_star / t_k:.2f}")
     single, vec = controller_timings(ras)
     print(f"controller: {single * 1e6:.2f} us per single-state call, {vec * 1e6:.4f} us per "
           "state vectorised (1e5 states)")
