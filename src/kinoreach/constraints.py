@@ -97,6 +97,21 @@ def _pair_form(a: Array, absM: Array, b: Array) -> Array:
     return out
 
 
+def _pair_coefficients(sample: PathSample, tau_min: Array, tau_max: Array,
+                       beta_floor: float) -> tuple[Array, Array, Array, Array, Array]:
+    """``(α, β, tiny, u0, |M|)``: G_ij = α_ij + β_ij ṡ² for every pair (``(n, nv*nv)``),
+    and the floor on |β| below which a pair is speed-independent to working precision
+    (1e-14 of the sample's own scale, or ``beta_floor``)."""
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    absM = np.abs(sample.M)
+    u0 = sigma * (tau_hi - sample.g)
+    l0 = sigma * (tau_lo - sample.g)
+    u1 = -sigma * sample.C
+    tiny = np.maximum(1e-14 * (np.abs(u1).max(axis=1, keepdims=True)
+                               * absM.max(axis=1, keepdims=True) + 1e-300), beta_floor)
+    return _pair_form(u0, absM, l0), _pair_form(u1, absM, u1), tiny, u0, absM
+
+
 def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array,
                      beta_floor: float = 0.0) -> tuple[Array, Array]:
     """Closed-form ṡ² bounds from constant torque limits.
@@ -108,17 +123,7 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array,
     A pair with |β_ij| below 1e-14 of the sample's own scale, or below ``beta_floor``
     (see :data:`BETA_FLOOR_RTOL`), is speed-independent.
     """
-    n, nv = sample.M.shape
-    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
-    absM = np.abs(sample.M)
-    u0 = sigma * (tau_hi - sample.g)
-    l0 = sigma * (tau_lo - sample.g)
-    u1 = -sigma * sample.C
-    alpha = _pair_form(u0, absM, l0)
-    beta = _pair_form(u1, absM, u1)
-    # relative floor on β: below it the pair is speed-independent to working precision
-    tiny = np.maximum(1e-14 * (np.abs(u1).max(axis=1, keepdims=True)
-                               * absM.max(axis=1, keepdims=True) + 1e-300), beta_floor)
+    alpha, beta, tiny, u0, absM = _pair_coefficients(sample, tau_min, tau_max, beta_floor)
     neg = beta < -tiny
     pos = beta > tiny
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -169,13 +174,9 @@ def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Ar
     """d/ds of the lower bound y_lo of :func:`torque_sq_bounds`: the slope of the pair
     that attains it, 0 where y_lo = 0 (no pair raises it)."""
     n, nv = sample.M.shape
-    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
-    absM = np.abs(sample.M)
-    u0, l0, u1 = sigma * (tau_hi - sample.g), sigma * (tau_lo - sample.g), -sigma * sample.C
-    alpha, beta = _pair_form(u0, absM, l0), _pair_form(u1, absM, u1)
-    scale = np.abs(u1).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True) + 1e-300
+    alpha, beta, tiny, _, _ = _pair_coefficients(sample, tau_min, tau_max, beta_floor)
     with np.errstate(divide="ignore", invalid="ignore"):
-        root = np.where(beta > np.maximum(1e-14 * scale, beta_floor), -alpha / beta, -np.inf)
+        root = np.where(beta > tiny, -alpha / beta, -np.inf)
     k = root.argmax(axis=1)
     rows = np.arange(n)
     raised = np.isfinite(root[rows, k]) & (root[rows, k] > 0)
