@@ -8,7 +8,7 @@ and the boundary of X = {C_l(s) ≤ ṡ ≤ C_u(s)} (eq. (7), NOTES item 1).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
 import numpy as np
@@ -77,6 +77,19 @@ class BoundaryColumns:
 
     def side(self, side: Side) -> Array:
         return self.upper if side == "upper" else self.lower
+
+
+@dataclass
+class _Table:
+    """A problem's boundary table at n points, and what is derived from it (each
+    computed on first use and kept)."""
+
+    sample: PathSample
+    columns: BoundaryColumns
+    envelopes: tuple[Array, Array, Array] | None = None
+    derivatives: DynamicsSlope | None = None
+    slopes: dict[str, tuple[PathSample, Array, Array]] = field(default_factory=dict)
+    active: dict[str, Array] = field(default_factory=dict)
 
 
 class Problem:
@@ -160,11 +173,7 @@ class Problem:
         self._last_bounds: tuple[float, float, float] | None = None
         self._tau_lists = ((self.torque.tau_min.tolist(), self.torque.tau_max.tolist())
                            if isinstance(self.torque, ConstantTorqueLimit) else None)
-        self._tables: dict[int, tuple[PathSample, BoundaryColumns]] = {}
-        self._table_envelopes: dict[int, tuple[Array, Array, Array]] = {}
-        self._table_slopes: dict[tuple[Side, int], tuple[PathSample, Array, Array]] = {}
-        self._table_derivs: dict[int, DynamicsSlope] = {}
-        self._table_active: dict[tuple[Side, int], Array] = {}
+        self._tables: dict[int, _Table] = {}
         self._beta_floor: float | None = None
         self._cache_tol = cache_tol
         self._cache: DynamicsCache | None = None
@@ -226,13 +235,26 @@ class Problem:
         nv = self.robot.nv
         return (y[3 * nv:4 * nv].tolist(), y[4 * nv:5 * nv].tolist(), y[5 * nv:].tolist(), y)
 
+    def _closed_form_cache(self, *s: Array) -> DynamicsCache | None:
+        """The dynamics cache where the closed forms apply: constant torque limits and
+        a cache covering every point of ``s``; else None."""
+        cache = self.dynamics_cache if self._tau_lists is not None else None
+        if cache is None or not cache.covers(np.concatenate(s)):
+            return None
+        return cache
+
+    def _closed_form_cache_at(self, s: float) -> DynamicsCache | None:
+        """:meth:`_closed_form_cache` at one s (the integrators' hot path)."""
+        cache = self.dynamics_cache if self._tau_lists is not None else None
+        return cache if cache is not None and cache.s_lo <= s <= cache.s_hi else None
+
     def accel_candidates_point(self, s: float, y: float) -> tuple[list[float], list[float]]:
         """Per-joint ``(D_i, A_i)`` at one state (s, ṡ² = y), so that D = max D_i and
         A = min A_i (eqs. (2)–(3)); ``(-inf, inf)`` for zero-inertia joints. The
         integrators' hot path: plain Python on the cached dynamics for constant torque
         limits (any y, continued affinely below 0), the array code otherwise (y ≥ 0)."""
-        cache = self.dynamics_cache if self._tau_lists is not None else None
-        if cache is not None and cache.s_lo <= s <= cache.s_hi:
+        cache = self._closed_form_cache_at(s)
+        if cache is not None:
             mcg = cache.point(s, self._mcg_columns).tolist()
             nv = self.robot.nv
             return accel_candidates_point(mcg[:nv], mcg[nv:2 * nv], mcg[2 * nv:], y,
@@ -245,8 +267,8 @@ class Problem:
         """``(D_i, A_i)`` of one joint at (s, ṡ² = y), as in :meth:`accel_candidates_point`
         (a frozen joint of the integrators); None unless the dynamics cache and
         constant torque limits are there."""
-        cache = self.dynamics_cache if self._tau_lists is not None else None
-        if cache is None or not cache.s_lo <= s <= cache.s_hi:
+        cache = self._closed_form_cache_at(s)
+        if cache is None:
             return None
         m, c, g, *M = cache.point(s, self._joint_columns[joint]).tolist()
         lo, hi = self._tau_lists[0][joint], self._tau_lists[1][joint]
@@ -291,52 +313,49 @@ class Problem:
         problem and kept: the integrators check trajectories against it so that a
         boundary feature narrower than an integration step is not stepped over, and
         :meth:`kinks` and the S scan of the reach-avoid set read its candidates."""
-        env = self._table_envelopes.get(n)
-        if env is None:
-            smp, cols = self._table(n)
-            env = (smp.s.copy(), cols.lower.max(axis=1), cols.upper.min(axis=1))
+        table = self._table(n)
+        if table.envelopes is None:
+            cols = table.columns
+            env = (table.sample.s.copy(), cols.lower.max(axis=1), cols.upper.min(axis=1))
             for a in env:
                 a.setflags(write=False)  # shared by every caller
-            self._table_envelopes[n] = env
-        return env
+            table.envelopes = env
+        return table.envelopes
 
     def table_sample(self, n: int = TABLE_POINTS) -> PathSample:
         """The path sample of the ``n``-point boundary table (see :meth:`boundary_table`)."""
-        return self._table(n)[0]
+        return self._table(n).sample
 
-    def _table(self, n: int) -> tuple[PathSample, BoundaryColumns]:
-        cached = self._tables.get(n)
-        if cached is None:
+    def _table(self, n: int) -> _Table:
+        table = self._tables.get(n)
+        if table is None:
             smp = self.sample(np.linspace(0.0, 1.0, n))
-            cached = (smp, self.columns(smp))
-            self._tables[n] = cached
-        return cached
+            table = _Table(smp, self.columns(smp))
+            self._tables[n] = table
+        return table
 
     def table_with_slope(self, side: Side, n: int = TABLE_POINTS
                          ) -> tuple[PathSample, Array, Array]:
         """:meth:`boundary_with_slope` (right slopes) on the ``n``-point table, kept."""
-        key = (side, n)
-        cached = self._table_slopes.get(key)
-        if cached is None:
-            smp, cols = self._table(n)
-            cache = self.dynamics_cache
+        table = self._table(n)
+        if side not in table.slopes:
+            smp = table.sample
+            cache = self._closed_form_cache(smp.s)
             fast = None
-            if cache is not None and self._tau_lists is not None:
-                d_smp = self._table_derivs.get(n)
-                if d_smp is None:
-                    d_smp = cache.derivatives(smp.s)
-                    self._table_derivs[n] = d_smp
-                fast = self._analytic_slopes(side, smp.s, "right", (smp, d_smp, cols))
-            cached = fast if fast is not None else self.boundary_with_slope(side, smp.s)
-            self._table_slopes[key] = cached
-        return cached
+            if cache is not None:
+                if table.derivatives is None:
+                    table.derivatives = cache.derivatives(smp.s)
+                fast = self._analytic_slopes(side, smp.s, "right",
+                                             (smp, table.derivatives, table.columns))
+            table.slopes[side] = fast if fast is not None else self.boundary_with_slope(side, smp.s)
+        return table.slopes[side]
 
     def scan_points(self, lo: float, hi: float, n_scan: int = SCAN_POINTS
                     ) -> tuple[Array, Array]:
         """Points of the scan grid (spacing 1/n_scan on [0, 1]) strictly inside
         (lo, hi) and their rows in the ``n_scan + 1``-point table; where fewer than three
         grid points fall inside, three equally spaced points instead (rows −1)."""
-        s = self._table(n_scan + 1)[0].s
+        s = self._table(n_scan + 1).sample.s
         gap = 1e-12 * max(1.0, abs(hi))
         idx = np.arange(np.searchsorted(s, lo + gap, "right"), np.searchsorted(s, hi - gap))
         if idx.size >= 3:
@@ -500,10 +519,7 @@ class Problem:
         with np.errstate(invalid="ignore"):
             env_slope = (-3.0 * env + 4.0 * env1 - env2) / (2.0 * h)
         out = np.where(np.isfinite(out), out, env_slope)
-        n = s_arr.shape[0]
-        smp = PathSample(s=s_arr, q=smp_all.q[:n], dq=smp_all.dq[:n], ddq=smp_all.ddq[:n],
-                         M=smp_all.M[:n], C=smp_all.C[:n], g=smp_all.g[:n])
-        return smp, env, np.where(np.isfinite(env), out, 0.0)
+        return smp_all.take(slice(0, n)), env, np.where(np.isfinite(env), out, 0.0)
 
     def _analytic_slopes(self, side: Side, s: Array, direction: str,
                          given: tuple[PathSample, DynamicsSlope, BoundaryColumns] | None = None
@@ -512,10 +528,9 @@ class Problem:
         exact slopes of the tied torque candidates only, one-sided differences for
         tied extra-limit columns. ``given`` = (sample, its s-derivative, columns) at
         ``s`` if already computed. None where the cache or constant limits are missing."""
-        cache = self.dynamics_cache
         h = SLOPE_STEP if direction == "right" else -SLOPE_STEP
-        if cache is None or self._tau_lists is None or \
-                not cache.covers(np.concatenate([s, s + 2 * h])):
+        cache = self._closed_form_cache(s, s + 2 * h)
+        if cache is None:
             return None
         if given is None:
             smp = cache.sample(s)
@@ -586,10 +601,9 @@ class Problem:
         the boundary on a smooth piece whose active candidate is known. None unless
         ``k`` are torque pairs of C_u, or the column "rest" (C_l = 0) of C_l, and the
         dynamics cache and constant limits are there."""
-        cache = self.dynamics_cache
+        cache = self._closed_form_cache(s)
         nv = self.robot.nv
-        if cache is None or self._tau_lists is None or not s.size or k.min() < 0 or \
-                not cache.covers(s):
+        if cache is None or k.min() < 0:
             return None
         if side == "lower":
             if k.max() > 0:
@@ -611,9 +625,8 @@ class Problem:
         """Candidates ``ka`` and ``kb`` of C_u² at ``s`` (one pair each per point), if
         both are torque pairs and the cache and constant limits are there."""
         nv = self.robot.nv
-        cache = self.dynamics_cache
-        if side != "upper" or cache is None or self._tau_lists is None or \
-                max(ka.max(), kb.max()) >= nv * nv or not cache.covers(s):
+        cache = self._closed_form_cache(s)
+        if side != "upper" or cache is None or max(ka.max(), kb.max()) >= nv * nv:
             return None
         smp = cache.sample(s)
         tl: ConstantTorqueLimit = self.torque  # type: ignore[assignment]
@@ -624,13 +637,12 @@ class Problem:
     def table_active(self, side: Side, n: int = TABLE_POINTS) -> Array:
         """Index of the active candidate of C_u (or C_l) at each point of the table
         (kept, read-only)."""
-        key = (side, n)
-        active = self._table_active.get(key)
-        if active is None:
-            active = self._active(self._table(n)[1].side(side), side)
+        table = self._table(n)
+        if side not in table.active:
+            active = self._active(table.columns.side(side), side)
             active.setflags(write=False)
-            self._table_active[key] = active
-        return active
+            table.active[side] = active
+        return table.active[side]
 
     def _envelope(self, side: Side, smp: PathSample) -> Array:
         c = self.columns(smp).side(side)
@@ -653,7 +665,7 @@ class Problem:
         grid = np.concatenate([[lo], inner, [hi]])
         if rows[0] >= 0:  # the table's rows between the two ends
             ends = self.columns(self.sample([lo, hi])).side(side)
-            tab = self._table(n_scan + 1)[1].side(side)
+            tab = self._table(n_scan + 1).columns.side(side)
             active = np.concatenate([self._active(ends[:1], side),
                                      self.table_active(side, n_scan + 1)[rows],
                                      self._active(ends[1:], side)])
@@ -718,7 +730,7 @@ class Problem:
         return np.unique(np.asarray(out, dtype=float))
 
     def _limit_column(self, lim_index: int, side: Side) -> int | None:
-        base = len(self._upper_labels) - sum(l.n_upper for l in self.limits) if side == "upper" \
+        base = len(self._upper_labels) - self._n_limit_columns("upper") if side == "upper" \
             else 2
         for j, lim in enumerate(self.limits):
             n = lim.n_upper if side == "upper" else lim.n_lower
@@ -738,9 +750,8 @@ class Problem:
         constraint there): that zero of M_m, to 1e-14; nan where this is not the case."""
         out = np.full(a.size, np.nan)
         nv = self.robot.nv
-        cache = self.dynamics_cache
-        if side != "upper" or cache is None or not self.torque.is_constant or \
-                not cache.covers(np.concatenate([a, b])):
+        cache = self._closed_form_cache(a, b)
+        if side != "upper" or cache is None:
             return out
         Ma, Mb = cache.sample(a).M, cache.sample(b).M
         joint = np.full(a.size, -1)
@@ -781,7 +792,7 @@ class Problem:
         """Each upper limit on ṡ on its own: ``"torque"`` (the maximum-velocity curve)
         and one entry per state limit (its lowest candidate), for plots."""
         cols = self.columns(self.sample(s)).upper
-        n_t = len(self._upper_labels) - sum(lim.n_upper for lim in self.limits)
+        n_t = len(self._upper_labels) - self._n_limit_columns("upper")
         out = {"torque": np.sqrt(cols[:, :n_t].min(axis=1))}
         k = n_t
         for lim in self.limits:
