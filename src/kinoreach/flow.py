@@ -237,16 +237,20 @@ def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
     bad = ~(g >= -1e-9 * (1.0 + np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))))
     if not bad.any():
         return None
+    return _refine_first(lambda s: switch(s, sol(s)), smp.s[idx], bad, s_hi)
+
+
+def _refine_first(f, s_desc: Array, bad: Array, s_hi: float) -> float:
+    """The first grid point flagged ``bad`` going left (``s_desc`` descending), refined:
+    the root of ``f`` between it and its right neighbour (or ``s_hi``) by Brent's
+    method, or that neighbour when ``f`` does not change sign there (the segment
+    starts on the switch or boundary)."""
     k = int(np.argmax(bad))
-    a, b = float(smp.s[idx[k]]), (s_hi if k == 0 else float(smp.s[idx[k - 1]]))
-
-    def f(s: float) -> float:
-        return switch(s, sol(s))
-
+    a, b = float(s_desc[k]), (s_hi if k == 0 else float(s_desc[k - 1]))
     fa, fb = f(a), f(b)
-    if fb <= 0.0 or fa >= 0.0:
-        return b
-    return float(brentq(f, a, b, xtol=1e-14))
+    if fa * fb < 0:
+        return float(brentq(f, a, b, xtol=1e-14))
+    return b
 
 
 def _first_exit_on_grid(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
@@ -270,18 +274,9 @@ def _first_exit_on_grid(problem: Problem, sol: OdeSolution, s0: float, s_end: fl
     bad = above | below
     if not bad.any():
         return end, s_end
-    k = int(np.argmax(bad))
-    side = "upper" if above[k] else "lower"
-    right = s0 if k == 0 else float(g[k - 1])
-    f = (lambda s: float(sol(s)[0]) - problem.boundary_sq_point("upper", s)) if side == "upper" \
-        else (lambda s: float(sol(s)[0]) - problem.boundary_sq_point("lower", s))
-    a, b = float(g[k]), right
-    fa, fb = f(a), f(b)
-    if fa * fb < 0:
-        root = float(brentq(f, a, b, xtol=1e-14))
-    else:  # starts on the boundary: keep the outside grid point's neighbour
-        root = b
-    return side, root
+    side = "upper" if above[int(np.argmax(bad))] else "lower"
+    return side, _refine_first(
+        lambda s: float(sol(s)[0]) - problem.boundary_sq_point(side, s), g, bad, s0)
 
 
 def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
