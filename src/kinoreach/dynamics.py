@@ -174,11 +174,14 @@ class DynamicsCache:
             self._column_panels[columns] = panels
         return panels[k] @ (u ** self._powers)
 
+    def _locate(self, s: Array) -> tuple[NDArray[np.intp], Array]:
+        """Panel of each s and the local coordinate u in [-1, 1] there."""
+        k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
+        return k, (s - self.centres[k]) / self.half[k]
+
     def values(self, s: Array) -> Array:
         """The stacked interpolant ``[q, q', q'', M, C, g]`` at ``s``, ``(n, 6 nv)``."""
-        k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
-        u = (s - self.centres[k]) / self.half[k]
-        return _horner(self.coef, k, u)
+        return _horner(self.coef, *self._locate(s))
 
     def derivatives(self, s: Array) -> DynamicsSlope:
         """d/ds of M, C and g at ``s`` (exact derivatives of the panel polynomials)."""
@@ -186,9 +189,7 @@ class DynamicsCache:
             p = self.degree
             powers = np.arange(p, 0, -1, dtype=float)[:, None, None]
             self._dcoef = self.coef[:-1, :, 3 * self.nv:] * powers / self.half[None, :, None]
-        k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
-        u = (s - self.centres[k]) / self.half[k]
-        y = _horner(self._dcoef, k, u)
+        y = _horner(self._dcoef, *self._locate(s))
         nv = self.nv
         return DynamicsSlope(M=y[:, :nv], C=y[:, nv:2 * nv], g=y[:, 2 * nv:])
 
