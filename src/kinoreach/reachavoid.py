@@ -145,8 +145,8 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         S_in[~on] = S_off[offset:offset + off[k].size]
         offset += off[k].size
         values.append(np.concatenate([[S_a[k]], S_in, [S_b[k]]]))
-    brackets = [(k, j) for k, S in enumerate(values)
-                for j in np.flatnonzero((S[1:] > 0) != (S[:-1] > 0))]
+    changes = [np.flatnonzero((S[1:] > 0) != (S[:-1] > 0)) for S in values]
+    brackets = [(k, j) for k, js in enumerate(changes) for j in js]
     roots: dict[tuple[int, int], float] = {}
     if brackets:
         a = np.array([grids[k][j] for k, j in brackets])
@@ -163,7 +163,7 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         roots = {key: float(r) for key, r in zip(brackets, found)}
     out: list[BoundaryInterval] = []
     for k, ((a0, b0), S) in enumerate(zip(segs, values)):
-        cuts = [a0] + [roots[(k, j)] for j in np.flatnonzero((S[1:] > 0) != (S[:-1] > 0))] + [b0]
+        cuts = [a0] + [roots[(k, j)] for j in changes[k]] + [b0]
         state = bool(S[0] > 0)
         for lo_, hi_ in zip(cuts[:-1], cuts[1:]):
             if hi_ - lo_ > 1e-13:
