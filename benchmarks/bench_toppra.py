@@ -81,11 +81,12 @@ def bench_kinoreach(robot, eps, repeats, ref_s, ref_hi):
 
 def bench_toppra(robot, n, repeats, ref_s, ref_hi):
     """toppra's own grid values, compared at its grid points (no interpolation)."""
+    if REF_N % n:
+        raise ValueError(f"toppra grid size {n} does not divide the reference's {REF_N}")
+
     def run():
         return controllable_sets(ur5_problem(robot), n, TARGET.s, TARGET.sd_min, TARGET.sd_max)
     t, (g, _, hi) = best_of(run, repeats)
-    if REF_N % n:
-        raise ValueError(f"toppra grid size {n} does not divide the reference's {REF_N}")
     on = np.isin(np.round(ref_s * REF_N / TARGET.s).astype(int),
                  np.round(g * REF_N / TARGET.s).astype(int))
     vals = np.interp(ref_s[on], g, hi)
