@@ -227,9 +227,10 @@ class Problem:
         return smp
 
     def _point_terms(self, s: float) -> tuple[list[float], list[float], list[float], Array] | None:
-        """(M, C, g as lists, stacked row) at one s from the cache, or None."""
-        cache = self.dynamics_cache
-        if cache is None or not cache.s_lo <= s <= cache.s_hi:
+        """(M, C, g as lists, stacked row) at one s from the cache where the closed forms
+        apply (:meth:`_closed_form_cache_at`), or None."""
+        cache = self._closed_form_cache_at(s)
+        if cache is None:
             return None
         y = cache.point(s)
         nv = self.robot.nv
@@ -291,7 +292,7 @@ class Problem:
         return last[2] if side == "upper" else last[1]
 
     def _bounds_sq_point(self, s: float) -> tuple[float, float]:
-        terms = self._point_terms(s) if self._tau_lists is not None else None
+        terms = self._point_terms(s)
         if terms is None:
             cols = self.columns(self.sample_point(s))
             return float(cols.lower[0].max()), float(cols.upper[0].min())
