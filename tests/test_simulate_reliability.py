@@ -88,12 +88,18 @@ def test_states_of_a_rest_set_come_to_rest_at_the_target():
 
 def test_readme_run_is_unchanged(ur5_problem, readme_ctrl):
     """The README example (target [2, 4]) still reaches with the same final state as
-    the pure time integration (old value 2.2466618877482114, t_final 0.3922703119717787)."""
+    the pure time integration (old value 2.2466618877482114, t_final 0.3922703119717787).
+
+    The final state depends on the set through the controller's tables: sets computed
+    at rtol 1e-10, 1e-12 and 1e-13 (boundaries within 2e-10 of each other) gave final
+    ṡ of 2.2466618878, 2.2466618855 and 2.2466619004 with the DOP853 trajectories and
+    2.2466618809 and 2.2466618847 with the exact frozen-row integration (issue #13),
+    so the final state is pinned to 2e-8 relative, the spread of those runs."""
     with bounded():
         run = kr.simulate(ur5_problem, readme_ctrl, [0.1, 2.0], README)
     assert run.status == "reached"
-    assert run.sd[-1] == pytest.approx(2.2466618877482114, rel=1e-9)
-    assert run.t_final == pytest.approx(0.3922703119717787, rel=1e-9)
+    assert run.sd[-1] == pytest.approx(2.2466618877482114, rel=2e-8)
+    assert run.t_final == pytest.approx(0.3922703119717787, rel=2e-8)
     assert run.s[-1] == 0.9
 
 

@@ -20,6 +20,11 @@ active joint changes, and an adaptive step across a kink shrinks to ~1e-6 of s a
 rtol = 1e-10. A trajectory is therefore integrated in segments with the active joints
 frozen (each segment's right-hand side is smooth) and restarted where an event finds
 that another joint takes over; the segments' dense outputs are joined into one.
+With constant limits and a converged dynamics cache a frozen segment is a linear
+equation in y and is integrated exactly per cache panel instead
+(:mod:`kinoreach.frozen`); the adaptive integrator is kept for the unfrozen max/min
+formula, other limits, and the stretches next to a zero-inertia point that the exact
+integration hands back.
 """
 
 from __future__ import annotations
@@ -34,7 +39,9 @@ from numpy.typing import NDArray
 from scipy.integrate import OdeSolution, solve_ivp
 from scipy.optimize import brentq
 
+from . import frozen
 from .errors import IntegrationError, InvalidInputError
+from .frozen import switch_margin
 from .problem import Problem, Side
 from .tolerances import MODE_TIE_RTOL
 
@@ -196,15 +203,8 @@ def _segment(problem: Problem, lam: float, mode: tuple[int, int] | None):
 
     def switch(s: float, yv: Array) -> float:
         """≥ 0 while the frozen joints are still the active ones (eqs. (2)–(3))."""
-        D, A = candidates(s, float(yv[0]))
         assert mode is not None
-        kD, kA = mode
-        g = math.inf
-        if lam < 1.0:
-            g = D[kD] - max(d for i, d in enumerate(D) if i != kD) if len(D) > 1 else 1.0
-        if lam > 0.0 and len(A) > 1:
-            g = min(g, min(a for i, a in enumerate(A) if i != kA) - A[kA])
-        return g if math.isfinite(g) else (1.0 if g > 0 else -1.0)
+        return switch_margin(candidates(s, float(yv[0])), lam, mode)
 
     switch.terminal = True  # type: ignore[attr-defined]
     switch.direction = -1.0  # type: ignore[attr-defined]
@@ -415,16 +415,32 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     mode: tuple[int, int] | None = _mode(problem, lam, s_cur, y_cur)
     knots = _knots_between(problem, s_stop, s_cur)
     first: float | None = None  # after a knot: the last full step of the segment before
+    exact = frozen.applies(problem)
+    slow = False  # after a hand-back of the exact integrator: adaptive steps to a knot
+    resume = math.nan  # ... or to where the exact one may try again
     for _ in range(MAX_SEGMENTS):
         while knots and knots[-1] >= s_cur:
             knots.pop()
-        s_to = knots[-1] if knots else s_stop  # a knot of the path ends a segment
         fun, switch = _segment(problem, lam, mode)
-        events = (hit_upper, hit_lower) if mode is None else (hit_upper, hit_lower, switch)
-        sol = solve_ivp(fun, (s_cur, s_to), [y_cur], method=options.method,
-                        rtol=options.rtol, atol=options.atol, max_step=options.max_step,
-                        events=events, dense_output=True,
-                        first_step=None if first is None else min(first, s_cur - s_to))
+        fast = exact and mode is not None and not slow
+        # a knot of the path ends an adaptive segment; the exact one runs through it
+        # (its sub-panels are the cache's, which end at every knot)
+        s_to = s_stop if fast or not knots else knots[-1]
+        if slow and resume > s_to:  # back to the exact integrator after the hand-back
+            s_to = resume
+        if fast:
+            assert mode is not None
+            sol = frozen.integrate_frozen(problem, lam, mode, s_cur, s_to, y_cur, options.rtol)
+            if sol.t.size < 2:  # not resolved at the start: adaptive steps from here
+                slow, resume = True, sol.resume
+                continue
+        else:
+            events = (hit_upper, hit_lower) if mode is None else (hit_upper, hit_lower, switch)
+            sol = solve_ivp(fun, (s_cur, s_to), [y_cur], method=options.method,
+                            rtol=options.rtol, atol=options.atol, max_step=options.max_step,
+                            events=events, dense_output=True,
+                            first_step=None if first is None else min(first, s_cur - s_to))
+            slow = False
         first = None
         if sol.status < 0 and mode is not None:  # a frozen joint that is not the active
             mode = None                          # one: retry with max D_i / min A_i
@@ -440,6 +456,8 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
         if sol.status == 1:
             reason = next(r for r, te in zip(("upper", "lower", "switch"), sol.t_events)
                           if te.size)
+        elif fast and float(seg_t[-1]) > s_to:  # handed back before s_to
+            reason = "handback"
         on_grid = _on_grid(problem, sol.sol, float(seg_ts[-1]), s_cur)
         reason, s_seg = _first_exit_on_grid(problem, sol.sol, s_cur, float(seg_ts[-1]), reason,
                                             on_grid)
@@ -448,7 +466,8 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
             if s_v is not None and s_v > s_seg:
                 reason, s_seg = "switch", s_v
         # a dip of C_u at a zero-inertia point stepped over, or a switch into one
-        exit_ = _singular_exit(problem, sol.sol, s_cur, s_seg, np.asarray(seg_t, float),
+        exit_ = _singular_exit(problem, sol.sol, s_cur, s_seg,
+                               sol.nodes if fast else np.asarray(seg_t, float),
                                check_end=reason not in ("upper", "lower"))
         if exit_ is not None:
             reason, s_seg = exit_
@@ -465,6 +484,9 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
             if sol.t.size >= 3:
                 first = float(sol.t[-3] - sol.t[-2])
             s_cur, y_cur = s_to, float(sol.y[0, -1])
+            continue
+        if reason == "handback":  # the same joints on, adaptive steps from there
+            s_cur, y_cur, slow, resume = float(seg_t[-1]), float(sol.y[0, -1]), True, sol.resume
             continue
         if reason != "switch":
             break

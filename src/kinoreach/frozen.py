@@ -1,0 +1,462 @@
+"""Exact integration of a frozen-row segment of an extreme trajectory (eqs. (10), (12)).
+
+Along a segment of :func:`kinoreach.flow.integrate_backward` the rows attaining
+D = max D_i and A = min A_i are frozen (rows kD and kA: a joint's torque, or a joint's
+acceleration). With constant limits each candidate of eqs. (2)–(3) is affine in
+y = ṡ²,
+
+    D_k = (τ_k − g_k − C_k y) / M_k      (τ_k the bound that makes it the lower one),
+
+so dy/ds = 2u with u = D + λ(A − D) (10) is the *linear* equation
+
+    y'(s) = a(s) y + b(s),
+    a = −2 [(1 − λ) C_kD / M_kD + λ C_kA / M_kA],
+    b =  2 [(1 − λ) (τ_kD − g_kD) / M_kD + λ (τ_kA − g_kA) / M_kA],
+
+whose coefficients are rational functions of the dynamics cache's panel polynomials
+(:class:`~kinoreach.dynamics.DynamicsCache`). Its solution is exact up to quadrature:
+with A(s) = ∫ a from a panel's right end, y = φ y_right + ψ where φ = e^A and
+ψ = e^A ∫ e^−A b. Both integrals are taken on the CHEB_POINTS Chebyshev points of
+the second kind of each cache panel (split in SPLIT while needed) with the
+antiderivative matrix of the interpolating polynomial: two small matrix products
+for all sub-panels of a stretch at once, and the panels chain from right to left in
+one pass. A sub-panel is accepted when the last two Chebyshev coefficients of a,
+e^−A b, φ and ψ are below ``tol`` times each one's size (the interpolation error of
+a resolved function) and the frozen rows keep their inertia (no sign change, |M_k|
+above the zero-inertia threshold) at its points. What no sub-panel resolves (next to
+a zero-inertia point of a frozen row, within 4^-MAX_SPLITS of a panel) is handed back
+to the caller's adaptive integrator for that sub-panel.
+
+Exits are looked for at every Chebyshev point (denser than an adaptive integrator's
+steps): y above C_u², below C_l², or a frozen row no longer the active one (the
+switch function of the caller), and refined by Brent's method on the dense output,
+which is the Chebyshev series of y per sub-panel (:class:`ChebyshevOutput`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import DenseOutput, OdeSolution
+from scipy.optimize import brentq
+
+from .dynamics import DynamicsCache, PathSample, _horner
+from .problem import Problem
+from .tolerances import ZERO_INERTIA_RTOL
+
+Array = NDArray[np.float64]
+
+#: collocation points per sub-panel (a polynomial of degree CHEB_POINTS − 1)
+CHEB_POINTS = 33
+
+#: an unresolved sub-panel is split in this many, at most MAX_SPLITS times before
+#: the segment is handed back (sub-panels down to 4^-6 = 1/4096 of a cache panel)
+SPLIT, MAX_SPLITS = 4, 6
+
+#: largest |∫ a ds| over one sub-panel (e^A stays far from overflow)
+MAX_EXPONENT = 30.0
+
+#: smallest relative Chebyshev tail asked for (the rounding of the cache's polynomials
+#: and of e^A leaves tails of ~1e-15: a tighter rtol would resolve nothing)
+TAIL_RTOL_MIN = 1e-13
+
+#: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow`)
+JUMP_XTOL = 1e-14
+
+#: cache panels per stretch integrated at once, first and most (doubling in between):
+#: a trajectory that leaves X soon costs a few panels, a long one few passes
+FIRST_CHUNK, MAX_CHUNK = 4, 128
+
+
+@cache
+def _chebyshev(n: int) -> tuple[Array, Array, Array]:
+    """Points x_j = cos(πj/(n−1)) (1 … −1), the matrix taking values at them to the
+    antiderivative F with F(1) = 0 at them (exact for the interpolating polynomial),
+    and the matrix taking values to Chebyshev coefficients."""
+    from numpy.polynomial import chebyshev
+
+    N = n - 1
+    x = np.cos(np.pi * np.arange(n) / N)
+    t = np.cos(np.outer(np.arange(n), np.arange(n)) * np.pi / N)  # T_k(x_j), symmetric
+    tinv = np.linalg.inv(t)
+    q = np.column_stack([chebyshev.chebval(x, chebyshev.chebint(tinv[:, i], lbnd=1.0))
+                         for i in range(n)]).astype(float)
+    return x, q, tinv.astype(float)
+
+
+class ChebyshevOutput(DenseOutput):
+    """y on consecutive sub-panels as Chebyshev series: a dense output of
+    :class:`scipy.integrate.OdeSolution` (from ``s_hi`` down to ``s_lo``).
+
+    ``lo``, ``hw`` (ascending): left ends and half-widths of the sub-panels;
+    ``coef`` ``(m, n)``: the coefficients of y on each, in u = (s − mid) / hw.
+    """
+
+    def __init__(self, s_hi: float, s_lo: float, lo: Array, hw: Array, coef: Array) -> None:
+        super().__init__(s_hi, s_lo)
+        self.lo, self.mid, self.coef = lo, lo + hw, coef
+        self.hw = hw
+        self.k = np.arange(coef.shape[1])
+
+    def _call_impl(self, t: Array) -> Array:
+        tt = np.atleast_1d(t)
+        p = np.clip(np.searchsorted(self.lo, tt, side="right") - 1, 0, self.lo.size - 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.nan_to_num(np.clip((tt - self.mid[p]) / self.hw[p], -1.0, 1.0))
+        y = (self.coef[p] * np.cos(np.arccos(u)[:, None] * self.k[None, :])).sum(axis=1)
+        return y if t.ndim == 0 else y[None, :]
+
+
+@dataclass(frozen=True)
+class FrozenSegment:
+    """What :func:`integrate_frozen` returns, shaped like :func:`scipy.integrate.solve_ivp`'s
+    result for the caller: ``t`` (the sub-panel ends, from the start down to the end),
+    ``y`` ``(1, len(t))``, ``sol`` (dense output), ``status`` (1: an exit event, 0: the
+    end or a hand-back at ``t[-1]``), ``t_events`` (upper, lower, switch) and
+    ``nodes`` (every Chebyshev point, descending: where zero inertia is checked);
+    after a hand-back, ``resume``: where the exact integration may be tried again (the
+    left end of the sub-panel it could not resolve), else nan."""
+
+    t: Array
+    y: Array
+    sol: OdeSolution | None
+    status: int
+    t_events: list[Array]
+    nodes: Array
+    resume: float
+
+
+@dataclass
+class _Stretch:
+    """Accepted sub-panels, right to left: ends, node s and values, y's coefficients."""
+
+    hi: list[Array]
+    lo: list[Array]
+    s: list[Array]
+    y: list[Array]
+    coef: list[Array]
+
+
+def applies(problem: Problem) -> bool:
+    """Whether segments of ``problem`` can be integrated here: constant limits and a
+    dynamics cache that met its tolerance (the closed-form strategy of X)."""
+    from .xset.closed_form import ClosedForm
+
+    return isinstance(problem.xset, ClosedForm) and problem.dynamics_cache is not None
+
+
+@dataclass(frozen=True)
+class _Term:
+    """One frozen row of u = (1 − λ) D_kD + λ A_kA: its weight, its M, C (and g) among
+    the evaluated columns, its group's M columns (the zero-inertia scale) and its
+    bounds (``low``: the row gives D, else A)."""
+
+    weight: float
+    m: int
+    c: int
+    g: int | None
+    group: slice
+    tau_min: float
+    tau_max: float
+    low: bool
+
+
+@dataclass(frozen=True)
+class _Equation:
+    """The linear equation of one frozen mode: the cache's panel polynomials of the
+    columns it reads (``coef``, (degree + 1, panels, columns)) and its terms."""
+
+    cache: DynamicsCache
+    coef: Array
+    terms: tuple[_Term, ...]
+
+    @classmethod
+    def of(cls, problem: Problem, lam: float, mode: tuple[int, int]) -> _Equation:
+        cache_ = problem.dynamics_cache
+        assert cache_ is not None
+        nv, rows = problem.robot.nv, problem.rows
+        cols: list[int] = []
+
+        def col(c: int) -> int:
+            if c not in cols:
+                cols.append(c)
+            return cols.index(c)
+
+        terms = []
+        for weight, k, low in ((1.0 - lam, mode[0], True), (lam, mode[1], False)):
+            if weight == 0.0:
+                continue
+            if k < nv:  # a torque row: M_k, C_k, g_k, scale max_j |M_j|
+                base = [col(3 * nv + j) for j in range(nv)]
+                m, c, g = base[k], col(4 * nv + k), col(5 * nv + k)
+            else:  # an acceleration row: q'_j, q''_j, 0, scale max_i |q'_i|
+                j = k % nv
+                base = [col(nv + i) for i in range(nv)]
+                m, c, g = base[j], col(2 * nv + j), None
+            terms.append(_Term(weight, m, c, g, slice(min(base), max(base) + 1),
+                               float(rows.tau_min[k]), float(rows.tau_max[k]), low))
+        assert all(t.group.stop - t.group.start == nv for t in terms)  # contiguous
+        return cls(cache_, np.ascontiguousarray(cache_.coef[:, :, cols]), tuple(terms))
+
+    def coefficients(self, panel: NDArray[np.intp], s: Array
+                     ) -> tuple[Array, Array, NDArray[np.bool_]]:
+        """``(a, b, ok)`` at the nodes ``s`` (m, n) of sub-panels of the cache panels
+        ``panel``; ``ok`` per sub-panel: the frozen rows keep the sign of their inertia
+        and stay above the zero-inertia threshold of their group at every node."""
+        c_ = self.cache
+        k = np.repeat(panel, s.shape[1])
+        v = _horner(self.coef, k, (s.ravel() - c_.centres[k]) / c_.half[k])
+        a = np.zeros(v.shape[0])
+        b = np.zeros(v.shape[0])
+        ok = np.ones(s.shape[0], dtype=bool)
+        for term in self.terms:
+            m, c = v[:, term.m], v[:, term.c]
+            g = v[:, term.g] if term.g is not None else np.zeros(v.shape[0])
+            thresh = ZERO_INERTIA_RTOL * np.abs(v[:, term.group]).max(axis=1)
+            pos = (m > 0).reshape(s.shape)
+            ok &= (pos.all(axis=1) | (~pos).all(axis=1)) \
+                & (np.abs(m) > thresh).reshape(s.shape).all(axis=1)
+            tau = np.where((m > 0) == term.low, term.tau_min, term.tau_max)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                a -= 2.0 * term.weight * c / m
+                b += 2.0 * term.weight * (tau - g) / m
+        a2, b2 = a.reshape(s.shape), b.reshape(s.shape)
+        ok &= np.isfinite(a2).all(axis=1) & np.isfinite(b2).all(axis=1)
+        return a2, b2, ok
+
+
+def _resolved(values: Array, tinv: Array, tol: float) -> NDArray[np.bool_]:
+    """Per row of ``values`` (m, n): its last two Chebyshev coefficients are below
+    ``tol`` times its largest absolute value."""
+    coef = values @ tinv.T
+    tail = np.abs(coef[:, -2:]).max(axis=1)
+    return tail <= tol * np.abs(values).max(axis=1) + 1e-300
+
+
+def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: float):
+    """The linear equation on the sub-panels [lo, hi] of the cache panels ``panel`` by
+    its integrating factor: with A(s) = ∫ a from the right end, φ = e^A and
+    ψ = e^A ∫ e^−A b, both from the antiderivative matrix of the Chebyshev points.
+    Returns node s, φ and ψ at the nodes (each (m, n)) and which sub-panels are
+    resolved (and keep |A| ≤ MAX_EXPONENT)."""
+    x, qmat, tinv = _chebyshev(CHEB_POINTS)
+    hw = 0.5 * (hi - lo)
+    s = (lo + hw)[:, None] + hw[:, None] * x[None, :]
+    a, b, ok = eq.coefficients(panel, s)
+    a = np.where(ok[:, None], a, 0.0)
+    b = np.where(ok[:, None], b, 0.0)
+    big = hw[:, None] * (a @ qmat.T)  # A at the nodes, 0 at the right end
+    ok &= np.abs(big).max(axis=1) <= MAX_EXPONENT
+    big = np.where(ok[:, None], big, 0.0)
+    phi = np.exp(big)
+    w = b / phi
+    psi = phi * (hw[:, None] * (w @ qmat.T))
+    good = ok & _resolved(a, tinv, tol) & _resolved(w, tinv, tol) \
+        & _resolved(phi, tinv, tol) & _resolved(psi, tinv, tol)
+    return s, phi, psi, good
+
+
+def _resolve_chunk(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: float):
+    """Accepted sub-panels of the cache-panel pieces [lo, hi] (descending), splitting
+    the unresolved ones up to MAX_SPLITS times: their ends, cache panels, node s, φ
+    and ψ sorted right to left, cut at the first piece that stays unresolved
+    (``cut``: its right end, or None; ``resume``: its left end, where the caller may
+    try again)."""
+    parts = []
+    cut: float | None = None
+    resume = math.nan
+    for _ in range(MAX_SPLITS + 1):
+        s, phi, psi, good = _solve(eq, lo, hi, panel, tol)
+        parts.append((hi[good], lo[good], panel[good], s[good], phi[good], psi[good]))
+        bad = ~good
+        if not bad.any():
+            break
+        lo, hi, panel = lo[bad], hi[bad], panel[bad]
+        cuts = lo[:, None] + (hi - lo)[:, None] * (np.arange(SPLIT + 1) / SPLIT)[None, :]
+        cuts[:, -1] = hi
+        lo, hi = cuts[:, :-1].ravel(), cuts[:, 1:].ravel()
+        panel = np.repeat(panel, SPLIT)
+        wide = hi > lo  # pieces a few ulps wide split into empty ones
+        lo, hi, panel = lo[wide], hi[wide], panel[wide]
+        if not hi.size:
+            break
+    else:
+        worst = int(np.argmax(hi))
+        cut, resume = float(hi[worst]), float(lo[worst])
+    hi_all, lo_all, p_all, s_all, phi_all, psi_all = (np.concatenate(z) for z in zip(*parts))
+    order = np.argsort(-hi_all)
+    keep = order if cut is None else order[lo_all[order] >= cut]
+    return (hi_all[keep], lo_all[keep], p_all[keep], s_all[keep], phi_all[keep],
+            psi_all[keep], cut, resume)
+
+
+def _chain(y_right: float, phi: Array, psi: Array) -> Array:
+    """y at the nodes of consecutive sub-panels (right to left): each panel's right
+    end is the left end of the one before, y = y_right φ + ψ."""
+    out = np.empty(phi.shape[0])
+    end_phi, end_psi = phi[:, -1].tolist(), psi[:, -1].tolist()
+    y = y_right
+    for p in range(phi.shape[0]):
+        out[p] = y
+        y = y * end_phi[p] + end_psi[p]
+    return out[:, None] * phi + psi
+
+
+def _first_exit(problem: Problem, lam: float, mode: tuple[int, int], s: Array, y: Array,
+                smp: PathSample) -> tuple[int, list[int]] | None:
+    """The first node (index into the flattened descending ``s``, > 0) where y is
+    outside X or a frozen row is not the active one, and the events found there
+    (0 upper, 1 lower, 2 switch), or None. Tolerances as the grid checks of :mod:`kinoreach.flow`."""
+    smp = PathSample(s=s, q=smp.q, dq=smp.dq, ddq=smp.ddq, M=smp.M, C=smp.C, g=smp.g)
+    lo_sq, up_sq = problem.bounds_sq_at(smp, check=False)
+    tol = 1e-10 * np.maximum(np.where(np.isfinite(up_sq), up_sq, 1.0), 1.0)
+    flags = [y > up_sq + tol, y < lo_sq - tol]
+    D, A = problem.accel_candidates_at(smp, np.sqrt(np.maximum(y, 0.0)))
+    kD, kA = mode
+    g = np.full(s.size, np.inf)
+    with np.errstate(invalid="ignore"):
+        if lam < 1.0 and D.shape[1] > 1:
+            others = D.copy()
+            others[:, kD] = -np.inf
+            g = D[:, kD] - others.max(axis=1)
+        if lam > 0.0 and A.shape[1] > 1:
+            others = A.copy()
+            others[:, kA] = np.inf
+            g = np.minimum(g, others.min(axis=1) - A[:, kA])
+    ref = np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))
+    flags.append(~(g >= -1e-9 * (1.0 + ref)))
+    first = [int(np.argmax(f[1:])) + 1 if f[1:].any() else s.size for f in flags]
+    j = min(first)
+    return None if j == s.size else (j, [e for e in range(3) if first[e] == j])
+
+
+def switch_margin(candidates: tuple[list[float], list[float]], lam: float,
+                  mode: tuple[int, int]) -> float:
+    """≥ 0 while the frozen rows ``mode`` are the active ones among the per-row
+    ``candidates`` (D_i, A_i) of one state (eqs. (2)–(3)): the margin of D_kD over the
+    other D_i, and of the other A_i over A_kA."""
+    D, A = candidates
+    kD, kA = mode
+    g = math.inf
+    if lam < 1.0:
+        g = D[kD] - max(d for i, d in enumerate(D) if i != kD) if len(D) > 1 else 1.0
+    if lam > 0.0 and len(A) > 1:
+        g = min(g, min(a for i, a in enumerate(A) if i != kA) - A[kA])
+    return g if math.isfinite(g) else (1.0 if g > 0 else -1.0)
+
+
+def _refine(problem: Problem, lam: float, mode: tuple[int, int], event: int,
+            dense: ChebyshevOutput, a: float, b: float) -> float:
+    """The event's root in [a, b] (a < b, the event holds at a, not at b) by Brent's
+    method on the dense output, or b where the event function does not change sign."""
+    def f(s: float) -> float:
+        y = float(dense(s)[0])
+        if event == 2:
+            return switch_margin(problem.xset.accel_candidates_point(s, y), lam, mode)
+        return y - problem.xset.boundary_sq_point("upper" if event == 0 else "lower", s)
+
+    fa, fb = f(a), f(b)
+    if not fa * fb < 0:
+        return b
+    root = float(brentq(f, a, b, xtol=JUMP_XTOL))
+    # at a jump of the boundary (a knot of a chord-knot spline) the root may fall on
+    # its outside: keep the inside end of the final bracket
+    nudged = min(b, root + 2.0 * JUMP_XTOL)
+    return nudged if f(root) * fb < 0 and f(nudged) * fb > 0 else root
+
+
+def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: float,
+                     s_lo: float, y_hi: float, rtol: float) -> FrozenSegment:
+    """Integrate dy/ds = 2u (10) with the rows ``mode`` frozen from (s_hi, y_hi) down to
+    ``s_lo``, or to the first exit from X or switch of the active rows, or to the
+    first point no sub-panel resolves (see the module docstring).
+
+    ``rtol`` bounds the Chebyshev tails (a tenth of it, relative, and at least
+    :data:`TAIL_RTOL_MIN`); needs :func:`applies`.
+    """
+    eq = _Equation.of(problem, lam, mode)
+    cache_ = eq.cache
+    tol = max(0.1 * rtol, TAIL_RTOL_MIN)
+    starts, ends = cache_.starts, cache_.starts + 2.0 * cache_.half
+    k_hi = int(np.clip(np.searchsorted(starts, s_hi, side="left") - 1, 0, starts.size - 1))
+    k_lo = int(np.clip(np.searchsorted(starts, s_lo, side="right") - 1, 0, starts.size - 1))
+    panels = np.arange(k_hi, k_lo - 1, -1)
+    p_lo = np.maximum(starts[panels], s_lo)
+    p_hi = np.minimum(ends[panels], s_hi)
+    use = p_hi > p_lo
+    panels, p_lo, p_hi = panels[use], p_lo[use], p_hi[use]
+    acc = _Stretch([], [], [], [], [])
+    x, _, tinv = _chebyshev(CHEB_POINTS)
+    y_right, start, size = float(y_hi), 0, FIRST_CHUNK
+    status, events, s_end = 0, [np.empty(0), np.empty(0), np.empty(0)], float(s_lo)
+    while start < panels.size:
+        sl = slice(start, start + size)
+        hi, lo, pan, s, phi, psi, cut, resume = _resolve_chunk(eq, p_lo[sl], p_hi[sl],
+                                                               panels[sl], tol)
+
+        start, size = start + size, min(2 * size, MAX_CHUNK)
+        if hi.size == 0:
+            s_end = float(cut if cut is not None else s_hi)
+            break
+        y = _chain(y_right, phi, psi)
+        flat_s, flat_y = s.ravel(), y.ravel()
+        kk = np.repeat(pan, s.shape[1])
+        smp = PathSample.from_stacked(flat_s, _horner(
+            cache_.coef, kk, (flat_s - cache_.centres[kk]) / cache_.half[kk]))
+        hit = _first_exit(problem, lam, mode, flat_s, flat_y, smp)
+        acc.hi.append(hi)
+        acc.lo.append(lo)
+        acc.s.append(s)
+        acc.y.append(y)
+        acc.coef.append(y @ tinv.T)
+        if hit is not None:  # the first of the events flagged at node j (going left)
+            j, flagged = hit
+            dense = _dense(acc, s_hi, float(lo[-1]))
+            roots = [_refine(problem, lam, mode, e, dense, float(flat_s[j]), float(flat_s[j - 1]))
+                     for e in flagged]
+            s_end = max(roots)
+            status = 1
+            events[flagged[roots.index(s_end)]] = np.array([s_end])
+            break
+        y_right = float(y[-1, -1])
+        if cut is not None:
+            s_end = cut
+            break
+    if not acc.hi:  # handed back at the start: nothing resolved
+        return _empty(s_hi, y_hi, resume)
+    his, los = np.concatenate(acc.hi), np.concatenate(acc.lo)
+    keep = his > s_end
+    his, los = his[keep], los[keep]
+    coef = np.concatenate(acc.coef)[keep]
+    hw = 0.5 * (his - los)
+    order = np.argsort(los)
+    dense = ChebyshevOutput(s_hi, s_end, los[order], hw[order], coef[order])
+    t = np.concatenate([[s_hi], np.maximum(los, s_end)])
+    if t[-1] != s_end:
+        t = np.append(t, s_end)
+    t = np.unique(t)[::-1]
+    yv = dense(t)
+    nodes = np.concatenate([z.ravel() for z in acc.s])
+    return FrozenSegment(t=t, y=yv, sol=OdeSolution(np.array([s_hi, s_end]), [dense]),
+                         status=status, t_events=events,
+                         nodes=np.unique(nodes[nodes >= s_end])[::-1],
+                         resume=resume if status == 0 and s_end > s_lo else math.nan)
+
+
+def _dense(acc: _Stretch, s_hi: float, s_lo: float) -> ChebyshevOutput:
+    """The dense output of the sub-panels accepted so far."""
+    his, los = np.concatenate(acc.hi), np.concatenate(acc.lo)
+    order = np.argsort(los)
+    return ChebyshevOutput(s_hi, s_lo, los[order], 0.5 * (his - los)[order],
+                           np.concatenate(acc.coef)[order])
+
+
+def _empty(s_hi: float, y_hi: float, resume: float) -> FrozenSegment:
+    """No progress: the caller's integrator takes over at ``s_hi``."""
+    return FrozenSegment(t=np.array([s_hi]), y=np.array([[y_hi]]), sol=None,
+                         status=0, t_events=[np.empty(0)] * 3, nodes=np.array([s_hi]),
+                         resume=resume)
