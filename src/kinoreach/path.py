@@ -491,19 +491,42 @@ class JointSpline(Path):
     def _min_speed(self, samples: int) -> tuple[float, float]:
         """Exact minimum of ‖q'(s)‖ on [0, 1]: on each spline piece ‖q'‖² is a
         quartic in the local coordinate, minimised at the piece ends or at a real
-        root of its derivative in the piece."""
-        c = self._d1.c  # (3, pieces, nv), highest power first, in (s - knot)
-        s_best, sq_best = 0.0, np.inf
-        for i in range(c.shape[1]):
-            h = self.knots[i + 1] - self.knots[i]
-            sq = sum((Polynomial(c[::-1, i, j]) ** 2 for j in range(self.nv)), Polynomial([0.0]))
-            roots = sq.deriv().roots()
-            real = roots[np.abs(roots.imag) <= 1e-12 * max(h, 1.0)].real
-            cand = np.concatenate([[0.0, h], real[(real > 0.0) & (real < h)]])
-            vals = sq(cand)
-            k = int(np.argmin(vals))
-            if vals[k] < sq_best:
-                s_best, sq_best = float(self.knots[i] + cand[k]), float(vals[k])
+        root of its derivative in the piece (the eigenvalues of its companion
+        matrix, all pieces at once)."""
+        a, b, c = self._d1.c  # each (pieces, nv): q'_j = a t² + b t + c, t = s − knot
+        h = np.diff(self.knots)
+        # ‖q'‖² = A4 t⁴ + A3 t³ + A2 t² + A1 t + A0; its derivative's cubic coefficients
+        cubic = np.stack([4.0 * (a * a).sum(1), 6.0 * (a * b).sum(1),
+                          2.0 * (b * b + 2.0 * a * c).sum(1), 2.0 * (b * c).sum(1)], axis=1)
+        lead = cubic[:, 0]
+        scale = np.abs(cubic).max(axis=1)
+        full = np.abs(lead) > 1e-12 * np.maximum(scale, 1e-300)
+        cand = [np.zeros_like(h)[:, None], h[:, None]]
+        if full.any():  # companion matrices of the monic cubics
+            mono = cubic[full, 1:] / lead[full, None]
+            comp = np.zeros((mono.shape[0], 3, 3))
+            comp[:, 0, :] = -mono
+            comp[:, 1, 0] = comp[:, 2, 1] = 1.0
+            roots = np.linalg.eigvals(comp)
+            real = np.where(np.abs(roots.imag) <= 1e-12 * np.maximum(h[full, None], 1.0),
+                            roots.real, 0.0)
+            r = np.zeros((h.size, 3))
+            r[full] = real
+            cand.append(r)
+        if not full.all():  # a lower degree (a straight piece, say)
+            low = np.zeros((h.size, 3))
+            for piece in np.flatnonzero(~full).tolist():
+                found = (Polynomial(cubic[piece, ::-1]).roots() if scale[piece] > 0
+                         else np.empty(0))
+                vals_r = [x.real for x in np.atleast_1d(found) if abs(x.imag) <= 1e-12][:3]
+                low[piece, :len(vals_r)] = vals_r
+            cand.append(low)
+        t = np.clip(np.concatenate(cand, axis=1), 0.0, h[:, None])
+        sq = ((a[:, None, :] * t[:, :, None] + b[:, None, :]) * t[:, :, None]
+              + c[:, None, :]) ** 2
+        vals = sq.sum(axis=2)
+        best, k = np.unravel_index(int(np.argmin(vals)), vals.shape)
+        s_best = float(self.knots[best] + t[best, k])
         # the exact value at the minimiser, from the spline itself
         return s_best, float(np.linalg.norm(self._d1(np.array([s_best]))[0]))
 
