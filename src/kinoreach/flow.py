@@ -32,11 +32,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import OdeSolution, solve_ivp
 from scipy.optimize import brentq
 
 from . import frozen
@@ -44,6 +43,9 @@ from .errors import IntegrationError, InvalidInputError
 from .frozen import switch_margin
 from .problem import Problem, Side
 from .tolerances import MODE_TIE_RTOL
+
+if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time)
+    from scipy.integrate import OdeSolution
 
 Array = NDArray[np.float64]
 EndReason = Literal["upper", "lower", "start", "stop"]
@@ -385,6 +387,8 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     The trajectory ends where it first meets V^u (ṡ = C_u(s)) or V^l (ṡ = C_l(s))
     from inside X, located by root finding on the integrator's dense output.
     """
+    from scipy.integrate import OdeSolution, solve_ivp
+
     if not s0 > s_stop:
         raise IntegrationError(f"backward trajectory needs s0 > s_stop, got {s0} <= {s_stop}")
     if not (math.isfinite(sd0) and sd0 >= 0.0):

@@ -36,17 +36,21 @@ which is the Chebyshev series of y per sub-panel (:class:`ChebyshevOutput`).
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import DenseOutput, OdeSolution
 from scipy.optimize import brentq
 
 from .dynamics import DynamicsCache, PathSample, _horner
 from .problem import Problem
 from .tolerances import ZERO_INERTIA_RTOL
+
+if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time)
+    from scipy.integrate import OdeSolution
 
 Array = NDArray[np.float64]
 
@@ -88,27 +92,36 @@ def _chebyshev(n: int) -> tuple[Array, Array, Array]:
     return x, q, tinv.astype(float)
 
 
-class ChebyshevOutput(DenseOutput):
-    """y on consecutive sub-panels as Chebyshev series: a dense output of
-    :class:`scipy.integrate.OdeSolution` (from ``s_hi`` down to ``s_lo``).
+class ChebyshevOutput:
+    """y on consecutive sub-panels as Chebyshev series: an interpolant of
+    :class:`scipy.integrate.OdeSolution` (from ``s_hi`` down to ``s_lo``), called as a
+    :class:`scipy.integrate.DenseOutput` is.
 
     ``lo``, ``hw`` (ascending): left ends and half-widths of the sub-panels;
     ``coef`` ``(m, n)``: the coefficients of y on each, in u = (s − mid) / hw.
     """
 
     def __init__(self, s_hi: float, s_lo: float, lo: Array, hw: Array, coef: Array) -> None:
-        super().__init__(s_hi, s_lo)
+        self.t_old, self.t = s_hi, s_lo
+        self.t_min, self.t_max = min(s_hi, s_lo), max(s_hi, s_lo)
         self.lo, self.mid, self.coef = lo, lo + hw, coef
-        self.hw = hw
-        self.k = np.arange(coef.shape[1])
+        with np.errstate(divide="ignore"):
+            self.inv_hw = np.where(hw > 0.0, 1.0 / hw, 0.0)  # a zero-width piece: u = 0
+        self.k = np.arange(coef.shape[1], dtype=float)
+        self._lo_list = lo.tolist()
 
-    def _call_impl(self, t: Array) -> Array:
-        tt = np.atleast_1d(t)
-        p = np.clip(np.searchsorted(self.lo, tt, side="right") - 1, 0, self.lo.size - 1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = np.nan_to_num(np.clip((tt - self.mid[p]) / self.hw[p], -1.0, 1.0))
-        y = (self.coef[p] * np.cos(np.arccos(u)[:, None] * self.k[None, :])).sum(axis=1)
-        return y if t.ndim == 0 else y[None, :]
+    def __call__(self, s: float | Array) -> Array:
+        """y at one s (shape (1,)) or at an array of s (shape (1, n))."""
+        t = np.asarray(s, dtype=float)
+        if t.ndim == 0:  # one s (root finding): no array set-up
+            ts = float(t)
+            p = min(max(bisect_right(self._lo_list, ts) - 1, 0), len(self._lo_list) - 1)
+            u = min(max((ts - float(self.mid[p])) * float(self.inv_hw[p]), -1.0), 1.0)
+            return np.array([float(self.coef[p] @ np.cos(math.acos(u) * self.k))])
+        ps = np.clip(np.searchsorted(self.lo, t, side="right") - 1, 0, self.lo.size - 1)
+        uu = np.clip((t - self.mid[ps]) * self.inv_hw[ps], -1.0, 1.0)
+        y = (self.coef[ps] * np.cos(np.arccos(uu)[:, None] * self.k[None, :])).sum(axis=1)
+        return y[None, :]
 
 
 @dataclass(frozen=True)
@@ -441,6 +454,8 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
     t = np.unique(t)[::-1]
     yv = dense(t)
     nodes = np.concatenate([z.ravel() for z in acc.s])
+    from scipy.integrate import OdeSolution
+
     return FrozenSegment(t=t, y=yv, sol=OdeSolution(np.array([s_hi, s_end]), [dense]),
                          status=status, t_events=events,
                          nodes=np.unique(nodes[nodes >= s_end])[::-1],
