@@ -276,6 +276,21 @@ def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
     return _refine_first(lambda s: switch(s, sol(s)), smp.s[idx], bad, s_hi)
 
 
+def _frozen_violation_at_end(problem: Problem, mode: tuple[int, int], sol: OdeSolution,
+                             s_end: float, s_right: float, switch) -> float | None:
+    """The switch of :func:`_frozen_violation` between ``s_end``, where the segment
+    ends, and ``s_right``, the nearest point right of it checked already, or None if
+    the frozen joints are still active at ``s_end``. A step cut short by an exit event
+    (or a grid exit) ends where the switch event was never evaluated, so a joint that
+    took over inside that last step is seen only here."""
+    y = float(sol(s_end)[0])
+    d = problem.xset.accel_candidates_point(s_end, y)[0][mode[0]]
+    if switch(s_end, np.array([y])) >= -1e-9 * (1.0 + (abs(d) if math.isfinite(d) else 0.0)):
+        return None
+    return _refine_first(lambda s: switch(s, sol(s)), np.array([s_end]), np.array([True]),
+                         s_right)
+
+
 def _refine_first(f: Callable[[float], float], s_desc: Array, bad: NDArray[np.bool_],
                   s_hi: float) -> float:
     """The first grid point flagged ``bad`` going left (``s_desc`` descending), refined:
@@ -447,6 +462,12 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
             s_v = _frozen_violation(problem, lam, mode, sol.sol, s_cur, on_grid, switch)
             if s_v is not None and s_v > s_seg:
                 reason, s_seg = "switch", s_v
+            else:  # the end, which the switch event may not have seen
+                g_s = problem.table().sample.s[on_grid[0]]
+                s_v = _frozen_violation_at_end(problem, mode, sol.sol, s_seg, float(
+                    g_s[g_s > s_seg].min(initial=s_cur)), switch)
+                if s_v is not None:
+                    reason, s_seg = "switch", s_v
         # a dip of C_u at a zero-inertia point stepped over, or a switch into one
         exit_ = _singular_exit(problem, sol.sol, s_cur, s_seg, np.asarray(seg_t, float),
                                check_end=reason not in ("upper", "lower"))
