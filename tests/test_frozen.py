@@ -96,17 +96,24 @@ def reference(problem: kr.Problem, lam: float, s0: float, y0: float):
                      events=(up, lo), dense_output=True)
 
 
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(seed=st.integers(0, 10_000), lam=st.sampled_from([0.0, 0.5, 1.0]),
-       frac=st.floats(0.05, 0.9))
-def test_backward_trajectories_match_dop853(seed, lam, frac):
+       frac=st.floats(0.05, 0.9), limits=st.sampled_from(["torque", "all"]))
+def test_backward_trajectories_match_dop853(seed, lam, frac, limits):
     """integrate_backward (frozen rows, exact per panel) against the unfrozen DOP853
-    reference on random 6-waypoint UR5 splines: the same trajectory to 1e-8 of the
-    velocity scale, the same end, at the same s to 1e-7."""
+    reference on random 6-waypoint UR5 splines, with torque limits alone or with
+    joint acceleration (frozen rows that are accelerations), velocity and kinetic
+    energy limits too: the same trajectory to 1e-8 of the velocity scale, the same
+    end, at the same s to 1e-7."""
     rng = np.random.default_rng(seed)
     q0 = np.array([np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3])
     wp = q0 + np.cumsum(rng.normal(0.0, 0.25, (6, 6)), axis=0)
-    problem = kr.Problem(kr.robots.ur5(), kr.JointSpline(wp), check_position_limits=False)
+    extra = {} if limits == "torque" else dict(
+        joint_acceleration_limits=np.full(6, 8.0), joint_velocity_limits="robot",
+        extra_limits=(kr.KineticEnergyLimit(40.0),))
+    problem = kr.Problem(kr.robots.ur5(), kr.JointSpline(wp), check_position_limits=False,
+                         **extra)
+    assert frozen.applies(problem)
     s0 = 0.95
     y0 = frac * float(problem.boundary_sq("upper", [s0])[0])
     calls = []

@@ -55,7 +55,7 @@ if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time
 Array = NDArray[np.float64]
 
 #: collocation points per sub-panel (a polynomial of degree CHEB_POINTS − 1)
-CHEB_POINTS = 33
+CHEB_POINTS = 25
 
 #: an unresolved sub-panel is split in this many, at most MAX_SPLITS times before
 #: the segment is handed back (sub-panels down to 4^-6 = 1/4096 of a cache panel)
