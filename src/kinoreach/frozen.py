@@ -25,10 +25,14 @@ e^−A b, φ and ψ are below ``tol`` times each one's size (the interpolation e
 a resolved function) and the frozen rows keep their inertia (no sign change, |M_k|
 above the zero-inertia threshold) at its points. What no sub-panel resolves (next to
 a zero-inertia point of a frozen row, within 4^-MAX_SPLITS of a panel) is handed back
-to the caller's adaptive integrator for that sub-panel.
+to the caller's adaptive integrator for that sub-panel. Close to such a pole no
+sub-panel can be resolved to 1e-11: C_k/M_k changes by a relative ~ulp(s)/distance
+between neighbouring floats of s, and Chebyshev tails stall at that noise; the
+tolerance there is that noise (:func:`_rounding_noise`), which bounds what any
+integrator in s can reach.
 
-Exits are looked for at every Chebyshev point (denser than an adaptive integrator's
-steps): y above C_u², below C_l², or a frozen row no longer the active one (the
+Exits are looked for at every other Chebyshev point (denser than an adaptive
+integrator's steps): y above C_u², below C_l², or a frozen row no longer the active one (the
 switch function of the caller), and refined by Brent's method on the dense output,
 which is the Chebyshev series of y per sub-panel (:class:`ChebyshevOutput`).
 """
@@ -54,8 +58,12 @@ if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time
 
 Array = NDArray[np.float64]
 
-#: collocation points per sub-panel (a polynomial of degree CHEB_POINTS − 1)
+#: Chebyshev points per sub-panel (a polynomial of degree CHEB_POINTS − 1)
 CHEB_POINTS = 25
+
+#: exits and switches are looked for at every CHECK_STRIDE-th point of a sub-panel
+#: (13 of 25, both ends included: still several per step of an adaptive integrator)
+CHECK_STRIDE = 2
 
 #: an unresolved sub-panel is split in this many, at most MAX_SPLITS times before
 #: the segment is handed back (sub-panels down to 4^-6 = 1/4096 of a cache panel)
@@ -68,12 +76,21 @@ MAX_EXPONENT = 30.0
 #: and of e^A leaves tails of ~1e-15: a tighter rtol would resolve nothing)
 TAIL_RTOL_MIN = 1e-13
 
+#: multiple of eps · |s| · |f'| taken as the rounding noise of a coefficient f at a point
+ROUNDING_NOISE = 4.0
+
 #: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow`)
 JUMP_XTOL = 1e-14
 
-#: cache panels per stretch integrated at once, first and most (doubling in between):
-#: a trajectory that leaves X soon costs a few panels, a long one few passes
-FIRST_CHUNK, MAX_CHUNK = 4, 128
+#: pieces (cache panels) per stretch integrated at once, first and most (doubling in
+#: between): a trajectory that leaves X soon costs a few, a long one few passes.
+#: The first cache panel is cut into pieces growing 8-fold from FIRST_WIDTH
+#: (relative) at the start, and exits are looked for on the resolved run from the
+#: start after each split level: Algorithm 2's trajectories often meet V again at
+#: once (next to a zero-inertia point, thousands of them within 3e-11 of s on an
+#: xArm7 spline) and start next to a pole of C_k / M_k, where a panel is slow to
+#: resolve
+FIRST_CHUNK, MAX_CHUNK, FIRST_WIDTH = 4, 128, 1e-9
 
 
 @cache
@@ -130,7 +147,7 @@ class FrozenSegment:
     result for the caller: ``t`` (the sub-panel ends, from the start down to the end),
     ``y`` ``(1, len(t))``, ``sol`` (dense output), ``status`` (1: an exit event, 0: the
     end or a hand-back at ``t[-1]``), ``t_events`` (upper, lower, switch) and
-    ``nodes`` (every Chebyshev point, descending: where zero inertia is checked);
+    ``nodes`` (the Chebyshev points checked, descending: where zero inertia is checked);
     after a hand-back, ``resume``: where the exact integration may be tried again (the
     left end of the sub-panel it could not resolve), else nan."""
 
@@ -242,12 +259,24 @@ class _Equation:
         return a2, b2, ok
 
 
-def _resolved(values: Array, tinv: Array, tol: float) -> NDArray[np.bool_]:
+def _resolved(values: Array, tinv: Array, tol: Array | float) -> NDArray[np.bool_]:
     """Per row of ``values`` (m, n): its last two Chebyshev coefficients are below
-    ``tol`` times its largest absolute value."""
+    ``tol`` (per row) times its largest absolute value."""
     coef = values @ tinv.T
     tail = np.abs(coef[:, -2:]).max(axis=1)
     return tail <= tol * np.abs(values).max(axis=1) + 1e-300
+
+
+def _rounding_noise(s: Array, f: Array) -> Array:
+    """Per row: the relative error of ``f`` at the points ``s`` (m, n) that the rounding
+    of s alone causes, ROUNDING_NOISE · eps · |s| · max |f'| / max |f| (f' from
+    neighbouring points). Next to a pole of C_k / M_k it is far above 1e-11: no
+    sub-panel, however small, has Chebyshev tails below it."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.abs(np.diff(f, axis=1) / np.diff(s, axis=1)).max(axis=1)
+        noise = (ROUNDING_NOISE * np.finfo(float).eps * np.abs(s).max(axis=1) * slope
+                 / np.abs(f).max(axis=1))
+    return np.where(np.isfinite(noise), noise, 0.0)
 
 
 def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: float):
@@ -268,26 +297,45 @@ def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: fl
     phi = np.exp(big)
     w = b / phi
     psi = phi * (hw[:, None] * (w @ qmat.T))
-    good = ok & _resolved(a, tinv, tol) & _resolved(w, tinv, tol) \
-        & _resolved(phi, tinv, tol) & _resolved(psi, tinv, tol)
+    # the tails are asked to be below tol, or below the noise that the rounding of s
+    # leaves in a and b (next to a zero-inertia point of a frozen row)
+    def resolved(rows: NDArray[np.intp] | slice, tols: Array | float) -> NDArray[np.bool_]:
+        return (_resolved(a[rows], tinv, tols) & _resolved(w[rows], tinv, tols)
+                & _resolved(phi[rows], tinv, tols) & _resolved(psi[rows], tinv, tols))
+
+    good = ok & resolved(slice(None), tol)
+    again = np.flatnonzero(ok & ~good)
+    if again.size:
+        noise = np.maximum(_rounding_noise(s[again], a[again]), _rounding_noise(s[again], b[again]))
+        more = noise > tol
+        if more.any():
+            good[again[more]] = resolved(again[more], noise[more])
     return s, phi, psi, good
 
 
-def _resolve_chunk(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: float):
-    """Accepted sub-panels of the cache-panel pieces [lo, hi] (descending), splitting
-    the unresolved ones up to MAX_SPLITS times: their ends, cache panels, node s, φ
-    and ψ sorted right to left, cut at the first piece that stays unresolved
-    (``cut``: its right end, or None; ``resume``: its left end, where the caller may
-    try again)."""
-    parts = []
-    cut: float | None = None
-    resume = math.nan
+def _resolve_levels(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp],
+                    tol: float):
+    """Resolve the cache-panel pieces [lo, hi] (descending), splitting the unresolved
+    ones up to MAX_SPLITS times, and yield after each split level the accepted
+    sub-panels that now join the run from the right end (every piece right of them is
+    accepted): their ends, cache panels, node s, φ and ψ, right to left, with
+    ``cut = None``. The caller may stop early (an exit in that run makes the rest
+    moot). If a piece stays unresolved, the last yield has no sub-panels and
+    ``cut``: the right end of the first such piece, ``resume``: its left end."""
+    held: list[tuple[Array, ...]] = []  # accepted pieces left of an unresolved one
     for _ in range(MAX_SPLITS + 1):
         s, phi, psi, good = _solve(eq, lo, hi, panel, tol)
-        parts.append((hi[good], lo[good], panel[good], s[good], phi[good], psi[good]))
+        held.append((hi[good], lo[good], panel[good], s[good], phi[good], psi[good]))
         bad = ~good
+        front = float(hi[bad].max()) if bad.any() else -math.inf
+        pool = tuple(np.concatenate(z) for z in zip(*held))
+        ready = pool[1] >= front
+        order = np.flatnonzero(ready)[np.argsort(-pool[0][ready])]
+        if order.size:
+            yield (*(z[order] for z in pool), None, math.nan)
+        held = [tuple(z[~ready] for z in pool)]
         if not bad.any():
-            break
+            return
         lo, hi, panel = lo[bad], hi[bad], panel[bad]
         cuts = lo[:, None] + (hi - lo)[:, None] * (np.arange(SPLIT + 1) / SPLIT)[None, :]
         cuts[:, -1] = hi
@@ -295,16 +343,17 @@ def _resolve_chunk(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp],
         panel = np.repeat(panel, SPLIT)
         wide = hi > lo  # pieces a few ulps wide split into empty ones
         lo, hi, panel = lo[wide], hi[wide], panel[wide]
-        if not hi.size:
-            break
-    else:
-        worst = int(np.argmax(hi))
-        cut, resume = float(hi[worst]), float(lo[worst])
-    hi_all, lo_all, p_all, s_all, phi_all, psi_all = (np.concatenate(z) for z in zip(*parts))
-    order = np.argsort(-hi_all)
-    keep = order if cut is None else order[lo_all[order] >= cut]
-    return (hi_all[keep], lo_all[keep], p_all[keep], s_all[keep], phi_all[keep],
-            psi_all[keep], cut, resume)
+        if not hi.size:  # nothing left to resolve: the held pieces join the run
+            pool = held[0]
+            order = np.argsort(-pool[0])
+            if order.size:
+                yield (*(z[order] for z in pool), None, math.nan)
+            return
+    worst = int(np.argmax(hi))
+    empty = np.empty(0)
+    yield (empty, empty, np.empty(0, dtype=np.intp), np.empty((0, CHEB_POINTS)),
+           np.empty((0, CHEB_POINTS)), np.empty((0, CHEB_POINTS)), float(hi[worst]),
+           float(lo[worst]))
 
 
 def _chain(y_right: float, phi: Array, psi: Array) -> Array:
@@ -402,45 +451,57 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
     p_hi = np.minimum(ends[panels], s_hi)
     use = p_hi > p_lo
     panels, p_lo, p_hi = panels[use], p_lo[use], p_hi[use]
+    # the first cache panel in pieces growing 8-fold from FIRST_WIDTH at the start
+    graded = 0
+    if panels.size:
+        edges = s_hi - FIRST_WIDTH * max(1.0, abs(s_hi)) * (8.0 ** np.arange(12) - 1.0) / 7.0
+        edges = np.append(edges[edges > p_lo[0]], p_lo[0])
+        graded = edges.size - 2  # pieces more than the panel
+        panels = np.concatenate([np.full(edges.size - 1, panels[0]), panels[1:]])
+        p_lo = np.concatenate([edges[1:], p_lo[1:]])
+        p_hi = np.concatenate([edges[:-1], p_hi[1:]])
     acc = _Stretch([], [], [], [], [])
     x, _, tinv = _chebyshev(CHEB_POINTS)
-    y_right, start, size = float(y_hi), 0, FIRST_CHUNK
+    y_right, start, size = float(y_hi), 0, graded + FIRST_CHUNK
     status, events, s_end = 0, [np.empty(0), np.empty(0), np.empty(0)], float(s_lo)
-    while start < panels.size:
+    resume = math.nan
+    done = False
+    while start < panels.size and not done:
         sl = slice(start, start + size)
-        hi, lo, pan, s, phi, psi, cut, resume = _resolve_chunk(eq, p_lo[sl], p_hi[sl],
-                                                               panels[sl], tol)
-
-        start, size = start + size, min(2 * size, MAX_CHUNK)
-        if hi.size == 0:
-            s_end = float(cut if cut is not None else s_hi)
-            break
-        y = _chain(y_right, phi, psi)
-        flat_s, flat_y = s.ravel(), y.ravel()
-        kk = np.repeat(pan, s.shape[1])
-        smp = PathSample.from_stacked(flat_s, _horner(
-            cache_.coef, kk, (flat_s - cache_.centres[kk]) / cache_.half[kk]))
-        hit = _first_exit(problem, lam, mode, flat_s, flat_y, smp)
-        acc.hi.append(hi)
-        acc.lo.append(lo)
-        acc.s.append(s)
-        acc.y.append(y)
-        acc.coef.append(y @ tinv.T)
-        if hit is not None:  # the first of the events flagged at node j (going left)
-            j, flagged = hit
-            dense = _dense(acc, s_hi, float(lo[-1]))
-            roots = [_refine(problem, lam, mode, e, dense, float(flat_s[j]), float(flat_s[j - 1]))
-                     for e in flagged]
-            s_end = max(roots)
-            status = 1
-            events[flagged[roots.index(s_end)]] = np.array([s_end])
-            break
-        y_right = float(y[-1, -1])
-        if cut is not None:
-            s_end = cut
-            break
+        size = 2 * FIRST_CHUNK if start == 0 else min(2 * size, MAX_CHUNK)
+        start = sl.stop
+        for hi, lo, pan, s, phi, psi, cut, res in _resolve_levels(
+                eq, p_lo[sl], p_hi[sl], panels[sl], tol):
+            if cut is not None:  # handed back at cut
+                s_end, resume, done = cut, res, True
+                break
+            y = _chain(y_right, phi, psi)
+            # exits are looked for at every CHECK_STRIDE-th point (both ends included)
+            flat_s, flat_y = s[:, ::CHECK_STRIDE].ravel(), y[:, ::CHECK_STRIDE].ravel()
+            kk = np.repeat(pan, s[:, ::CHECK_STRIDE].shape[1])
+            smp = PathSample.from_stacked(flat_s, _horner(
+                cache_.coef, kk, (flat_s - cache_.centres[kk]) / cache_.half[kk]))
+            hit = _first_exit(problem, lam, mode, flat_s, flat_y, smp)
+            acc.hi.append(hi)
+            acc.lo.append(lo)
+            acc.s.append(s[:, ::CHECK_STRIDE])
+            acc.y.append(y)
+            acc.coef.append(y @ tinv.T)
+            if hit is not None:  # the first of the events flagged at node j (going left)
+                j, flagged = hit
+                dense = _dense(acc, s_hi, float(lo[-1]))
+                roots = [_refine(problem, lam, mode, e, dense, float(flat_s[j]),
+                                 float(flat_s[j - 1])) for e in flagged]
+                s_end = max(roots)
+                status = 1
+                events[flagged[roots.index(s_end)]] = np.array([s_end])
+                done = True
+                break
+            y_right = float(y[-1, -1])
     if not acc.hi:  # handed back at the start: nothing resolved
         return _empty(s_hi, y_hi, resume)
+    if not s_end < s_hi:  # an event at the start (a tangency): the caller's integrator
+        return _empty(s_hi, y_hi, math.nan)
     his, los = np.concatenate(acc.hi), np.concatenate(acc.lo)
     keep = his > s_end
     his, los = his[keep], los[keep]
