@@ -248,3 +248,29 @@ def test_torque_speed_curve_with_no_feasible_speed_is_empty():
     weak = kr.Problem(robot, path, torque_limits=kr.TorqueSpeedCurve([0.5, 0.05], [2.0, 2.0]))
     with pytest.raises(kr.InfeasibleError, match="X is empty at s = .*admit no sd"):
         weak.constraint_bounds(np.linspace(0, 1, 11))
+
+
+def test_corpus_panda_with_acceleration_limits_is_inside_toppras_set():
+    """The benchmark's Panda spline with velocity and acceleration limits: the set
+    used to fail (IndexError) where the active pair of C_u involves an acceleration
+    row and keeps it across a grid cell (kinks.hidden_zero_inertia indexed the torque
+    rows' inertia only). Z_u lies inside toppra's controllable set (collocated torque,
+    velocity and acceleration constraints, N = 16000, whose own error there is ~1.5e-4,
+    O(h): 1.3e-3 at N = 1000, 5.3e-4 at 4000)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import bench_corpus
+    import corpus
+
+    built = corpus.build(corpus.case_by_name("panda_20"))
+    problem = built.problem()
+    assert problem.accel_limits and problem.limits  # acceleration and velocity limits
+    ras = kr.reach_avoid_set(problem, built.target, eps=1e-3)
+    grid = np.linspace(0.0, built.target.s, 16001)
+    K = bench_corpus.toppra_upper(built, grid)
+    z = ras.upper(grid)
+    use = np.isfinite(z) & np.isfinite(K) & (grid < 0.99)
+    assert use.mean() > 0.9
+    assert np.max(z[use] - K[use]) <= 3e-4

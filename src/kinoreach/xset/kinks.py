@@ -34,10 +34,12 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
         return np.empty(0)
     inner, rows = table.scan_points(lo, hi)
     grid = np.concatenate([[lo], inner, [hi]])
+    inertia = xset.candidates.rows.sample  # M of every row: torques, then accelerations
     if rows[0] >= 0:  # the table's rows between the two ends
         ends_smp = xset.sample(np.array([lo, hi]))
         ends = xset.candidates.side(side, ends_smp)
-        M_grid = np.concatenate([ends_smp.M[:1], table.sample.M[rows], ends_smp.M[1:]])
+        ends_M = inertia(ends_smp).M
+        M_grid = np.concatenate([ends_M[:1], inertia(table.sample.take(rows)).M, ends_M[1:]])
         tab = table.columns.side(side)
         act = np.concatenate([active(ends[:1], side), table.active(side)[rows],
                               active(ends[1:], side)])
@@ -49,7 +51,7 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
     else:
         smp_all = xset.sample(grid)
         cols_all = xset.candidates.side(side, smp_all)
-        M_grid = smp_all.M
+        M_grid = inertia(smp_all).M
         act = active(cols_all, side)
 
         def cols(i: NDArray[np.intp]) -> Array:
@@ -97,7 +99,8 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
 def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
                         M_grid: Array) -> Array:
     """Zeros of M_i or M_j inside grid cells whose ends have the same active torque
-    pair (i, j) of C_u: the pair is relabelled there and back between the grid points
+    pair (i, j) of C_u (rows i, j of :class:`~kinoreach.xset.candidates.AffineRows`:
+    ``M_grid`` has a column per row, an acceleration row's "inertia" being q'_j): the pair is relabelled there and back between the grid points
     (near-stops of planner splines put zero-inertia points 1e-5 apart), so each such
     zero is a kink where the slope of C_u and the sign of S may change. Located to
     :data:`KINK_XTOL` on M_m; none where no joint of the active pair changes sign."""
@@ -116,7 +119,8 @@ def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.
     cell, joint = np.concatenate(cells), np.concatenate(joints)
     if not cell.size:
         return np.empty(0)
-    return illinois(lambda x, k: xset.sample(x).M[np.arange(x.size), joint[k]],
+    rows = xset.candidates.rows
+    return illinois(lambda x, k: rows.sample(xset.sample(x)).M[np.arange(x.size), joint[k]],
                     grid[cell], grid[cell + 1], M_grid[cell, joint], M_grid[cell + 1, joint],
                     xtol=KINK_XTOL)
 
