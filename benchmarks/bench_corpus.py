@@ -108,6 +108,10 @@ def toppra_constraints(built: corpus.Built, problem: kr.Problem) -> list:
     if built.case.joint_velocity_limits:
         v = np.asarray(built.robot.velocity_limits, dtype=float)
         cons.append(tc.JointVelocityConstraint(np.c_[-v, v]))
+    if built.case.joint_acceleration_limits is not None:
+        a = np.asarray(built.case.joint_acceleration_limits, dtype=float)
+        cons.append(tc.JointAccelerationConstraint(
+            np.c_[-a, a], discretization_scheme=tc.DiscretizationType.Collocation))
     if built.case.kinetic_energy is not None:
         cons.append(SquaredSpeedCap(built.robot.model, built.case.kinetic_energy))
     return cons
@@ -508,7 +512,7 @@ def profile(case_name: str, eps: float, top: int) -> None:
 
 class Braking:
     """An independent check that a state is outside the reach-avoid set: from (s0, ṡ0),
-    brake as hard as the torque limits allow (s̈ = D, the smallest admissible, from
+    brake as hard as the torque (and acceleration) limits allow (s̈ = D, the smallest admissible, from
     Pinocchio's RNEA directly; RK4 in s on y = ṡ²). Every admissible trajectory from
     (s0, ṡ0) stays above this one while both are in X (comparison principle for
     y' = 2 s̈ ≥ 2 D(s, y)), so if it leaves X through the top (D > A, or above a
@@ -521,6 +525,8 @@ class Braking:
         self.tau_min, self.tau_max = problem.torque.nominal()
         self.v = (np.asarray(built.robot.velocity_limits, dtype=float)
                   if built.case.joint_velocity_limits else None)
+        self.acc = (np.asarray(built.case.joint_acceleration_limits, dtype=float)
+                    if built.case.joint_acceleration_limits is not None else None)
 
     def bounds(self, s: float, y: float) -> tuple[float, float, float]:
         """(D, A, cap): the s̈ bounds at (s, ṡ² = y) and the joint-velocity cap on ṡ²."""
@@ -535,6 +541,14 @@ class Braking:
         hi = (self.tau_max - b * y - g)[use] / a[use]
         pos = a[use] > 0
         D, A = float(np.where(pos, lo, hi).max()), float(np.where(pos, hi, lo).min())
+        if self.acc is not None:  # |q' s̈ + q'' ṡ²| ≤ a_max
+            mv = np.abs(dq) > 1e-12
+            lo_a = (-self.acc[mv] - ddq[mv] * y) / dq[mv]
+            hi_a = (self.acc[mv] - ddq[mv] * y) / dq[mv]
+            pa = dq[mv] > 0
+            if mv.any():
+                D = max(D, float(np.where(pa, lo_a, hi_a).max()))
+                A = min(A, float(np.where(pa, hi_a, lo_a).min()))
         cap = np.inf
         if self.v is not None:
             moving = np.abs(dq) > 1e-12

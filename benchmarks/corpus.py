@@ -14,8 +14,8 @@ some nearly coincident) and a little jitter, all inside the joint position limit
 Splining such waypoints with uniform knots gives a path that nearly stops where the
 waypoints crowd, which is what makes C_u(s) steep and produces many I_out stretches.
 
-Acceleration limits on the joints: kinoreach has none (torque, joint velocity and
-state limits only), so the Panda case has joint velocity limits only.
+The Panda case has joint velocity limits (the URDF's) and joint acceleration limits
+(Franka's datasheet values, :data:`PANDA_ACCELERATION`) on top of the torque limits.
 """
 
 from __future__ import annotations
@@ -47,6 +47,10 @@ WIDE_JOINT = np.pi
 
 UR5_Q0 = (np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3)
 
+#: |q̈| limits of the Panda (Franka datasheet, rad/s²; the fingers, which the corpus
+#: path holds still, get 1 m/s²)
+PANDA_ACCELERATION = (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0, 1.0, 1.0)
+
 
 @dataclass(frozen=True)
 class Case:
@@ -66,6 +70,7 @@ class Case:
     file: str | None = None
     knots: Literal["uniform", "chord"] = "uniform"
     joint_velocity_limits: bool = False
+    joint_acceleration_limits: tuple[float, ...] | None = None
     kinetic_energy: float | None = None
     quick: bool = False
     note: str = ""
@@ -93,8 +98,9 @@ def cases() -> list[Case]:
              quick=True, note="random walk, 33 waypoints, uniform knots"),
         Case("panda_20", "panda", "spline", (1.0, 0.0, 0.01), file="panda_20.csv",
              knots="chord", joint_velocity_limits=True,
-             note="random walk, 20 waypoints, chord knots, joint velocity limits "
-                  "(no acceleration limits: kinoreach has none)"),
+             joint_acceleration_limits=PANDA_ACCELERATION,
+             note="random walk, 20 waypoints, chord knots, joint velocity and "
+                  "acceleration limits"),
         Case("planar2r_arc", "planar2r", "arc", (float(tg["s"]), float(tg["sd_min"]),
                                                  float(tg["sd_max"])),
              kinetic_energy=float(arc["limits"]["kinetic_energy"]), quick=True,
@@ -180,6 +186,8 @@ def build(case: Case) -> Built:
             path = kr.JointSpline(wp, s=knots)
     if case.joint_velocity_limits:
         kwargs["joint_velocity_limits"] = "robot"
+    if case.joint_acceleration_limits is not None:
+        kwargs["joint_acceleration_limits"] = np.asarray(case.joint_acceleration_limits)
     if case.kinetic_energy is not None:
         kwargs["extra_limits"] = (kr.KineticEnergyLimit(case.kinetic_energy),)
     return Built(case, robot, path, kr.Target(*case.target), kwargs)
