@@ -100,10 +100,11 @@ def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.
                         M_grid: Array) -> Array:
     """Zeros of M_i or M_j inside grid cells whose ends have the same active torque
     pair (i, j) of C_u (rows i, j of :class:`~kinoreach.xset.candidates.AffineRows`:
-    ``M_grid`` has a column per row, an acceleration row's "inertia" being q'_j): the pair is relabelled there and back between the grid points
-    (near-stops of planner splines put zero-inertia points 1e-5 apart), so each such
-    zero is a kink where the slope of C_u and the sign of S may change. Located to
-    :data:`KINK_XTOL` on M_m; none where no joint of the active pair changes sign."""
+    ``M_grid`` has a column per row, an acceleration row's "inertia" being q'_j): the
+    pair is relabelled there and back between the grid points (near-stops of planner
+    splines put zero-inertia points 1e-5 apart), so each such zero is a kink where the
+    slope of C_u and the sign of S may change. Located to :data:`KINK_XTOL` on M_m;
+    none where no joint of the active pair changes sign."""
     if side != "upper" or grid.size < 2:
         return np.empty(0)
     same = np.flatnonzero(act[1:] == act[:-1])
