@@ -23,7 +23,8 @@ ROOT = Path(kinoreach.__file__).parent
 LAYERS = [
     "_version", "errors", "tolerances", "_stderr", "_validation", "_files", "roots",
     "robot", "robots", "path", "dynamics", "limits", "xset",
-    "problem", "target", "flow", "control", "trajectory", "reachavoid", "retime", "simulate",
+    "problem", "target", "flow", "control", "trajectory", "reachavoid", "retime", "_collocation",
+    "simulate",
     "chain", "plot", "io", "batch", "cli", "__main__",
 ]
 

@@ -241,7 +241,8 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
             from .simulate import simulate
 
             closed_loop = simulate(built.problem, ras.controller(), plan.x0, built.target,
-                                   dt=1.0 / built.rate, t_max=built.t_max)
+                                   dt=1.0 / built.rate, t_max=built.t_max,
+                                   method="collocation")
             # exported only when it reaches the target: a run that left X or missed
             # X_T is no trajectory to send to a robot (trajectory.csv still has it)
             chosen = closed_loop.path_trajectory() if closed_loop.reached else None

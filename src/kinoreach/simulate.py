@@ -24,9 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
+from . import _collocation
 from ._validation import as_scalar, as_vector
 from .control import Controller
 from .errors import InfeasibleError, IntegrationError, InvalidInputError
@@ -47,6 +46,9 @@ Array = NDArray[np.float64]
 #: every status a run can end with
 STATUSES = ("reached", "missed", "left_upper", "left_lower", "torque_limit", "timeout")
 
+#: the integration methods of :func:`simulate`
+METHODS = ("time", "collocation")
+
 #: output samples one run may produce (t_max / dt), so the sampling is bounded too
 MAX_SAMPLES = 10_000_000
 
@@ -56,6 +58,9 @@ _ARC_SPLIT = 32
 
 #: relative and absolute slack of the target check on ṡ at s = c
 _TARGET_RTOL, _TARGET_ATOL = 1e-6, 1e-9
+
+#: switches between the time integration and the s-integration of one run
+_MAX_SWITCHES = 64
 
 
 @dataclass(frozen=True)
@@ -220,6 +225,8 @@ def _crossing_in_last_step(sol, level: float) -> float | None:
     k = int(over[0])
     if k == 0:
         return float(ts[0])
+    from scipy.optimize import brentq
+
     return float(brentq(lambda t: sol.sol(t)[0] - level, ts[k - 1], ts[k], xtol=1e-14))
 
 
@@ -331,7 +338,8 @@ def _check_start(loop: _ClosedLoop, x0: Array, c: float, leave_tol: float) -> No
 def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Target, *,
              dt: float = 1e-3, t_max: float = 60.0, rtol: float = 1e-10, atol: float = 1e-12,
              leave_tol: float = 1e-6, max_step: float = 0.02,
-             max_evaluations: int = MAX_EVALUATIONS) -> ClosedLoopTrajectory:
+             max_evaluations: int = MAX_EVALUATIONS, method: str = "time"
+             ) -> ClosedLoopTrajectory:
     """Run the closed loop from ``x0 = (s0, sd0)`` towards the target.
 
     Parameters
@@ -367,7 +375,22 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     max_evaluations
         Bound on right-hand-side evaluations (controller calls) of the whole run, so a
         run ends in bounded wall time; exceeding it raises :class:`IntegrationError`
-        naming ``max_evaluations``. The README's UR5 run takes about 8 400.
+        naming ``max_evaluations``. The README's UR5 run takes about 8 400. With
+        ``method="collocation"`` an evaluation is one state at which the rows'
+        coefficients and λ's table were evaluated (each Newton sweep reuses them).
+    method
+        ``"time"`` (default): adaptive DOP853 in time, as described above.
+        ``"collocation"``: for the Theorem 1 controller
+        (:class:`~kinoreach.ActuationController`) on constant torque limits with a
+        dynamics cache, the stretches with ṡ ≥ 0.02 are integrated in s by Gauss
+        collocation on the controller's own knots, vectorised
+        (:mod:`kinoreach._collocation`): its cost does not depend on the controller's
+        kinks meeting a step-size control (a 1.5 s UR10 run: ~2 s against ~30 s).
+        The rest of the run (slow stretches, the last ``APPROACH_WIDTH``, other
+        controllers and problems) is integrated as with ``"time"``; the statuses, the
+        events (checked at every stage) and the checks of every sample are the same.
+        It agrees with a converged DOP853 run (rtol 1e-14) to ~4e-11 in t_final on
+        the README's UR5 run, where ``"time"`` at its default rtol is ~2e-9 off.
 
     Returns
     -------
@@ -402,38 +425,89 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     phases: list = []
     status = ""
     arc_start: tuple[float, float, float] | None = None
-    if x0[0] < s_arc:
-        def rhs(t: float, x: Array) -> Array:
-            # a trial stage where u is not finite gets nan: DOP853 rejects the step
-            # (a first step of max_step at |D| ~ 1e5 overshoots to s ~ 1e49 otherwise)
-            return np.array([x[1], loop.trial_accel(x[0], max(x[1], 0.0))])
-
-        events = (_terminal(lambda t, x: x[0] - s_arc, 1.0),
-                  _terminal(lambda t, x: above_sd(x[0], x[1]), 1.0),
-                  _terminal(lambda t, x: below_sd(x[0], x[1]), -1.0))
-        sol = solve_ivp(rhs, (0.0, t_max), x0, method="DOP853", rtol=rtol, atol=atol,
-                        events=events, dense_output=True, max_step=max_step)
-        _check_solution(sol, "in time", loop.rejected)
-        t_end = float(sol.t[-1])
-        t_cross = _crossing_in_last_step(sol, s_arc)
-        if t_cross is not None:  # s passed s_arc and came back within one step
-            sol.t_events[0] = np.array([t_cross])
-            t_end = t_cross
-        phases.append(_TimePhase(sol, t_end))
-        if sol.t_events[0].size:
-            arc_start = (t_end, s_arc, float(max(sol.sol(t_end)[1], 0.0)))
-        elif sol.t_events[1].size:
-            status = "left_upper"
-        elif sol.t_events[2].size:
-            status = "left_lower"
-        else:
-            status = "timeout"
-    else:
-        arc_start = (0.0, float(x0[0]), float(x0[1]))
+    if method not in METHODS:
+        raise InvalidInputError(f"method: expected one of {', '.join(METHODS)}, got "
+                                f"{method!r}", field="method")
+    fast = method == "collocation" and _collocation.applies(problem, controller)
+    t0, s0, sd0 = 0.0, float(x0[0]), float(x0[1])
+    for _ in range(_MAX_SWITCHES):
+        if s0 >= s_arc:
+            arc_start = (t0, s0, sd0)
+            break
+        if fast and sd0 >= 2.0 * _collocation.SD_FLOOR:
+            phase, end = _collocation.run(problem, controller, loop, t0, s0, sd0, s_arc,
+                                          t_max, leave_tol)
+            if phase is not None:
+                phases.append(phase)
+            t0, s0, sd0 = end.t, end.s, end.sd
+            if end.reason == "arc":
+                arc_start = (t0, s_arc, sd0)
+                break
+            if end.reason in ("left_upper", "left_lower", "timeout"):
+                status = end.reason
+                break
+            fast = end.reason == "slow"  # "failed": in time from here on
+            continue
+        phase, end_state, status = _time_phase(loop, t0, (s0, sd0), s_arc, t_max, rtol, atol,
+                                               max_step, above_sd, below_sd,
+                                               _collocation.SD_FLOOR * 2.0 if fast else None)
+        phases.append(phase)
+        if status == "arc":
+            arc_start, status = end_state, ""
+            break
+        if status != "fast":
+            break
+        t0, s0, sd0 = end_state
+    else:  # switched back and forth too often: the rest in time
+        phase, end_state, status = _time_phase(loop, t0, (s0, sd0), s_arc, t_max, rtol, atol,
+                                               max_step, above_sd, below_sd, None)
+        phases.append(phase)
+        if status == "arc":
+            arc_start, status = end_state, ""
     if arc_start is not None:
         phase, status = _arc(loop, arc_start, c, target, t_max, rtol, atol, above_sd, below_sd)
         phases.append(phase)
     return _sampled(problem, controller, phases, status, dt, leave_tol)
+
+
+def _time_phase(loop: _ClosedLoop, t0: float, x0: tuple[float, float], s_arc: float,
+                t_max: float, rtol: float, atol: float, max_step: float, above_sd: Callable,
+                below_sd: Callable, sd_fast: float | None
+                ) -> tuple[_TimePhase, tuple[float, float, float] | None, str]:
+    """The run in time from (t0, x0) with DOP853 until s = s_arc (status ``"arc"`` and
+    the state there), X is left, t_max passes or, with ``sd_fast``, ṡ rises to it
+    (status ``"fast"``: the caller continues in s)."""
+    def rhs(t: float, x: Array) -> Array:
+        # a trial stage where u is not finite gets nan: DOP853 rejects the step
+        # (a first step of max_step at |D| ~ 1e5 overshoots to s ~ 1e49 otherwise)
+        return np.array([x[1], loop.trial_accel(x[0], max(x[1], 0.0))])
+
+    events = [_terminal(lambda t, x: x[0] - s_arc, 1.0),
+              _terminal(lambda t, x: above_sd(x[0], x[1]), 1.0),
+              _terminal(lambda t, x: below_sd(x[0], x[1]), -1.0)]
+    if sd_fast is not None:
+        events.append(_terminal(lambda t, x: x[1] - sd_fast, 1.0))
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(rhs, (t0, t_max), np.array(x0, dtype=float), method="DOP853", rtol=rtol,
+                    atol=atol, events=events, dense_output=True, max_step=max_step)
+    _check_solution(sol, "in time", loop.rejected)
+    t_end = float(sol.t[-1])
+    t_cross = _crossing_in_last_step(sol, s_arc)
+    if t_cross is not None:  # s passed s_arc and came back within one step
+        sol.t_events[0] = np.array([t_cross])
+        t_end = t_cross
+    phase = _TimePhase(sol, t_end)
+    x_end = sol.sol(t_end)
+    if sol.t_events[0].size:
+        return phase, (t_end, s_arc, float(max(x_end[1], 0.0))), "arc"
+    if sol.t_events[1].size:
+        return phase, None, "left_upper"
+    if sol.t_events[2].size:
+        return phase, None, "left_lower"
+    if sd_fast is not None and sol.t_events[3].size:
+        return phase, (t_end, float(x_end[0]), float(x_end[1])), "fast"
+    return phase, None, "timeout"
 
 
 def _arc(loop: _ClosedLoop, start: tuple[float, float, float], c: float, target: Target,
@@ -450,6 +524,8 @@ def _arc(loop: _ClosedLoop, start: tuple[float, float, float], c: float, target:
 
     events = (_terminal(lambda s, y: above_sd(s, sd_of(y[0])), 1.0),
               _terminal(lambda s, y: below_sd(s, sd_of(y[0])), -1.0))
+    from scipy.integrate import solve_ivp
+
     for scale in (ARC_ATOL_SCALE, 1.0):  # if the tight atol_y cannot be met, once with atol
         atol_y = scale * atol
         sol = solve_ivp(rhs, (s_a, c), [sd_a * sd_a], method="DOP853", rtol=rtol, atol=atol_y,
@@ -518,7 +594,8 @@ def _sampled(problem: Problem, controller: Controller, phases: list, status: str
     for i, ph in enumerate(phases):
         last = i == len(phases) - 1
         m = (t >= lo) & ((t <= ph.t_end) if last else (t < ph.t_end))
-        s[m], sd[m] = ph.state(t[m])
+        if m.any():
+            s[m], sd[m] = ph.state(t[m])
         lo = ph.t_end
     smp = problem.sample(s)
     D, A = problem.accel_bounds_at(smp, sd)

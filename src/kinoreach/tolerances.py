@@ -179,3 +179,8 @@ LEFT_LIMIT_STEP = 1e-12
 #: fraction of δ (a step of C there); a smooth C differs by |C'| LEFT_LIMIT_STEP, and
 #: a start that much closer to V costs nothing, so ordinary paths keep their start
 LEFT_LIMIT_DELTA_FRACTION = 0.01
+
+#: simulate(method="collocation"): Newton's sweeps on the Gauss collocation equations
+#: stop when the estimated error left in each stage value of ṡ² is below this (relative):
+#: a few ulps, so the result is the collocation solution, not an iterate of it
+COLLOCATION_NEWTON_RTOL = 1e-14

@@ -1,0 +1,721 @@
+"""The closed loop in s, vectorised: Gauss collocation on the controller's own knots.
+
+With y = ṡ² the forward system (11) is dy/ds = F(s, y) = 2 (D + λ (A − D)). For the
+Theorem 1 controller (:class:`~kinoreach.control.ActuationController`) λ is smooth
+between the knots of its table (Z_u², Z_l² are linear there) and kinked at every knot;
+D and A are smooth between the switches of their active rows. An adaptive time
+stepper meets every knot as a kink and shrinks its step at each (tens of thousands of
+steps on a planner path). Here the grid in s is fixed beforehand: the controller's
+knots, the dynamics cache's panel ends and a largest spacing ``H_MAX``, so every
+interval is smooth but for switches of the active rows and of λ's clipping. Those are
+found after a solve (the mode, i.e. active rows and clipping, differs between
+neighbouring stages), located by bisection on the collocation polynomial and made
+nodes of the grid; pieces where Z = √(linear) is steep (Z_l leaving 0) or y varies
+fast are split evenly (``KINK_SPLIT``, at most ``KINK_LEVELS`` times).
+
+On each interval the 2-stage Gauss method (order 4, A-stable) is solved for the whole
+grid at once by Newton's method: linearised at the current stage values, each interval
+is y_{k+1} = Φ_k y_k + ψ_k with its stages Y = y_k p + q, so one sweep is a first-order
+linear recurrence (a blocked prefix scan) and a few vectorised evaluations; D_i and A_i
+are affine in y for constant limits, so the rows' coefficients are evaluated once per
+stage and reused by every sweep. The problem is causal, so Newton converges from the
+start of a window on; a window keeps its converged prefix and the next starts there
+(first guess: the same solve on a grid thinned by ``COARSE``). Time is
+t = ∫ ds / ṡ by the same Gauss rule; the state between nodes comes from the
+collocation polynomial. Leaving X is checked at every stage (D ≤ A there, and
+C_l, C_u exactly where that is close, a row lost its inertia, or the problem has
+state limits) and located by bisection.
+
+Only used where this is exact in form (constant torque limits with a dynamics cache,
+an :class:`~kinoreach.control.ActuationController` or
+:class:`~kinoreach.control.ConstantController`) and ṡ stays above ``SD_FLOOR``; the
+caller (:func:`kinoreach.simulate`) integrates the rest in time as before.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .control import ActuationController, ConstantController
+from .errors import IntegrationError
+from .tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
+from .tolerances import ZERO_INERTIA_RTOL
+from .xset.closed_form import ClosedForm
+
+Array = NDArray[np.float64]
+
+#: ṡ below which the run is integrated in time (in s, dt/ds = 1/ṡ and dF/dy ~ 1/ṡ
+#: grow without bound); above 2 SD_FLOOR it is integrated in s
+SD_FLOOR = 1e-2
+#: largest grid spacing in s (D, A vary over a few 1e-5 of s near zero-inertia points)
+H_MAX = 5e-5
+#: intervals with a switch of an active row or of λ's clipping are split in this many
+KINK_SPLIT = 8
+#: ... at most this often (each level cuts the order-2 error of a kink by KINK_SPLIT²)
+KINK_LEVELS = 4
+#: intervals where h |F| / y exceeds this are split too (t = ∫ ds / √y needs y smooth)
+Y_VARIATION = 0.05
+#: ... and where Z_u² or Z_l² of the controller changes by more than this part of
+#: itself between the stages (Z = √(linear) is steep where the linear piece is near 0)
+Z_VARIATION = 0.05
+#: bisections locating a switch of mode inside an interval (to 2^-30 of it: the
+#: order-2 error of a kink off by that is ~1e-18 of the interval's)
+BISECTIONS = 30
+#: the first guess of a window comes from its grid thinned by this factor
+COARSE = 16
+#: sweeps per window before the window is halved
+NEWTON_SWEEPS = 12
+#: intervals per window of the first Newton solve
+WINDOW = 4096
+
+_R3 = math.sqrt(3.0)
+_C = np.array([0.5 - _R3 / 6.0, 0.5 + _R3 / 6.0])
+_A = np.array([[0.25, 0.25 - _R3 / 6.0], [0.25 + _R3 / 6.0, 0.25]])
+
+
+def applies(problem, controller) -> bool:
+    """Whether the vectorised s-integration is exact in form for this pair."""
+    return (type(controller) is ActuationController
+            and isinstance(problem.xset, ClosedForm) and problem.dynamics_cache is not None)
+
+
+@dataclass
+class _Rows:
+    """Per-stage data on a grid: the rows' D_i = aD + bD y, A_i = aA + bA y (n, K) and
+    the controller's inner boundaries (n,)."""
+
+    aD: Array
+    bD: Array
+    aA: Array
+    bA: Array
+    zu: Array
+    zl: Array
+
+    def slice(self, a: int, b: int) -> _Rows:
+        """Stages a … b − 1 (views)."""
+        return _Rows(*(x[a:b] for x in (self.aD, self.bD, self.aA, self.bA, self.zu, self.zl)))
+
+    def take(self, idx: NDArray[np.intp]) -> _Rows:
+        return _Rows(*(x[idx] for x in (self.aD, self.bD, self.aA, self.bA, self.zu, self.zl)))
+
+    @staticmethod
+    def concat(parts: list[_Rows]) -> _Rows:
+        return _Rows(*(np.concatenate([getattr(p, f) for p in parts]) for f in
+                       ("aD", "bD", "aA", "bA", "zu", "zl")))
+
+
+class _Field:
+    """F(s, y), dF/dy and the mode (active rows, λ clipped) at stage points."""
+
+    def __init__(self, problem, controller, loop) -> None:
+        self.problem = problem
+        self.controller = controller
+        self.loop = loop
+        self.constant = isinstance(controller, ConstantController)
+        #: the cache's M, C, g polynomials, for problems whose rows are the torque rows
+        self._mcg: Array | None = None
+        if type(problem.xset) is ClosedForm and not getattr(problem.rows, "accel", ()):
+            cache = problem.dynamics_cache
+            nv = problem.robot.nv
+            self._mcg = np.ascontiguousarray(cache.coef[:, :, 3 * nv:6 * nv])
+            self._tau = (problem.torque.tau_min, problem.torque.tau_max)
+
+    def _coefficients(self, s: Array) -> tuple[Array, Array, Array, Array]:
+        """``(aD, bD, aA, bA)``: D_i = aD + bD y and A_i = aA + bA y of every row at s."""
+        p = self.problem
+        cache = p.dynamics_cache
+        if self._mcg is not None and cache.covers(s):
+            # the torque rows from the cache's M, C, g alone (eqs. (2)–(3)):
+            # D_i = (τ_lo,i − g_i − C_i y) / M_i with τ_lo the limit on M_i's side
+            y = _panel_horner(self._mcg, cache, s)
+            nv = y.shape[1] // 3
+            M, C, g = y[:, :nv], y[:, nv:2 * nv], y[:, 2 * nv:]
+            absM = np.abs(M)
+            active = absM > ZERO_INERTIA_RTOL * absM.max(axis=1, keepdims=True)
+            lo, hi = self._tau
+            if active.all():
+                inv = 1.0 / M
+                pos = M >= 0.0
+                lo_m, hi_m, g_m = lo * inv, hi * inv, g * inv
+                aD = np.where(pos, lo_m, hi_m) - g_m
+                aA = np.where(pos, hi_m, lo_m) - g_m
+                b = -C * inv
+                return aD, b, aA, b
+            pos = M >= 0.0
+            t_lo, t_hi = np.where(pos, lo, hi), np.where(pos, hi, lo)
+            Mi = np.where(active, M, 1.0)
+            b = np.where(active, -C / Mi, 0.0)
+            aD = np.where(active, (t_lo - g) / Mi, -np.inf)
+            aA = np.where(active, (t_hi - g) / Mi, np.inf)
+            return aD, b, aA, b
+        smp = p.sample(s)
+        zero = np.zeros(s.size)
+        D0, A0 = p.accel_candidates_at(smp, zero)
+        D1, A1 = p.accel_candidates_at(smp, zero + 1.0)
+        with np.errstate(invalid="ignore"):
+            bD = np.where(np.isfinite(D0), D1 - D0, 0.0)
+            bA = np.where(np.isfinite(A0), A1 - A0, 0.0)
+        return D0, bD, A0, bA
+
+    def rows(self, s: Array) -> _Rows:
+        """Evaluate the rows' coefficients and λ's boundaries at the points ``s``
+        (counted as right-hand-side evaluations against the run's budget)."""
+        loop = self.loop
+        loop.evaluations += s.size
+        if loop.evaluations > loop.max_evaluations:
+            raise IntegrationError(
+                f"max_evaluations: the closed loop needed more than {loop.max_evaluations} "
+                f"right-hand-side evaluations (last state s = {float(s[-1])!r}); the run "
+                "stalls or the controller chatters")
+        D0, bD, A0, bA = self._coefficients(s)
+        zero = np.zeros(s.size)
+        if self.constant:
+            zu = zl = zero
+        else:
+            zu, zl = _inner_boundaries(self.controller, s)
+        return _Rows(D0, bD, A0, bA, zu, zl)
+
+    def evaluate(self, r: _Rows, Y: Array) -> tuple[Array, Array, Array, Array, Array]:
+        """``(F, dF/dy, mode, D, A)`` at stage values ``Y`` (same shape as r.zu)."""
+        yy = Y[:, None]
+        n, K = r.aD.shape
+        base = np.arange(n) * K
+        Di = r.bD * yy
+        Di += r.aD
+        jd = base + Di.argmax(axis=1)
+        Ai = r.bA * yy
+        Ai += r.aA
+        ja = base + Ai.argmin(axis=1)
+        D, A = Di.ravel()[jd], Ai.ravel()[ja]
+        dD, dA = r.bD.ravel()[jd], r.bA.ravel()[ja]
+        sd = np.sqrt(np.maximum(Y, 0.0))
+        if self.constant:
+            lam = np.full(Y.size, float(self.controller.lam))
+            dlam = np.zeros(Y.size)
+            clip = np.zeros(Y.size, dtype=np.intp)
+        else:
+            width = np.minimum(r.zl - r.zu, -1e-12)
+            raw = (sd - r.zu) / width
+            lam = np.clip(raw, 0.0, 1.0)
+            inside = (raw > 0.0) & (raw < 1.0)
+            dlam = np.where(inside, 1.0 / width, 0.0)
+            clip = np.where(raw <= 0.0, 0, np.where(raw >= 1.0, 2, 1))
+        F = 2.0 * (D + lam * (A - D))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            J = 2.0 * (dD + lam * (dA - dD)) + np.where(dlam != 0.0, (A - D) * dlam / sd, 0.0)
+        mode = clip + 3 * ((jd - base) + K * (ja - base))
+        return F, J, mode, D, A
+
+
+def _inner_boundaries(c: ActuationController, s: Array) -> tuple[Array, Array]:
+    """The controller's √interp of (Z_u − band)² and (Z_l + band)² at s, as its
+    ``__call__`` computes them (np.interp), one knot search for both."""
+    ks = c.s
+    k = np.clip(np.searchsorted(ks, s, side="right") - 1, 0, ks.size - 2)
+    a, b = ks[k], ks[k + 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.where(b > a, (s - a) / (b - a), 0.0)
+    out = []
+    for tab in (c.upper_in_sq, c.lower_in_sq):
+        ya, yb = tab[k], tab[k + 1]
+        v = ya + w * (yb - ya)
+        v = np.where(s <= ks[0], tab[0], np.where(s >= ks[-1], tab[-1], v))
+        out.append(np.sqrt(v))
+    return out[0], out[1]
+
+
+def _panel_horner(coef: Array, cache, s: Array) -> Array:
+    """The cache's panel polynomials ``coef`` (deg+1, panels, m) at sorted ``s``, a
+    panel at a time (no per-point gather of coefficients)."""
+    starts = cache.starts
+    k = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, starts.size - 1)
+    out = np.empty((s.size, coef.shape[2]))
+    cuts = np.flatnonzero(np.diff(k)) + 1
+    bounds = np.concatenate([[0], cuts, [s.size]])
+    for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+        j = int(k[a])
+        u = ((s[a:b] - cache.centres[j]) / cache.half[j])[:, None]
+        acc = np.broadcast_to(coef[0, j], (b - a, coef.shape[2])).copy()
+        for c in coef[1:, j]:
+            acc *= u
+            acc += c
+        out[a:b] = acc
+    return out
+
+
+def _scan(phi: Array, psi: Array, y0: float) -> Array:
+    """y_0 = y0, y_{k+1} = φ_k y_k + ψ_k for all k: a blocked prefix scan (Hillis–Steele
+    inside blocks of 64, the blocks chained in order)."""
+    n = phi.size
+    B = 64
+    nb = -(-n // B)
+    a = np.ones(nb * B)
+    b = np.zeros(nb * B)
+    a[:n], b[:n] = phi, psi
+    a, b = a.reshape(nb, B), b.reshape(nb, B)
+    k = 1
+    while k < B:  # (a, b)_i ∘ (a, b)_{i-k}: a_i a_{i-k}, a_i b_{i-k} + b_i
+        b[:, k:] = a[:, k:] * b[:, :-k] + b[:, k:]
+        a[:, k:] = a[:, k:] * a[:, :-k]
+        k *= 2
+    # block starts: y at the start of block j
+    starts = np.empty(nb)
+    y = y0
+    A_end, B_end = a[:, -1].tolist(), b[:, -1].tolist()
+    for j in range(nb):
+        starts[j] = y
+        y = A_end[j] * y + B_end[j]
+    out = (a * starts[:, None] + b).ravel()[:n]
+    return np.concatenate([[y0], out])
+
+
+@dataclass
+class _Solution:
+    """Gauss stages of a grid: nodes ``s`` (n+1,), node values ``y`` (n+1,), stage
+    values ``Y`` (n, 2) and slopes ``F`` (n, 2)."""
+
+    s: Array
+    y: Array
+    Y: Array
+    F: Array
+    mode: Array
+    D: Array
+    A: Array
+
+
+def _newton(field: _Field, s: Array, rows: _Rows, y0: float, guess: Array
+            ) -> _Solution | None:
+    """Solve the Gauss collocation equations on the grid ``s`` from y(s[0]) = y0;
+    ``guess`` (n, 2) stage values. The run is causal, so Newton converges from the
+    start on: the result covers the longest prefix of intervals that converged (all
+    of them, or fewer after NEWTON_SWEEPS sweeps); None if not even the first did."""
+    h_all = np.diff(s)
+    n = h_all.size
+    Y = guess.copy()
+    last = np.full(n, np.inf)
+    y_all = np.empty(n + 1)
+    y_all[0] = y0
+    F_all, mode_all = np.empty((n, 2)), np.empty((n, 2), dtype=np.intp)
+    D_all, A_all = np.empty((n, 2)), np.empty((n, 2))
+    done = 0
+    for _ in range(NEWTON_SWEEPS):
+        # the converged prefix stays: each sweep works on the intervals after it
+        lo = done
+        h = h_all[lo:]
+        r = rows.slice(2 * lo, 2 * n)
+        Yw = Y[lo:]
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            F, J, mode, D, A = field.evaluate(r, Yw.ravel())
+            m = h.size
+            F, J = F.reshape(m, 2), J.reshape(m, 2)
+            F_all[lo:], mode_all[lo:] = F, mode.reshape(m, 2)
+            D_all[lo:], A_all[lo:] = D.reshape(m, 2), A.reshape(m, 2)
+            g = F - J * Yw
+            # (I − h A diag J) Y = y_k e + h A g, a 2×2 system per interval
+            m11 = 1.0 - h * _A[0, 0] * J[:, 0]
+            m12 = -h * _A[0, 1] * J[:, 1]
+            m21 = -h * _A[1, 0] * J[:, 0]
+            m22 = 1.0 - h * _A[1, 1] * J[:, 1]
+            det = m11 * m22 - m12 * m21
+            r1 = h * (_A[0, 0] * g[:, 0] + _A[0, 1] * g[:, 1])
+            r2 = h * (_A[1, 0] * g[:, 0] + _A[1, 1] * g[:, 1])
+            p1, p2 = (m22 - m12) / det, (m11 - m21) / det
+            q1, q2 = (m22 * r1 - m12 * r2) / det, (m11 * r2 - m21 * r1) / det
+            phi = 1.0 + 0.5 * h * (J[:, 0] * p1 + J[:, 1] * p2)
+            psi = 0.5 * h * (g[:, 0] + g[:, 1] + J[:, 0] * q1 + J[:, 1] * q2)
+            y = _scan(phi, psi, float(y_all[lo]))
+            new = np.stack([y[:-1] * p1 + q1, y[:-1] * p2 + q2], axis=1)
+            d = np.abs(new - Yw)
+            change = np.maximum(d[:, 0], d[:, 1])
+            # the error left after this sweep: the change itself, or change² / last
+            # once Newton converges fast (from the contraction of the last two)
+            prev = last[lo:]
+            rho = np.where((prev > 0) & (prev < np.inf), change / prev, 1.0)
+            left = np.where(rho < 0.5, change * rho / (1.0 - rho), change)
+            ok = left <= NEWTON_RTOL * np.maximum(np.abs(new[:, 0]), np.abs(new[:, 1]))  # nan: False
+        y_all[lo + 1:] = y[1:]
+        bad = np.flatnonzero(~ok)
+        done = n if bad.size == 0 else lo + int(bad[0])
+        # where the iterate is not finite or not positive, keep the last one
+        Y[lo:] = np.where(np.isfinite(new) & (new > 0.0), new, Yw)
+        last[lo:] = change
+        if done == n:
+            break
+    if done == 0:
+        return None
+    # node values: the scan's (Newton's update of y_{k+1} = y_k + h (F1 + F2) / 2, off
+    # by the square of the change); F, D, A, mode at the previous iterate (for the
+    # dense output and the checks: off by J · change, not accumulated)
+    k = done
+    return _Solution(s[:k + 1], y_all[:k + 1], Y[:k], F_all[:k], mode_all[:k], D_all[:k],
+                     A_all[:k])
+
+
+def _stages(s: Array) -> Array:
+    h = np.diff(s)
+    return (s[:-1, None] + h[:, None] * _C[None, :]).ravel()
+
+
+def _collocation_y(sol: _Solution, k: NDArray[np.intp], theta: Array) -> Array:
+    """The collocation polynomial of interval k at s_k + θ h_k."""
+    h = sol.s[k + 1] - sol.s[k]
+    F1, F2 = sol.F[k, 0], sol.F[k, 1]
+    c1, c2 = _C
+    return sol.y[k] + h * (F1 * theta + (F2 - F1) * (0.5 * theta * theta - c1 * theta) / (c2 - c1))
+
+
+def _steep(rows: _Rows) -> NDArray[np.bool_]:
+    """Intervals where λ's boundary Z_u² or Z_l² changes by a large part of itself
+    between the stages (√ of a linear piece that starts near 0, where Z_l leaves 0)."""
+    bad = np.zeros(rows.zu.size // 2, dtype=bool)
+    for z in (rows.zu, rows.zl):
+        z2 = (z * z).reshape(-1, 2)
+        bad |= np.abs(z2[:, 1] - z2[:, 0]) > Z_VARIATION * np.maximum(np.minimum(z2[:, 0], z2[:, 1]), 1e-300)
+    return bad
+
+
+def _insert(s: Array, rows: _Rows, owner_cut: NDArray[np.intp], cuts: Array, field: _Field
+            ) -> tuple[Array, _Rows, NDArray[np.bool_], NDArray[np.intp]]:
+    """The grid with the points ``cuts`` (inside the intervals ``owner_cut``) added:
+    ``(new s, rows at its stages, changed, parent)``, where ``changed`` marks the new
+    intervals whose stages were evaluated afresh and ``parent`` the old interval each
+    new one lies in."""
+    n = s.size - 1
+    new_s = np.unique(np.concatenate([s, cuts]))
+    parent = np.clip(np.searchsorted(s, new_s[:-1], side="right") - 1, 0, n - 1)
+    hit = np.zeros(n, dtype=bool)
+    hit[owner_cut] = True
+    changed = hit[parent]
+    old = np.flatnonzero(~changed)
+    fresh = np.flatnonzero(changed)
+    st = _stages(new_s).reshape(-1, 2)
+    old_rows = rows.take(np.stack([2 * parent[old], 2 * parent[old] + 1], axis=1).ravel())
+    new_rows = field.rows(st[fresh].ravel())
+    pos = np.concatenate([np.stack([2 * old, 2 * old + 1], axis=1).ravel(),
+                          np.stack([2 * fresh, 2 * fresh + 1], axis=1).ravel()])
+    order = np.empty(pos.size, dtype=np.intp)
+    order[pos] = np.arange(pos.size)
+    return new_s, _Rows.concat([old_rows, new_rows]).take(order), changed, parent
+
+
+def _even_cuts(s: Array, bad: NDArray[np.bool_]) -> tuple[NDArray[np.intp], Array]:
+    """Points splitting every ``bad`` interval in KINK_SPLIT equal parts."""
+    k = np.flatnonzero(bad)
+    frac = np.arange(1, KINK_SPLIT) / KINK_SPLIT
+    h = s[k + 1] - s[k]
+    return np.repeat(k, KINK_SPLIT - 1), (s[k][:, None] + h[:, None] * frac).ravel()
+
+
+def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
+           ) -> tuple[NDArray[np.intp], Array, NDArray[np.bool_]]:
+    """Where the mode switches: ``(interval, s of the switch)`` by bisection on the
+    collocation polynomial (one switch per interval and pass), and the intervals with
+    y varying too fast (to be split evenly)."""
+    m = sol.mode
+    s = sol.s
+    h = np.diff(s)
+    inner = m[:, 0] != m[:, 1]
+    across = (m[:-1, 1] != m[1:, 0]) & ~kink[1:-1]
+    # the bracket of each switch: (interval, θ_lo, θ_hi, mode at θ_lo)
+    k_in = np.flatnonzero(inner)
+    k_ac = np.flatnonzero(across & ~inner[:-1] & ~inner[1:])
+    ks, lo, hi, mlo = [k_in], [np.full(k_in.size, _C[0])], [np.full(k_in.size, _C[1])], \
+        [m[k_in, 0]]
+    if k_ac.size:  # which side of node k + 1: its own mode decides
+        r = field.rows(s[k_ac + 1])
+        node_mode = field.evaluate(r, sol.y[k_ac + 1])[2]
+        left = node_mode != m[k_ac, 1]  # the switch is in interval k, after its stage 2
+        kk = np.where(left, k_ac, k_ac + 1)
+        ks.append(kk)
+        lo.append(np.where(left, _C[1], 0.0))
+        hi.append(np.where(left, 1.0, _C[0]))
+        mlo.append(np.where(left, m[k_ac, 1], node_mode))
+    k = np.concatenate(ks)
+    th_lo, th_hi, mode_lo = np.concatenate(lo), np.concatenate(hi), np.concatenate(mlo)
+    k, first = np.unique(k, return_index=True)
+    th_lo, th_hi, mode_lo = th_lo[first], th_hi[first], mode_lo[first]
+    if k.size:
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (th_lo + th_hi)
+            r = field.rows(s[k] + h[k] * mid)
+            same = field.evaluate(r, _collocation_y(sol, k, mid))[2] == mode_lo
+            th_lo = np.where(same, mid, th_lo)
+            th_hi = np.where(same, th_hi, mid)
+    cut = s[k] + h[k] * th_hi
+    ok = (cut > s[k]) & (cut < s[k + 1])
+    ymin = np.minimum(np.minimum(sol.Y[:, 0], sol.Y[:, 1]), np.minimum(sol.y[:-1], sol.y[1:]))
+    fmax = np.maximum(np.abs(sol.F[:, 0]), np.abs(sol.F[:, 1]))
+    fast_y = h * fmax > Y_VARIATION * np.maximum(ymin, 1e-300)
+    return k[ok], cut[ok], fast_y
+
+
+def _refine(field: _Field, sol: _Solution, rows: _Rows, kink: NDArray[np.bool_],
+            y0: float) -> tuple[_Solution | None, _Rows, NDArray[np.bool_], bool]:
+    """One pass: nodes at the switches of mode, even splits where y varies fast, and
+    the solution again from the first changed interval on. Returns the solution, its
+    rows and kink-node marks, and whether anything changed."""
+    k_cut, cuts, fast_y = _kinks(field, sol, kink)
+    k_even, even = _even_cuts(sol.s, fast_y)
+    owner = np.concatenate([k_cut, k_even])
+    if owner.size == 0:
+        return sol, rows, kink, False
+    s_old = sol.s
+    s, rows, changed, parent = _insert(s_old, rows, owner, np.concatenate([cuts, even]), field)
+    new_kink = np.isin(s, cuts) | np.isin(s, s_old[kink])
+    f = int(np.argmax(changed))  # the first changed interval: the prefix is kept
+    st = _stages(s).reshape(-1, 2)
+    pk = parent[f:]
+    theta = (st[f:] - s_old[pk][:, None]) / (s_old[pk + 1] - s_old[pk])[:, None]
+    guess = np.stack([_collocation_y(sol, pk, theta[:, 0]),
+                      _collocation_y(sol, pk, theta[:, 1])], axis=1)
+    tail_rows = rows.take(np.arange(2 * f, 2 * (s.size - 1)))
+    tail = _newton(field, s[f:], tail_rows, y0 if f == 0 else float(sol.y[f]), guess)
+    if tail is None:
+        if f == 0:
+            return None, rows, new_kink, True
+        out = _truncate(sol, f)
+    else:
+        out = tail if f == 0 else _join([_truncate(sol, f), tail])
+    n = out.s.size - 1
+    return out, rows.take(np.arange(2 * n)), new_kink[:n + 1], True
+
+
+def _predict(field: _Field, s: Array, y0: float, slope: float) -> Array:
+    """A first guess of the stage values on the grid ``s``: the collocation solution
+    on every COARSE-th node (kinks and all: a guess), at the fine stages; a linear
+    extrapolation where that fails or the grid is short."""
+    st = _stages(s).reshape(-1, 2)
+    line = np.maximum(y0 + slope * (st - s[0]), 0.25 * y0)
+    if s.size < 8 * COARSE:
+        return line
+    sc = np.append(s[:-1:COARSE], s[-1])
+    coarse = _newton(field, sc, field.rows(_stages(sc)),
+                     y0, np.maximum(y0 + slope * (_stages(sc).reshape(-1, 2) - s[0]), 0.25 * y0))
+    if coarse is None:
+        return line
+    sc = coarse.s  # perhaps a prefix of the coarse grid
+    k = np.clip(np.searchsorted(sc, st, side="right") - 1, 0, sc.size - 2)
+    theta = np.minimum((st - sc[k]) / (sc[k + 1] - sc[k]), 1.0)
+    inside = _collocation_y(coarse, k, theta)
+    past = np.maximum(coarse.y[-1] + coarse.F[-1, 1] * (st - sc[-1]), 0.25 * coarse.y[-1])
+    return np.where(st <= sc[-1], inside, past)
+
+
+def _join(parts: list[_Solution]) -> _Solution:
+    return _Solution(np.concatenate([parts[0].s] + [p.s[1:] for p in parts[1:]]),
+                     np.concatenate([parts[0].y] + [p.y[1:] for p in parts[1:]]),
+                     *(np.concatenate([getattr(p, f) for p in parts])
+                       for f in ("Y", "F", "mode", "D", "A")))
+
+
+@dataclass(frozen=True)
+class SPhase:
+    """A stretch of the run integrated in s: nodes s, y = ṡ², times t, and the
+    collocation polynomial for the state between them."""
+
+    sol: _Solution
+    t: Array
+    t_end: float
+
+    def state(self, t: Array) -> tuple[Array, Array]:
+        sol, tn = self.sol, self.t
+        k = np.clip(np.searchsorted(tn, t, side="right") - 1, 0, tn.size - 2)
+        h = sol.s[k + 1] - sol.s[k]
+        dt = tn[k + 1] - tn[k]
+        theta = np.clip((t - tn[k]) / np.where(dt > 0, dt, 1.0), 0.0, 1.0)
+        target = t - tn[k]
+        for _ in range(6):  # Newton on t(θ) = t_k + h ∫_0^θ dτ / √y
+            g1 = _collocation_y(sol, k, theta * _C[0])
+            g2 = _collocation_y(sol, k, theta * _C[1])
+            tt = 0.5 * h * theta * (1.0 / np.sqrt(g1) + 1.0 / np.sqrt(g2))
+            yt = _collocation_y(sol, k, theta)
+            theta = np.clip(theta - (tt - target) * np.sqrt(yt) / h, 0.0, 1.0)
+        y = _collocation_y(sol, k, theta)
+        s = sol.s[k] + h * theta
+        sd = np.sqrt(np.maximum(y, 0.0))
+        end = t >= tn[-1]
+        s[end], sd[end] = sol.s[-1], math.sqrt(max(sol.y[-1], 0.0))
+        return s, sd
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How an s-phase ended: ``"arc"`` (reached s_end), ``"slow"`` (ṡ fell below
+    SD_FLOOR: continue in time), ``"left_upper"``, ``"left_lower"``, ``"timeout"``, or
+    ``"failed"`` (Newton did not converge: continue in time); the end state."""
+
+    reason: str
+    t: float
+    s: float
+    sd: float
+
+
+def _grid(field: _Field, s_a: float, s_b: float) -> Array:
+    parts = [np.array([s_a, s_b])]
+    if not field.constant:
+        ks = field.controller.s
+        parts.append(ks[(ks > s_a) & (ks < s_b)])
+    st = field.problem.dynamics_cache.starts
+    parts.append(st[(st > s_a) & (st < s_b)])
+    s = np.unique(np.concatenate(parts))
+    h = np.diff(s)
+    m = np.maximum(np.ceil(h / H_MAX).astype(np.intp), 1)
+    owner = np.repeat(np.arange(h.size), m)
+    sub = np.arange(owner.size) - np.repeat(np.cumsum(m) - m, m)
+    fine = s[owner] + h[owner] * (sub / m[owner])
+    fine[sub == 0] = s[owner[sub == 0]]
+    return np.append(fine, s_b)
+
+
+def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: float,
+        t_max: float, leave_tol: float) -> tuple[SPhase | None, Outcome]:
+    """Integrate from (s0, ṡ0) at t0 in s up to ``s_end`` (or an earlier end, see
+    :class:`Outcome`). The phase is None if it ended before its first interval."""
+    field = _Field(problem, controller, loop)
+    grid = _grid(field, s0, s_end)
+    parts: list[_Solution] = []
+    y0 = sd0 * sd0
+    at = s0
+    window = WINDOW
+    slope = 0.0
+    outcome: Outcome | None = None
+    while at < s_end:
+        i = int(np.searchsorted(grid, at, side="right"))
+        s = np.concatenate([[at], grid[i:i + window]])
+        rows = field.rows(_stages(s))
+        for _ in range(KINK_LEVELS):  # steep pieces of λ's boundaries: split first
+            bad = _steep(rows)
+            if not bad.any():
+                break
+            s, rows, _, _ = _insert(s, rows, *_even_cuts(s, bad), field)
+        guess = _predict(field, s, y0, slope)
+        sol = _newton(field, s, rows, y0, guess)
+        if sol is not None:
+            rows = rows.take(np.arange(2 * (sol.s.size - 1)))
+        kink = np.zeros(s.size if sol is None else sol.s.size, dtype=bool)
+        for _ in range(KINK_LEVELS):
+            if sol is None:
+                break
+            sol, rows, kink, changed = _refine(field, sol, rows, kink, y0)
+            if not changed:
+                break
+        if sol is None:
+            if window > 16:
+                window //= 2
+                continue
+            outcome = Outcome("failed", 0.0, at, math.sqrt(y0))
+            break
+        # ends inside the window: ṡ below the floor, leaving X
+        cut, reason = _first_end(field, sol, leave_tol)
+        if cut is not None:
+            sol = _truncate(sol, cut)
+            if sol.s.size > 1:
+                parts.append(sol)
+            outcome = Outcome(reason, 0.0, float(sol.s[-1]), math.sqrt(max(sol.y[-1], 0.0)))
+            if reason.startswith("left_") and sol.s.size > 1:
+                theta = _crossing(field, sol, leave_tol)
+                k = np.array([sol.s.size - 2])
+                outcome = Outcome(reason, theta, float(sol.s[-2] + theta * (sol.s[-1] - sol.s[-2])),
+                                  float(np.sqrt(max(_collocation_y(sol, k, np.array([theta]))[0],
+                                                    0.0))))
+            break
+        parts.append(sol)
+        full = sol.s[-1] == s[-1]
+        at = float(sol.s[-1])
+        y0 = float(sol.y[-1])
+        slope = float(sol.F[-1, 1])
+        window = min(2 * window, 65536) if full else max(16, window // 2)
+    if not parts:
+        return None, outcome or Outcome("failed", t0, s0, sd0)
+    sol = _join(parts)
+    h = np.diff(sol.s)
+    t = t0 + np.concatenate([[0.0], np.cumsum(0.5 * h * (1.0 / np.sqrt(sol.Y[:, 0])
+                                                            + 1.0 / np.sqrt(sol.Y[:, 1])))])
+    if outcome is None:
+        outcome = Outcome("arc", 0.0, float(sol.s[-1]), math.sqrt(max(sol.y[-1], 0.0)))
+    t_end = float(t[-1])
+    if outcome.reason.startswith("left_"):  # X was left inside the last interval, at θ
+        k = np.array([sol.s.size - 2])
+        theta = np.array([outcome.t])  # θ was passed in the time field
+        h = sol.s[-1] - sol.s[-2]
+        g1 = _collocation_y(sol, k, theta * _C[0])
+        g2 = _collocation_y(sol, k, theta * _C[1])
+        t_end = float(t[-2] + 0.5 * h * theta[0] * (1.0 / np.sqrt(g1[0]) + 1.0 / np.sqrt(g2[0])))
+    if t_end > t_max:
+        k = int(np.searchsorted(t, t_max, side="right"))
+        sol = _truncate(sol, k)
+        t = t[:k + 1]
+        phase = SPhase(sol, t, t_max)
+        s_t, sd_t = phase.state(np.array([t_max]))
+        return phase, Outcome("timeout", t_max, float(s_t[0]), float(sd_t[0]))
+    return SPhase(sol, t, t_end), Outcome(outcome.reason, t_end, outcome.s, outcome.sd)
+
+
+def _crossing(field: _Field, sol: _Solution, leave_tol: float) -> float:
+    """θ in the last interval where the state leaves X (the criterion of the events
+    of the time integration), by bisection on the collocation polynomial."""
+    k = np.array([sol.s.size - 2])
+    s_k, h = float(sol.s[-2]), float(sol.s[-1] - sol.s[-2])
+
+    def outside(theta: float) -> bool:
+        y = float(_collocation_y(sol, k, np.array([theta]))[0])
+        c_l, c_u = field.problem.constraint_bounds([s_k + theta * h])
+        sd = math.sqrt(max(y, 0.0))
+        return bool(sd > c_u[0] * (1.0 + leave_tol)
+                    or sd < c_l[0] - leave_tol * max(float(c_u[0]), 1.0))
+
+    lo, hi = 0.0, 1.0
+    if outside(lo):
+        return 0.0
+    if not outside(hi):  # the stage was outside, the end is not: bracket at the stages
+        hi = float(_C[1]) if outside(float(_C[1])) else float(_C[0])
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        if outside(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def _truncate(sol: _Solution, k: int) -> _Solution:
+    """The first k intervals."""
+    return _Solution(sol.s[:k + 1], sol.y[:k + 1], sol.Y[:k], sol.F[:k], sol.mode[:k],
+                     sol.D[:k], sol.A[:k])
+
+
+def _first_end(field: _Field, sol: _Solution, leave_tol: float) -> tuple[int | None, str]:
+    """The first interval whose end the phase stops at: a stage with ṡ below the floor
+    (the interval before it), or a stage outside X (the interval containing it)."""
+    Y = sol.Y
+    slow = np.flatnonzero((Y < (SD_FLOOR ** 2)).any(axis=1))
+    k_slow = int(slow[0]) if slow.size else None
+    # X: D ≤ A at every stage (the torque rows), checked exactly against C_u, C_l
+    # (with leave_tol) where D > A − slack, a row lost its inertia or the problem
+    # has state limits
+    D, A = sol.D, sol.A
+    slack = 1e-6 * (np.abs(D) + np.abs(A) + 1.0)
+    suspect = (D > A - slack) | ~np.isfinite(D) | ~np.isfinite(A)
+    if field.problem.limits:
+        suspect[:] = True
+    idx = np.flatnonzero(suspect.ravel())
+    k_left, why = None, ""
+    if idx.size:
+        s_st = _stages(sol.s)[idx]
+        sd_st = np.sqrt(np.maximum(Y.ravel()[idx], 0.0))
+        c_l, c_u = field.problem.constraint_bounds(s_st)
+        up = sd_st > c_u * (1.0 + leave_tol)
+        low = sd_st < c_l - leave_tol * np.maximum(c_u, 1.0)
+        out = np.flatnonzero(up | low)
+        if out.size:
+            j = int(out[0])
+            k_left, why = int(idx[j]) // 2 + 1, "left_upper" if up[j] else "left_lower"
+    if k_slow is not None and (k_left is None or k_slow < k_left):
+        return k_slow, "slow"
+    if k_left is not None:
+        return k_left, why
+    return None, ""

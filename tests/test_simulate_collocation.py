@@ -1,0 +1,144 @@
+"""simulate(method="collocation") (issue #13): the closed loop in s by Gauss collocation
+on the controller's knots. Checked against DOP853 in time at a tighter tolerance than
+its default (the independent reference), and for the same statuses, events, sample
+checks and evaluation bound as method="time"."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import kinoreach as kr
+from helpers import BOUNDARY_INSET, arm2r
+from kinoreach import _collocation
+
+README = kr.Target(s=0.9, sd_min=2.0, sd_max=4.0)
+REST = kr.Target(s=0.9, sd_min=0.0, sd_max=0.0)
+
+
+@pytest.fixture(scope="module")
+def readme(ur5_problem):
+    return kr.reach_avoid_set(ur5_problem, README, eps=0.01).controller()
+
+
+@pytest.fixture(scope="module")
+def reference(ur5_problem, readme):
+    """The README run by DOP853 at rtol 1e-12 (its default is 1e-10)."""
+    return kr.simulate(ur5_problem, readme, [0.1, 2.0], README, rtol=1e-12, atol=1e-14,
+                       max_evaluations=10**7)
+
+
+def test_readme_run_matches_a_tight_time_integration(ur5_problem, readme, reference):
+    """Within 1e-9 of DOP853 at rtol 1e-12 in t_final and ṡ(c), and closer to it than
+    DOP853 at its default rtol 1e-10 (which is ~5e-9 off in t_final)."""
+    run = kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="collocation")
+    default = kr.simulate(ur5_problem, readme, [0.1, 2.0], README)
+    assert run.status == "reached" and run.s[-1] == 0.9
+    for a, b, c in ((run.t_final, reference.t_final, default.t_final),
+                    (run.sd[-1], reference.sd[-1], default.sd[-1])):
+        assert abs(a - b) <= 1e-9 * abs(b)
+        assert abs(a - b) < abs(c - b)
+    # the whole motion: s at the same output times (both sampled every 1 ms)
+    n = min(run.t.size, reference.t.size) - 1
+    assert np.array_equal(run.t[:n], reference.t[:n])
+    assert np.abs(run.s[:n] - reference.s[:n]).max() <= 1e-9
+    assert np.abs(run.sd[:n] - reference.sd[:n]).max() <= 1e-8
+
+
+def test_collocation_is_used_and_its_cost_follows_the_knots(ur5_problem, readme):
+    """The run is integrated in s (not silently in time) with a bounded number of
+    evaluations per grid interval: the controller's kinks never shrink a step."""
+    calls = []
+    real = _collocation.run
+
+    def spy(*args, **kwargs):
+        out = real(*args, **kwargs)
+        calls.append(out)
+        return out
+
+    _collocation.run = spy
+    try:
+        run = kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="collocation")
+    finally:
+        _collocation.run = real
+    assert len(calls) == 1 and calls[0][1].reason == "arc"
+    phase = calls[0][0]
+    assert phase.sol.s[0] == 0.1 and phase.sol.s[-1] == pytest.approx(0.9 - 1e-6, abs=1e-15)
+    knots = np.count_nonzero((readme.s > 0.1) & (readme.s < 0.9))
+    grid = max(knots, int(0.8 / _collocation.H_MAX))
+    assert phase.sol.s.size < 3 * grid
+    # the evaluation budget counts stage evaluations: about 2 per interval
+    bound = 6 * (knots + int(0.8 / _collocation.H_MAX)) + 20_000
+    kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="collocation",
+                max_evaluations=bound)
+    assert run.reached
+
+
+def test_coming_to_rest_and_from_rest(ur5_problem):
+    """Rest target: s = c exactly, ṡ(c) ≤ 1e-6, every sample in X and one consistent
+    motion across the switches (time → s at ṡ = 0.02 from rest, s → the last stretch)."""
+    ctrl = kr.reach_avoid_set(ur5_problem, REST, eps=0.01).controller()
+    run = kr.simulate(ur5_problem, ctrl, [0.1, 0.0], REST, method="collocation")
+    ref = kr.simulate(ur5_problem, ctrl, [0.1, 0.0], REST)
+    assert run.status == ref.status == "reached"
+    assert run.s[-1] == pytest.approx(0.9, abs=1e-12) and 0.0 <= run.sd[-1] <= 1e-6
+    assert run.t_final == pytest.approx(ref.t_final, rel=1e-7)
+    c_l, c_u = ur5_problem.constraint_bounds(run.s)
+    assert np.all(run.sd <= c_u * (1 + 1e-6)) and np.all(run.sd >= c_l - 1e-6)
+    mid = np.gradient(run.s, run.t)[1:-1]
+    assert np.allclose(mid, run.sd[1:-1], rtol=0, atol=2e-4 * np.abs(run.sd).max())
+    assert run.max_torque_violation() <= 1e-6 * np.abs(run.tau_max).max()
+
+
+def test_timeout_and_budget_as_in_time(ur5_problem, readme, reference):
+    run = kr.simulate(ur5_problem, readme, [0.1, 2.0], README, t_max=0.1,
+                      method="collocation")
+    assert run.status == "timeout" and run.t_final == pytest.approx(0.1, abs=1e-12)
+    k = int(np.flatnonzero(np.isclose(reference.t, 0.1, rtol=0, atol=1e-12))[0])
+    assert run.s[-1] == pytest.approx(reference.s[k], abs=1e-9)
+    with pytest.raises(kr.IntegrationError, match="max_evaluations: .* 200 "):
+        kr.simulate(ur5_problem, readme, [0.1, 2.0], README, max_evaluations=200,
+                    method="collocation")
+
+
+@pytest.mark.parametrize("s0", [0.3, 0.5])
+def test_a_controller_of_a_stronger_robot_leaves_x_upward(ur5_problem, s0):
+    """The Theorem 1 controller of the same path with 1.5x the torque limits, from
+    0.99 C_u: the real robot goes above its C_u. left_upper, as in time, where the
+    events of the time integration put it (ṡ = C_u (1 + leave_tol))."""
+    lo, hi = ur5_problem.torque.tau_min, ur5_problem.torque.tau_max
+    strong = kr.Problem(kr.robots.ur5(torque_limits=(1.5 * lo, 1.5 * hi)), ur5_problem.path)
+    ctrl = kr.reach_avoid_set(strong, README, eps=0.01).controller()
+    x0 = [s0, 0.99 * float(ur5_problem.velocity_limit([s0])[0])]
+    run = kr.simulate(ur5_problem, ctrl, x0, README, method="collocation")
+    ref = kr.simulate(ur5_problem, ctrl, x0, README)
+    assert ref.status == run.status == "left_upper" and not run.reached
+    assert run.t_final == pytest.approx(ref.t_final, rel=1e-8)
+    assert run.s[-1] == pytest.approx(ref.s[-1], abs=1e-9)
+    n = run.t.size - 1
+    assert np.abs(run.s[:n] - ref.s[:n]).max() <= 1e-8
+
+
+def test_states_of_a_rest_set_reach_by_collocation():
+    """Theorem 1 on the planar 2R arm: sampled states of R_eps (both boundaries and
+    inside) reach X_T = {(c, 0)} within the torque limits."""
+    problem = arm2r()
+    target = kr.Target(0.95, 0.0, 0.0)
+    ras = kr.reach_avoid_set(problem, target, eps=0.01)
+    ctrl = ras.controller()
+    rng = np.random.default_rng(5)
+    for k in range(5):
+        s0 = rng.uniform(ras.s_min + 1e-6, 0.8)
+        up, lo = ras.upper([s0])[0], ras.lower([s0])[0]
+        sd0 = lo + [0.0, 1.0, 0.5, rng.uniform(), rng.uniform()][k] * (up - lo)
+        sd0 = min(max(sd0, lo + BOUNDARY_INSET * up), up * (1 - BOUNDARY_INSET))
+        run = kr.simulate(problem, ctrl, [s0, sd0], target, method="collocation")
+        assert run.reached, (s0, sd0, run.status)
+        assert run.s[-1] == 0.95 and run.sd[-1] <= 1e-6
+        assert run.max_torque_violation() <= 1e-6 * np.abs(run.tau_max).max()
+
+
+def test_unknown_method_is_named(ur5_problem, readme):
+    with pytest.raises(kr.InvalidInputError) as err:
+        kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="rk4")
+    assert err.value.field == "method" and str(err.value).startswith("method")
