@@ -57,18 +57,20 @@ from collections.abc import Callable
 from collections.abc import Set as AbstractSet
 from dataclasses import MISSING, Field, asdict, dataclass, field, fields
 from pathlib import Path as FsPath
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from .. import robots
 from ..errors import InvalidInputError
-from ..flow import IntegrationOptions
 from ..limits import EndEffectorSpeedLimit, KineticEnergyLimit, StateLimit, TorqueSpeedCurve, VelocityCurve
 from ..path import JointLine, JointSpline, Path, PlanarArc
 from ..problem import Problem
 from ..robot import Robot
 from ..target import Target
+
+if TYPE_CHECKING:  # flow loads SciPy's integrators: only build() needs them
+    from ..flow import IntegrationOptions
 
 #: largest problem file read (bytes): a hand-written problem is a few kB; the bound
 #: stops ``solve /dev/zero`` or a mistaken multi-GB file from filling the memory
@@ -567,12 +569,21 @@ class BuiltProblem:
     problem: Problem
     target: Target
     eps: float
-    options: IntegrationOptions
+    #: ``solver.rtol``, ``solver.atol``
+    tolerances: tuple[float, float]
     n_scan: int
     x0: list[float] | None
     rate: float
     t_max: float
     trajectory: TrajectoryPlan | None
+
+    @property
+    def options(self) -> IntegrationOptions:
+        """The solver tolerances as :class:`~kinoreach.flow.IntegrationOptions` (made on
+        use: the flow module loads SciPy's integrators, which ``check`` never needs)."""
+        from ..flow import IntegrationOptions
+
+        return IntegrationOptions(rtol=self.tolerances[0], atol=self.tolerances[1])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -686,7 +697,7 @@ def build(spec: ProblemSpec) -> BuiltProblem:
     target = _library(ck, "target", lambda: Target(tg.s, tg.sd_min, tg.sd_max))
     sv, sm = spec.solver, spec.simulate
     return BuiltProblem(problem=problem, target=target, eps=sv.eps,
-                        options=IntegrationOptions(rtol=sv.rtol, atol=sv.atol),
+                        tolerances=(sv.rtol, sv.atol),
                         n_scan=sv.n_scan, x0=sm.x0, rate=sm.rate, t_max=sm.t_max,
                         trajectory=trajectory_plan(spec))
 

@@ -1,0 +1,93 @@
+"""Closed-loop and CLI wall times (issue #13): ``python benchmarks/bench_simulate.py``.
+
+Prints, for the README's UR5 run (``kinoreach demo``: x0 = (0.1, 2), target
+{0.9} × [2, 4], ε = 0.01) and the corpus's 50-waypoint UR10 spline with uniform knots
+(torque limits, {1} × [0, 0.01], ε = 1e-3, from rest), the time of ``simulate`` with
+``method="time"`` (DOP853) and ``method="collocation"`` (best of ``--repeat``), the
+controller's knots, the evaluations and the final state of both; then the wall time of
+``kinoreach solve benchmarks/cli/ur10_uniform.toml`` with and without figures (fresh
+interpreters, imports included) and the phases result.json records. The machine's
+load average is printed with them: on a shared machine the times scale with it.
+No assertions: a benchmark, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import kinoreach as kr
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import corpus  # noqa: E402
+
+
+def _cases() -> list[tuple[str, kr.Problem, kr.ReachAvoidSet, list[float]]]:
+    from kinoreach.io.problem_file import build, load_problem_file
+
+    data = Path(kr.__file__).resolve().parent / "data" / "ur5.toml"
+    b = build(load_problem_file(data))
+    ur5 = kr.reach_avoid_set(b.problem, b.target, b.eps)
+    c = corpus.build(corpus.case_by_name("ur10_uniform"))
+    p10 = c.problem()
+    ur10 = kr.reach_avoid_set(p10, c.target, 1e-3)
+    return [("ur5 demo", b.problem, ur5, [0.1, 2.0]), ("ur10_uniform", p10, ur10, [0.0, 0.0])]
+
+
+def closed_loop(repeat: int) -> None:
+    print(f"load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
+    print(f"{'case':14s} {'method':12s} {'time s':>8s} {'knots':>7s} "
+          f"{'status':8s} {'t_final':>19s} {'sd(c)':>19s}")
+    for name, problem, ras, x0 in _cases():
+        ctrl = ras.controller()
+        for method in ("time", "collocation"):
+            best = float("inf")
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                run = kr.simulate(problem, ctrl, x0, ras.target, method=method)
+                best = min(best, time.perf_counter() - t0)
+            print(f"{name:14s} {method:12s} {best:8.3f} {ctrl.s.size:7d} "
+                  f"{run.status:8s} {run.t_final!r:>19} {float(run.sd[-1])!r:>19}")
+
+
+def cli(repeat: int) -> None:
+    problem = HERE / "cli" / "ur10_uniform.toml"
+    print(f"\nkinoreach solve {problem.relative_to(HERE.parent)} (load average "
+          f"{os.getloadavg()[0]:.2f})")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    for flags in ([], ["--no-figures"]):
+        best, phases = float("inf"), {}
+        for _ in range(repeat):
+            with tempfile.TemporaryDirectory() as out:
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "kinoreach", "solve", str(problem),
+                                "--out", out, "--quiet", *flags], check=True, env=env)
+                wall = time.perf_counter() - t0
+                if wall < best:
+                    best = wall
+                    phases = json.loads((Path(out) / "result.json").read_text())["timings_s"]
+        what = "without figures" if flags else "with figures   "
+        print(f"  {what} {best:6.2f} s wall; " +
+              ", ".join(f"{k} {v:.2f} s" for k, v in phases.items()))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--no-cli", action="store_true")
+    args = ap.parse_args()
+    closed_loop(args.repeat)
+    if not args.no_cli:
+        cli(args.repeat)
+
+
+if __name__ == "__main__":
+    main()
