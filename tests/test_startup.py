@@ -57,6 +57,23 @@ def test_solve_without_figures_loads_no_matplotlib(tmp_path):
     assert (tmp_path / "o" / "result.json").exists()
 
 
+def test_check_loads_no_integrator_or_matplotlib(tmp_path):
+    """``kinoreach check`` validates and builds the problem: SciPy's integrators (the
+    flow module, only needed for the set) and matplotlib stay unloaded."""
+    problem = tmp_path / "p.toml"
+    problem.write_text('[robot]\nname = "planar2r"\n[path]\nkind = "line"\nstart = [0.0, 0.0]\n'
+                       'end = [1.0, 0.5]\n[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 0.5\n')
+    code = ("from kinoreach.cli import main\nimport contextlib, io, sys\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    assert main(['check', {str(problem)!r}]) == 0\n"
+            "print('integrate' if 'scipy.integrate' in sys.modules else 'none')")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "none"
+    assert "matplotlib" not in _loaded_after(code)
+
+
 def test_public_names_resolve_lazily_to_the_defining_objects():
     import kinoreach.reachavoid
     import kinoreach.simulate  # binding the submodule must not hide the function
