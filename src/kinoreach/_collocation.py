@@ -699,10 +699,22 @@ def _first_end(field: _Field, sol: _Solution, leave_tol: float) -> tuple[int | N
     # has state limits
     D, A = sol.D, sol.A
     slack = 1e-6 * (np.abs(D) + np.abs(A) + 1.0)
-    suspect = (D > A - slack) | ~np.isfinite(D) | ~np.isfinite(A)
-    if field.problem.limits:
-        suspect[:] = True
-    idx = np.flatnonzero(suspect.ravel())
+    suspect = ((D > A - slack) | ~np.isfinite(D) | ~np.isfinite(A)).ravel()
+    problem = field.problem
+    if problem.limits:  # the state limits' own candidates, near or past their bound
+        y = Y.ravel()
+        smp = problem.sample(_stages(sol.s))
+        model, data = problem.xset.candidates.model, problem.xset.candidates.data
+        for lim in problem.limits:
+            for bound, upper in ((lim.upper_sq(model, data, smp), True),
+                                 (lim.lower_sq(model, data, smp), False)):
+                if bound.size:
+                    b = bound.reshape(y.size, -1)
+                    b = b.min(axis=1) if upper else b.max(axis=1)
+                    with np.errstate(invalid="ignore"):
+                        near = y >= b * (1.0 - 1e-6) if upper else y <= b * (1.0 + 1e-6)
+                    suspect |= near | np.isnan(b)
+    idx = np.flatnonzero(suspect)
     k_left, why = None, ""
     if idx.size:
         s_st = _stages(sol.s)[idx]
