@@ -11,6 +11,11 @@ a step that moves s by less than half an ulp leaves s unchanged, and the run use
 stall a few ulps short of c with ṡ ≈ 1e-7 forever. In s the independent variable
 runs to c by construction and the state y → 0 is well resolved.
 
+With ``method="collocation"`` the stretches before the last one where ṡ ≥ 0.02 are
+integrated in s instead, by Gauss collocation on the Theorem 1 controller's own knots,
+vectorised (:mod:`kinoreach._collocation`); the run switches between that and the time
+integration as ṡ crosses 0.01 / 0.02, and keeps the last stretch above.
+
 A run ends at the target slice, when the state leaves X, at ``t_max``, or raises:
 every run is bounded by ``max_evaluations`` right-hand-side evaluations (the
 tolerances of "leaves" and "reached": docs/paper_map.md, departure 14).
