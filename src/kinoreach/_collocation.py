@@ -393,13 +393,18 @@ def _insert(s: Array, rows: _Rows, owner_cut: NDArray[np.intp], cuts: Array, fie
     old = np.flatnonzero(~changed)
     fresh = np.flatnonzero(changed)
     st = _stages(new_s).reshape(-1, 2)
-    old_rows = rows.take(np.stack([2 * parent[old], 2 * parent[old] + 1], axis=1).ravel())
     new_rows = field.rows(st[fresh].ravel())
-    pos = np.concatenate([np.stack([2 * old, 2 * old + 1], axis=1).ravel(),
-                          np.stack([2 * fresh, 2 * fresh + 1], axis=1).ravel()])
-    order = np.empty(pos.size, dtype=np.intp)
-    order[pos] = np.arange(pos.size)
-    return new_s, _Rows.concat([old_rows, new_rows]).take(order), changed, parent
+    src = np.stack([2 * parent[old], 2 * parent[old] + 1], axis=1).ravel()
+    at_old = np.stack([2 * old, 2 * old + 1], axis=1).ravel()
+    at_new = np.stack([2 * fresh, 2 * fresh + 1], axis=1).ravel()
+    merged = []
+    for f in ("aD", "bD", "aA", "bA", "zu", "zl"):
+        a, b = getattr(rows, f), getattr(new_rows, f)
+        out = np.empty((2 * (new_s.size - 1),) + a.shape[1:])
+        out[at_old] = a[src]
+        out[at_new] = b
+        merged.append(out)
+    return new_s, _Rows(*merged), changed, parent
 
 
 def _even_cuts(s: Array, bad: NDArray[np.bool_]) -> tuple[NDArray[np.intp], Array]:
@@ -472,7 +477,7 @@ def _refine(field: _Field, sol: _Solution, rows: _Rows, kink: NDArray[np.bool_],
     theta = (st[f:] - s_old[pk][:, None]) / (s_old[pk + 1] - s_old[pk])[:, None]
     guess = np.stack([_collocation_y(sol, pk, theta[:, 0]),
                       _collocation_y(sol, pk, theta[:, 1])], axis=1)
-    tail_rows = rows.take(np.arange(2 * f, 2 * (s.size - 1)))
+    tail_rows = rows.slice(2 * f, 2 * (s.size - 1))
     tail = _newton(field, s[f:], tail_rows, y0 if f == 0 else float(sol.y[f]), guess)
     if tail is None:
         if f == 0:
@@ -481,7 +486,7 @@ def _refine(field: _Field, sol: _Solution, rows: _Rows, kink: NDArray[np.bool_],
     else:
         out = tail if f == 0 else _join([_truncate(sol, f), tail])
     n = out.s.size - 1
-    return out, rows.take(np.arange(2 * n)), new_kink[:n + 1], True
+    return out, rows.slice(0, 2 * n), new_kink[:n + 1], True
 
 
 def _predict(field: _Field, s: Array, y0: float, slope: float) -> Array:
@@ -595,7 +600,7 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
         guess = _predict(field, s, y0, slope)
         sol = _newton(field, s, rows, y0, guess)
         if sol is not None:
-            rows = rows.take(np.arange(2 * (sol.s.size - 1)))
+            rows = rows.slice(0, 2 * (sol.s.size - 1))
         kink = np.zeros(s.size if sol is None else sol.s.size, dtype=bool)
         for _ in range(KINK_LEVELS):
             if sol is None:
