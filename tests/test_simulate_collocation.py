@@ -25,14 +25,14 @@ def readme(ur5_problem):
 def reference(ur5_problem, readme):
     """The README run by DOP853 at rtol 1e-12 (its default is 1e-10)."""
     return kr.simulate(ur5_problem, readme, [0.1, 2.0], README, rtol=1e-12, atol=1e-14,
-                       max_evaluations=10**7)
+                       max_evaluations=10**7, method="time")
 
 
 def test_readme_run_matches_a_tight_time_integration(ur5_problem, readme, reference):
     """Within 1e-9 of DOP853 at rtol 1e-12 in t_final and ṡ(c), and closer to it than
     DOP853 at its default rtol 1e-10 (which is ~5e-9 off in t_final)."""
     run = kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="collocation")
-    default = kr.simulate(ur5_problem, readme, [0.1, 2.0], README)
+    default = kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="time")
     assert run.status == "reached" and run.s[-1] == 0.9
     for a, b, c in ((run.t_final, reference.t_final, default.t_final),
                     (run.sd[-1], reference.sd[-1], default.sd[-1])):
@@ -79,7 +79,7 @@ def test_coming_to_rest_and_from_rest(ur5_problem):
     motion across the switches (time → s at ṡ = 0.02 from rest, s → the last stretch)."""
     ctrl = kr.reach_avoid_set(ur5_problem, REST, eps=0.01).controller()
     run = kr.simulate(ur5_problem, ctrl, [0.1, 0.0], REST, method="collocation")
-    ref = kr.simulate(ur5_problem, ctrl, [0.1, 0.0], REST)
+    ref = kr.simulate(ur5_problem, ctrl, [0.1, 0.0], REST, method="time")
     assert run.status == ref.status == "reached"
     assert run.s[-1] == pytest.approx(0.9, abs=1e-12) and 0.0 <= run.sd[-1] <= 1e-6
     assert run.t_final == pytest.approx(ref.t_final, rel=1e-7)
@@ -111,7 +111,7 @@ def test_a_controller_of_a_stronger_robot_leaves_x_upward(ur5_problem, s0):
     ctrl = kr.reach_avoid_set(strong, README, eps=0.01).controller()
     x0 = [s0, 0.99 * float(ur5_problem.velocity_limit([s0])[0])]
     run = kr.simulate(ur5_problem, ctrl, x0, README, method="collocation")
-    ref = kr.simulate(ur5_problem, ctrl, x0, README)
+    ref = kr.simulate(ur5_problem, ctrl, x0, README, method="time")
     assert ref.status == run.status == "left_upper" and not run.reached
     assert run.t_final == pytest.approx(ref.t_final, rel=1e-8)
     assert run.s[-1] == pytest.approx(ref.s[-1], abs=1e-9)

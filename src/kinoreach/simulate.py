@@ -343,7 +343,7 @@ def _check_start(loop: _ClosedLoop, x0: Array, c: float, leave_tol: float) -> No
 def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Target, *,
              dt: float = 1e-3, t_max: float = 60.0, rtol: float = 1e-10, atol: float = 1e-12,
              leave_tol: float = 1e-6, max_step: float = 0.02,
-             max_evaluations: int = MAX_EVALUATIONS, method: str = "time"
+             max_evaluations: int = MAX_EVALUATIONS, method: str = "collocation"
              ) -> ClosedLoopTrajectory:
     """Run the closed loop from ``x0 = (s0, sd0)`` towards the target.
 
@@ -374,6 +374,8 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         D(x) changes over a few 1e-5 of s; a looser RK45 steps over such features and
         lets the closed loop drift off the boundary it should follow. On the last
         stretch (in s, state ṡ²) the absolute tolerance is ``ARC_ATOL_SCALE · atol``.
+        With ``method="collocation"`` they apply to the stretches integrated by DOP853
+        (slow ones and the last); the s-integration's accuracy is its own (below).
     leave_tol
         The state counts as having left X when ṡ > C_u(s)(1 + leave_tol) or
         ṡ < C_l(s) − leave_tol·max(C_u, 1) (≥ 0).
@@ -384,8 +386,8 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         ``method="collocation"`` an evaluation is one state at which the rows'
         coefficients and λ's table were evaluated (each Newton sweep reuses them).
     method
-        ``"time"`` (default): adaptive DOP853 in time, as described above.
-        ``"collocation"``: for the Theorem 1 controller
+        ``"time"``: adaptive DOP853 in time, as described above.
+        ``"collocation"`` (default): for the Theorem 1 controller
         (:class:`~kinoreach.ActuationController`) on constant torque limits with a
         dynamics cache, the stretches with ṡ ≥ 0.02 are integrated in s by Gauss
         collocation on the controller's own knots, vectorised
