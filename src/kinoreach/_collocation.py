@@ -253,10 +253,10 @@ def _scan(phi: Array, psi: Array, y0: float) -> Array:
     n = phi.size
     B = 64
     nb = -(-n // B)
-    a = np.ones(nb * B)
-    b = np.zeros(nb * B)
-    a[:n], b[:n] = phi, psi
-    a, b = a.reshape(nb, B), b.reshape(nb, B)
+    flat_a = np.ones(nb * B)
+    flat_b = np.zeros(nb * B)
+    flat_a[:n], flat_b[:n] = phi, psi
+    a, b = flat_a.reshape(nb, B), flat_b.reshape(nb, B)
     k = 1
     while k < B:  # (a, b)_i ∘ (a, b)_{i-k}: a_i a_{i-k}, a_i b_{i-k} + b_i
         b[:, k:] = a[:, k:] * b[:, :-k] + b[:, k:]
@@ -282,7 +282,7 @@ class _Solution:
     y: Array
     Y: Array
     F: Array
-    mode: Array
+    mode: NDArray[np.intp]
     D: Array
     A: Array
 
@@ -622,11 +622,11 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
                 parts.append(sol)
             outcome = Outcome(reason, 0.0, float(sol.s[-1]), math.sqrt(max(sol.y[-1], 0.0)))
             if reason.startswith("left_") and sol.s.size > 1:
-                theta = _crossing(field, sol, leave_tol)
-                k = np.array([sol.s.size - 2])
-                outcome = Outcome(reason, theta, float(sol.s[-2] + theta * (sol.s[-1] - sol.s[-2])),
-                                  float(np.sqrt(max(_collocation_y(sol, k, np.array([theta]))[0],
-                                                    0.0))))
+                cross = _crossing(field, sol, leave_tol)
+                k_last = np.array([sol.s.size - 2])
+                outcome = Outcome(reason, cross, float(sol.s[-2] + cross * (sol.s[-1] - sol.s[-2])),
+                                  float(np.sqrt(max(_collocation_y(sol, k_last,
+                                                                   np.array([cross]))[0], 0.0))))
             break
         parts.append(sol)
         full = sol.s[-1] == s[-1]
@@ -644,12 +644,13 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
         outcome = Outcome("arc", 0.0, float(sol.s[-1]), math.sqrt(max(sol.y[-1], 0.0)))
     t_end = float(t[-1])
     if outcome.reason.startswith("left_"):  # X was left inside the last interval, at θ
-        k = np.array([sol.s.size - 2])
+        last = np.array([sol.s.size - 2])
         theta = np.array([outcome.t])  # θ was passed in the time field
-        h = sol.s[-1] - sol.s[-2]
-        g1 = _collocation_y(sol, k, theta * _C[0])
-        g2 = _collocation_y(sol, k, theta * _C[1])
-        t_end = float(t[-2] + 0.5 * h * theta[0] * (1.0 / np.sqrt(g1[0]) + 1.0 / np.sqrt(g2[0])))
+        h_last = float(sol.s[-1] - sol.s[-2])
+        g1 = _collocation_y(sol, last, theta * _C[0])
+        g2 = _collocation_y(sol, last, theta * _C[1])
+        t_end = float(t[-2] + 0.5 * h_last * theta[0]
+                      * (1.0 / np.sqrt(g1[0]) + 1.0 / np.sqrt(g2[0])))
     if t_end > t_max:
         k = int(np.searchsorted(t, t_max, side="right"))
         sol = _truncate(sol, k)

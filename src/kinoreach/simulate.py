@@ -430,6 +430,8 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         return sd - (loop.lower(s) - leave_tol * max(loop.upper(s), 1.0))
 
     phases: list = []
+    phase: _collocation.SPhase | _TimePhase | _ArcPhase | None
+    end_state: tuple[float, float, float] | None
     status = ""
     arc_start: tuple[float, float, float] | None = None
     if method not in METHODS:
@@ -462,7 +464,7 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         if status == "arc":
             arc_start, status = end_state, ""
             break
-        if status != "fast":
+        if status != "fast" or end_state is None:
             break
         t0, s0, sd0 = end_state
     else:  # switched back and forth too often: the rest in time
