@@ -124,7 +124,6 @@ class ChebyshevOutput:
         self.lo, self.mid, self.coef = lo, lo + hw, coef
         with np.errstate(divide="ignore"):
             self.inv_hw = np.where(hw > 0.0, 1.0 / hw, 0.0)  # a zero-width piece: u = 0
-        self.k = np.arange(coef.shape[1], dtype=float)
         self._lo_list = lo.tolist()
 
     def __call__(self, s: float | Array) -> Array:
@@ -134,11 +133,20 @@ class ChebyshevOutput:
             ts = float(t)
             p = min(max(bisect_right(self._lo_list, ts) - 1, 0), len(self._lo_list) - 1)
             u = min(max((ts - float(self.mid[p])) * float(self.inv_hw[p]), -1.0), 1.0)
-            return np.array([float(self.coef[p] @ np.cos(math.acos(u) * self.k))])
+            c = self.coef[p].tolist()
+            b1 = b2 = 0.0
+            for ck in c[:0:-1]:  # Clenshaw's recurrence, as for arrays below
+                b1, b2 = ck + 2.0 * u * b1 - b2, b1
+            return np.array([c[0] + u * b1 - b2])
         ps = np.clip(np.searchsorted(self.lo, t, side="right") - 1, 0, self.lo.size - 1)
         uu = np.clip((t - self.mid[ps]) * self.inv_hw[ps], -1.0, 1.0)
-        y = (self.coef[ps] * np.cos(np.arccos(uu)[:, None] * self.k[None, :])).sum(axis=1)
-        return y[None, :]
+        # Clenshaw's recurrence, one coefficient column gathered at a time
+        two_u = 2.0 * uu
+        v1 = np.zeros(t.size)
+        v2 = np.zeros(t.size)
+        for k in range(self.coef.shape[1] - 1, 0, -1):
+            v1, v2 = self.coef[ps, k] + two_u * v1 - v2, v1
+        return (self.coef[ps, 0] + uu * v1 - v2)[None, :]
 
 
 @dataclass(frozen=True)
