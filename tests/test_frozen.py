@@ -136,3 +136,47 @@ def test_backward_trajectories_match_dop853(seed, lam, frac, limits):
     s = np.linspace(max(tr.s_end, ref_end), s0, 201)
     scale = max(y0, 1.0)
     assert np.abs(tr.sd(s) ** 2 - ref.sol(s)[0]).max() <= 1e-8 * scale
+
+
+def _panda_walk(seed: int, n: int, **limits) -> kr.Problem:
+    """A random-walk Panda spline (the review's generator, kept here verbatim)."""
+    rng = np.random.default_rng(seed)
+    robot = kr.robots.load("panda")
+    q0 = rng.uniform(-1.5, 1.5, robot.nv)
+    wp = q0 + np.cumsum(rng.normal(0.0, 0.3, (n, robot.nv)), axis=0)
+    return kr.Problem(robot, kr.JointSpline(wp), check_position_limits=False, **limits)
+
+
+def test_exit_on_a_small_upper_boundary_is_not_late():
+    """With a kinetic-energy cap of 1e-4 J C_u² is ~4e-7: an absolute 1e-10 margin let
+    y run above C_u² (by up to 2.4e-4 relative) and the exit came 1.35e-4 of s late.
+    Now it is where DOP853 at rtol 1e-13 on the unfrozen right-hand side puts it."""
+    problem = _panda_walk(420464, 33, joint_velocity_limits="robot",
+                          joint_acceleration_limits=np.full(9, 30.0),
+                          extra_limits=(kr.KineticEnergyLimit(1e-4),))
+    s0, y0, lam = 0.8339686920172198, 4.1071110143321085e-07, 0.5
+    options = flow.IntegrationOptions(rtol=1e-13, atol=1e-13)
+    tr = flow.integrate_backward(problem, s0, math.sqrt(y0), lam, 0.0, options)
+    ref = reference(problem, lam, s0, y0)
+    assert tr.end == "upper" and ref.status == 1
+    assert tr.s_end == pytest.approx(float(ref.t[-1]), abs=1e-10)
+
+
+def test_a_row_whose_b_is_rounding_noise_is_integrated_at_once():
+    """λ = 0.5 with D and A from the same row (the Panda's base joint: g ≡ 0,
+    symmetric limits) makes b = (τ_min + τ_max − 2 g_0) / M_0 pure rounding noise;
+    its Chebyshev tails, measured against its own size, never passed, and the
+    trajectory was handed back every 1e-11 of s (minutes). Now it runs to s = 0 in one
+    frozen segment, as DOP853 does."""
+    a = np.array([-0.028, 0.779, 0.868, -0.284, 0.143, -0.356, 0.189, -0.324, -0.217])
+    b = np.array([1.807, 0.852, 0.966, -0.194, 0.209, -0.338, 0.128, -0.324, -0.184])
+    problem = kr.Problem(kr.robots.load("panda"), kr.JointLine(a, b),
+                         check_position_limits=False)
+    s0 = 0.5
+    y0 = 0.2 * float(problem.boundary_sq("upper", [s0])[0])
+    assert flow._mode(problem, 0.5, s0, y0) == (0, 0)
+    seg = frozen.integrate_frozen(problem, 0.5, (0, 0), s0, 0.0, y0, 1e-10)
+    assert seg.status == 0 and seg.t[-1] == 0.0
+    ref = reference(problem, 0.5, s0, y0)
+    s = np.linspace(0.0, s0, 101)
+    assert np.abs(seg.sol(s)[0] - ref.sol(s)[0]).max() <= 1e-9 * y0

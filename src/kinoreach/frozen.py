@@ -79,6 +79,15 @@ TAIL_RTOL_MIN = 1e-13
 #: multiple of eps · |s| · |f'| taken as the rounding noise of a coefficient f at a point
 ROUNDING_NOISE = 4.0
 
+#: the rounding-noise allowance is at most this (relative): closer to a pole than
+#: ~1e-7 of s the sub-panel is handed back to the adaptive integrator instead
+NOISE_RTOL_MAX = 1e-8
+
+#: a state is outside X at a Chebyshev point when y > C_u² (1 + EXIT_RTOL) (or below
+#: C_l² by EXIT_RTOL · C_u²), relative to C_u² however small it is; the exit itself is
+#: then located at the sign change of y − C_u² nearest to the right (:func:`_refine`)
+EXIT_RTOL = 1e-10
+
 #: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow`)
 JUMP_XTOL = 1e-14
 
@@ -241,15 +250,19 @@ class _Equation:
         return cls(cache_, np.ascontiguousarray(cache_.coef[:, :, cols]), tuple(terms))
 
     def coefficients(self, panel: NDArray[np.intp], s: Array
-                     ) -> tuple[Array, Array, NDArray[np.bool_]]:
-        """``(a, b, ok)`` at the nodes ``s`` (m, n) of sub-panels of the cache panels
-        ``panel``; ``ok`` per sub-panel: the frozen rows keep the sign of their inertia
-        and stay above the zero-inertia threshold of their group at every node."""
+                     ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+        """``(a, b, b_scale, ok)`` at the nodes ``s`` (m, n) of sub-panels of the cache
+        panels ``panel``: ``b_scale`` per sub-panel is the size of the terms that make b
+        (Σ 2 w (|τ_k| + |g_k|) / |M_k|, which b may cancel to rounding: a D and an A of
+        one row with symmetric limits and g ≡ 0); ``ok`` per sub-panel: the frozen rows
+        keep the sign of their inertia and stay above the zero-inertia threshold of
+        their group at every node."""
         c_ = self.cache
         k = np.repeat(panel, s.shape[1])
         v = _horner(self.coef, k, (s.ravel() - c_.centres[k]) / c_.half[k])
         a = np.zeros(v.shape[0])
         b = np.zeros(v.shape[0])
+        b_size = np.zeros(v.shape[0])
         ok = np.ones(s.shape[0], dtype=bool)
         for term in self.terms:
             m, c = v[:, term.m], v[:, term.c]
@@ -262,17 +275,21 @@ class _Equation:
             with np.errstate(divide="ignore", invalid="ignore"):
                 a -= 2.0 * term.weight * c / m
                 b += 2.0 * term.weight * (tau - g) / m
+                b_size += 2.0 * term.weight * (np.abs(tau) + np.abs(g)) / np.abs(m)
         a2, b2 = a.reshape(s.shape), b.reshape(s.shape)
         ok &= np.isfinite(a2).all(axis=1) & np.isfinite(b2).all(axis=1)
-        return a2, b2, ok
+        b_scale = np.where(ok, b_size.reshape(s.shape).max(axis=1), 0.0)
+        return a2, b2, b_scale, ok
 
 
-def _resolved(values: Array, tinv: Array, tol: Array | float) -> NDArray[np.bool_]:
+def _resolved(values: Array, tinv: Array, tol: Array | float,
+              scale: Array | float = 0.0) -> NDArray[np.bool_]:
     """Per row of ``values`` (m, n): its last two Chebyshev coefficients are below
-    ``tol`` (per row) times its largest absolute value."""
+    ``tol`` (per row) times its largest absolute value, or times ``scale`` (per row)
+    where that is larger (a function that is rounding noise around 0)."""
     coef = values @ tinv.T
     tail = np.abs(coef[:, -2:]).max(axis=1)
-    return tail <= tol * np.abs(values).max(axis=1) + 1e-300
+    return tail <= tol * np.maximum(np.abs(values).max(axis=1), scale) + 1e-300
 
 
 def _rounding_noise(s: Array, f: Array) -> Array:
@@ -296,7 +313,7 @@ def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: fl
     x, qmat, tinv = _chebyshev(CHEB_POINTS)
     hw = 0.5 * (hi - lo)
     s = (lo + hw)[:, None] + hw[:, None] * x[None, :]
-    a, b, ok = eq.coefficients(panel, s)
+    a, b, b_scale, ok = eq.coefficients(panel, s)
     a = np.where(ok[:, None], a, 0.0)
     b = np.where(ok[:, None], b, 0.0)
     big = hw[:, None] * (a @ qmat.T)  # A at the nodes, 0 at the right end
@@ -305,16 +322,22 @@ def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: fl
     phi = np.exp(big)
     w = b / phi
     psi = phi * (hw[:, None] * (w @ qmat.T))
+    # b, e^-A b and psi are measured against the size of b's terms too
+    w_scale = b_scale / phi.min(axis=1)
+    psi_scale = 2.0 * hw * w_scale * phi.max(axis=1)
+
     # the tails are asked to be below tol, or below the noise that the rounding of s
     # leaves in a and b (next to a zero-inertia point of a frozen row)
     def resolved(rows: NDArray[np.intp] | slice, tols: Array | float) -> NDArray[np.bool_]:
-        return (_resolved(a[rows], tinv, tols) & _resolved(w[rows], tinv, tols)
-                & _resolved(phi[rows], tinv, tols) & _resolved(psi[rows], tinv, tols))
+        return (_resolved(a[rows], tinv, tols) & _resolved(w[rows], tinv, tols, w_scale[rows])
+                & _resolved(phi[rows], tinv, tols)
+                & _resolved(psi[rows], tinv, tols, psi_scale[rows]))
 
     good = ok & resolved(slice(None), tol)
     again = np.flatnonzero(ok & ~good)
     if again.size:
-        noise = np.maximum(_rounding_noise(s[again], a[again]), _rounding_noise(s[again], b[again]))
+        noise = np.minimum(np.maximum(_rounding_noise(s[again], a[again]),
+                                      _rounding_noise(s[again], b[again])), NOISE_RTOL_MAX)
         more = noise > tol
         if more.any():
             good[again[more]] = resolved(again[more], noise[more])
@@ -331,7 +354,7 @@ def _resolve_levels(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp]
     moot). If a piece stays unresolved, the last yield has no sub-panels and
     ``cut``: the right end of the first such piece, ``resume``: its left end."""
     held: list[tuple[Array, ...]] = []  # accepted pieces left of an unresolved one
-    for _ in range(MAX_SPLITS + 1):
+    for level in range(MAX_SPLITS + 1):
         s, phi, psi, good = _solve(eq, lo, hi, panel, tol)
         held.append((hi[good], lo[good], panel[good], s[good], phi[good], psi[good]))
         bad = ~good
@@ -345,18 +368,14 @@ def _resolve_levels(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp]
         if not bad.any():
             return
         lo, hi, panel = lo[bad], hi[bad], panel[bad]
+        if level == MAX_SPLITS:  # the unresolved pieces themselves (not split again)
+            break
         cuts = lo[:, None] + (hi - lo)[:, None] * (np.arange(SPLIT + 1) / SPLIT)[None, :]
         cuts[:, -1] = hi
         lo, hi = cuts[:, :-1].ravel(), cuts[:, 1:].ravel()
         panel = np.repeat(panel, SPLIT)
-        wide = hi > lo  # pieces a few ulps wide split into empty ones
+        wide = hi > lo  # a piece a few ulps wide splits into empty ones (and >= 1 not)
         lo, hi, panel = lo[wide], hi[wide], panel[wide]
-        if not hi.size:  # nothing left to resolve: the held pieces join the run
-            pool = held[0]
-            order = np.argsort(-pool[0])
-            if order.size:
-                yield (*(z[order] for z in pool), None, math.nan)
-            return
     worst = int(np.argmax(hi))
     empty = np.empty(0)
     yield (empty, empty, np.empty(0, dtype=np.intp), np.empty((0, CHEB_POINTS)),
@@ -380,10 +399,12 @@ def _first_exit(problem: Problem, lam: float, mode: tuple[int, int], s: Array, y
                 smp: PathSample) -> tuple[int, list[int]] | None:
     """The first node (index into the flattened descending ``s``, > 0) where y is
     outside X or a frozen row is not the active one, and the events found there
-    (0 upper, 1 lower, 2 switch), or None. Tolerances as the grid checks of :mod:`kinoreach.flow`."""
+    (0 upper, 1 lower, 2 switch), or None. y is outside X beyond :data:`EXIT_RTOL` of
+    C_u² (the switch margin as in the grid checks of :mod:`kinoreach.flow`)."""
     smp = PathSample(s=s, q=smp.q, dq=smp.dq, ddq=smp.ddq, M=smp.M, C=smp.C, g=smp.g)
     lo_sq, up_sq = problem.bounds_sq_at(smp, check=False)
-    tol = 1e-10 * np.maximum(np.where(np.isfinite(up_sq), up_sq, 1.0), 1.0)
+    # relative to C_u² (an absolute floor let y run 1e-10 above a C_u² of 1e-7)
+    tol = EXIT_RTOL * np.where(np.isfinite(up_sq), np.abs(up_sq), 1.0) + 1e-300
     flags = [y > up_sq + tol, y < lo_sq - tol]
     D, A = problem.accel_candidates_at(smp, np.sqrt(np.maximum(y, 0.0)))
     kD, kA = mode
@@ -420,18 +441,30 @@ def switch_margin(candidates: tuple[list[float], list[float]], lam: float,
 
 
 def _refine(problem: Problem, lam: float, mode: tuple[int, int], event: int,
-            dense: ChebyshevOutput, a: float, b: float) -> float:
-    """The event's root in [a, b] (a < b, the event holds at a, not at b) by Brent's
-    method on the dense output, or b where the event function does not change sign."""
+            dense: ChebyshevOutput, s_nodes: Array, j: int) -> float:
+    """The event's root right of node ``j`` of the descending ``s_nodes`` (the event
+    holds there, beyond its tolerance) by Brent's method on the dense output: between
+    node j and the nearest node to its right where the event function has the other
+    sign (it may hold within its tolerance at the nodes between), or ``s_nodes[0]``
+    if it holds at all of them."""
     def f(s: float) -> float:
         y = float(dense(s)[0])
         if event == 2:
             return switch_margin(problem.xset.accel_candidates_point(s, y), lam, mode)
         return y - problem.xset.boundary_sq_point("upper" if event == 0 else "lower", s)
 
-    fa, fb = f(a), f(b)
-    if not fa * fb < 0:
-        return b
+    a = float(s_nodes[j])
+    fa = f(a)
+    for k in range(j - 1, -1, -1):
+        b = float(s_nodes[k])
+        fb = f(b)
+        if fb == 0.0:
+            return b
+        if fa * fb < 0:
+            break
+        a, fa = b, fb
+    else:
+        return float(s_nodes[0])
     root = float(brentq(f, a, b, xtol=JUMP_XTOL))
     # at a jump of the boundary (a knot of a chord-knot spline) the root may fall on
     # its outside: keep the inside end of the final bracket
@@ -498,8 +531,7 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
             if hit is not None:  # the first of the events flagged at node j (going left)
                 j, flagged = hit
                 dense = _dense(acc, s_hi, float(lo[-1]))
-                roots = [_refine(problem, lam, mode, e, dense, float(flat_s[j]),
-                                 float(flat_s[j - 1])) for e in flagged]
+                roots = [_refine(problem, lam, mode, e, dense, flat_s, j) for e in flagged]
                 s_end = max(roots)
                 status = 1
                 events[flagged[roots.index(s_end)]] = np.array([s_end])
