@@ -79,9 +79,11 @@ TAIL_RTOL_MIN = 1e-13
 #: multiple of eps · |s| · |f'| taken as the rounding noise of a coefficient f at a point
 ROUNDING_NOISE = 4.0
 
-#: the rounding-noise allowance is at most this (relative): closer to a pole than
-#: ~1e-7 of s the sub-panel is handed back to the adaptive integrator instead
-NOISE_RTOL_MAX = 1e-8
+#: the rounding-noise allowance is at most this (relative; ~4 eps / distance reaches
+#: it ~1e-9 of s from a pole): closer, the sub-panel is handed back to the adaptive
+#: integrator. A cap of 1e-8 handed back 3614 times on the corpus UR10 spline at
+#: eps 1e-6 (51 s instead of 0.3 s)
+NOISE_RTOL_MAX = 1e-6
 
 #: a state is outside X at a Chebyshev point when y > C_u² (1 + EXIT_RTOL) (or below
 #: C_l² by EXIT_RTOL · C_u²), relative to C_u² however small it is; the exit itself is
