@@ -363,13 +363,10 @@ def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str
             if isinstance(value, (dict, list)):
                 if not value:
                     lines.append(f"{lead}{k}: {'{}' if isinstance(value, dict) else '[]'}")
-                elif isinstance(value, dict):
+                else:  # a nested mapping is indented, a list in a mapping is not
                     lines.append(f"{lead}{k}:")
-                    if not _yaml_block(value, indent + 2, lines, strings, yaml):
-                        return False
-                else:  # a list in a mapping is not indented
-                    lines.append(f"{lead}{k}:")
-                    if not _yaml_block(value, indent, lines, strings, yaml):
+                    inner = indent + 2 if isinstance(value, dict) else indent
+                    if not _yaml_block(value, inner, lines, strings, yaml):
                         return False
             else:
                 v = _yaml_scalar(value, strings, yaml)
