@@ -259,20 +259,7 @@ def _frozen_violation(problem: Problem, lam: float, mode: tuple[int, int],
     # idx is a descending run of rows: evaluate on the (ascending) view, then reverse
     view = smp.take(slice(int(idx[-1]), int(idx[0]) + 1))
     D, A = problem.accel_candidates_at(view, np.sqrt(np.maximum(y[::-1], 0.0)))  # all rows
-    D, A = D[::-1], A[::-1]
-    kD, kA = mode
-    rows = np.arange(idx.size)
-    g = np.full(idx.size, np.inf)
-    with np.errstate(invalid="ignore"):
-        if lam < 1.0 and D.shape[1] > 1:
-            others = D.copy()
-            others[rows, kD] = -np.inf
-            g = D[:, kD] - others.max(axis=1)
-        if lam > 0.0 and A.shape[1] > 1:
-            others = A.copy()
-            others[rows, kA] = np.inf
-            g = np.minimum(g, others.min(axis=1) - A[:, kA])
-    bad = ~(g >= -1e-9 * (1.0 + np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))))
+    bad = frozen.lost_active(D[::-1], A[::-1], lam, mode)
     if not bad.any():
         return None
     return _refine_first(lambda s: switch(s, sol(s)), smp.s[idx], bad, s_hi)
@@ -287,7 +274,8 @@ def _frozen_violation_at_end(problem: Problem, mode: tuple[int, int], sol: OdeSo
     took over inside that last step is seen only here."""
     y = float(sol(s_end)[0])
     d = problem.xset.accel_candidates_point(s_end, y)[0][mode[0]]
-    if switch(s_end, np.array([y])) >= -1e-9 * (1.0 + (abs(d) if math.isfinite(d) else 0.0)):
+    if switch(s_end, np.array([y])) >= -frozen.SWITCH_RTOL * (1.0 + (abs(d) if math.isfinite(d)
+                                                                    else 0.0)):
         return None
     return _refine_first(lambda s: switch(s, sol(s)), np.array([s_end]), np.array([True]),
                          s_right)

@@ -90,6 +90,10 @@ NOISE_RTOL_MAX = 1e-6
 #: then located at the sign change of y − C_u² nearest to the right (:func:`_refine`)
 EXIT_RTOL = 1e-10
 
+#: the frozen rows are no longer the active ones where their margin is below
+#: −SWITCH_RTOL (1 + |D_kD|) (here and in the grid checks of :mod:`kinoreach.flow`)
+SWITCH_RTOL = 1e-9
+
 #: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow`)
 JUMP_XTOL = 1e-14
 
@@ -181,12 +185,11 @@ class FrozenSegment:
 
 @dataclass
 class _Stretch:
-    """Accepted sub-panels, right to left: ends, node s and values, y's coefficients."""
+    """Accepted sub-panels, right to left: ends, the points checked, y's coefficients."""
 
     hi: list[Array]
     lo: list[Array]
     s: list[Array]
-    y: list[Array]
     coef: list[Array]
 
 
@@ -397,20 +400,28 @@ def _chain(y_right: float, phi: Array, psi: Array) -> Array:
     return out[:, None] * phi + psi
 
 
-def _first_exit(problem: Problem, lam: float, mode: tuple[int, int], s: Array, y: Array,
+def _first_exit(problem: Problem, lam: float, mode: tuple[int, int], y: Array,
                 smp: PathSample) -> tuple[int, list[int]] | None:
-    """The first node (index into the flattened descending ``s``, > 0) where y is
-    outside X or a frozen row is not the active one, and the events found there
-    (0 upper, 1 lower, 2 switch), or None. y is outside X beyond :data:`EXIT_RTOL` of
-    C_u² (the switch margin as in the grid checks of :mod:`kinoreach.flow`)."""
-    smp = PathSample(s=s, q=smp.q, dq=smp.dq, ddq=smp.ddq, M=smp.M, C=smp.C, g=smp.g)
+    """The first point (index into the descending ``smp.s``, > 0) where y is outside X
+    or a frozen row is not the active one, and the events found there (0 upper,
+    1 lower, 2 switch), or None. y is outside X beyond :data:`EXIT_RTOL` of C_u²."""
     lo_sq, up_sq = problem.bounds_sq_at(smp, check=False)
     # relative to C_u² (an absolute floor let y run 1e-10 above a C_u² of 1e-7)
     tol = EXIT_RTOL * np.where(np.isfinite(up_sq), np.abs(up_sq), 1.0) + 1e-300
-    flags = [y > up_sq + tol, y < lo_sq - tol]
     D, A = problem.accel_candidates_at(smp, np.sqrt(np.maximum(y, 0.0)))
+    flags = [y > up_sq + tol, y < lo_sq - tol, lost_active(D, A, lam, mode)]
+    n = y.size
+    first = [int(np.argmax(f[1:])) + 1 if f[1:].any() else n for f in flags]
+    j = min(first)
+    return None if j == n else (j, [e for e in range(3) if first[e] == j])
+
+
+def lost_active(D: Array, A: Array, lam: float, mode: tuple[int, int]) -> NDArray[np.bool_]:
+    """Where the frozen rows ``mode`` are no longer the active ones, given the per-row
+    candidates ``D``, ``A`` (n, K) of n states: the margin of :func:`switch_margin` below
+    −:data:`SWITCH_RTOL` (1 + |D_kD|)."""
     kD, kA = mode
-    g = np.full(s.size, np.inf)
+    g = np.full(D.shape[0], np.inf)
     with np.errstate(invalid="ignore"):
         if lam < 1.0 and D.shape[1] > 1:
             others = D.copy()
@@ -421,10 +432,7 @@ def _first_exit(problem: Problem, lam: float, mode: tuple[int, int], s: Array, y
             others[:, kA] = np.inf
             g = np.minimum(g, others.min(axis=1) - A[:, kA])
     ref = np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))
-    flags.append(~(g >= -1e-9 * (1.0 + ref)))
-    first = [int(np.argmax(f[1:])) + 1 if f[1:].any() else s.size for f in flags]
-    j = min(first)
-    return None if j == s.size else (j, [e for e in range(3) if first[e] == j])
+    return ~(g >= -SWITCH_RTOL * (1.0 + ref))
 
 
 def switch_margin(candidates: tuple[list[float], list[float]], lam: float,
@@ -503,7 +511,7 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
         panels = np.concatenate([np.full(edges.size - 1, panels[0]), panels[1:]])
         p_lo = np.concatenate([edges[1:], p_lo[1:]])
         p_hi = np.concatenate([edges[:-1], p_hi[1:]])
-    acc = _Stretch([], [], [], [], [])
+    acc = _Stretch([], [], [], [])
     x, _, tinv = _chebyshev(CHEB_POINTS)
     y_right, start, size = float(y_hi), 0, graded + FIRST_CHUNK
     status, events, s_end = 0, [np.empty(0), np.empty(0), np.empty(0)], float(s_lo)
@@ -520,15 +528,15 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
                 break
             y = _chain(y_right, phi, psi)
             # exits are looked for at every CHECK_STRIDE-th point (both ends included)
-            flat_s, flat_y = s[:, ::CHECK_STRIDE].ravel(), y[:, ::CHECK_STRIDE].ravel()
-            kk = np.repeat(pan, s[:, ::CHECK_STRIDE].shape[1])
+            checked = s[:, ::CHECK_STRIDE]
+            flat_s, flat_y = checked.ravel(), y[:, ::CHECK_STRIDE].ravel()
+            kk = np.repeat(pan, checked.shape[1])
             smp = PathSample.from_stacked(flat_s, _horner(
                 cache_.coef, kk, (flat_s - cache_.centres[kk]) / cache_.half[kk]))
-            hit = _first_exit(problem, lam, mode, flat_s, flat_y, smp)
+            hit = _first_exit(problem, lam, mode, flat_y, smp)
             acc.hi.append(hi)
             acc.lo.append(lo)
-            acc.s.append(s[:, ::CHECK_STRIDE])
-            acc.y.append(y)
+            acc.s.append(checked)
             acc.coef.append(y @ tinv.T)
             if hit is not None:  # the first of the events flagged at node j (going left)
                 j, flagged = hit
@@ -544,14 +552,8 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
         return _empty(s_hi, y_hi, resume)
     if not s_end < s_hi:  # an event at the start (a tangency): the caller's integrator
         return _empty(s_hi, y_hi, math.nan)
-    his, los = np.concatenate(acc.hi), np.concatenate(acc.lo)
-    keep = his > s_end
-    his, los = his[keep], los[keep]
-    coef = np.concatenate(acc.coef)[keep]
-    hw = 0.5 * (his - los)
-    order = np.argsort(los)
-    dense = ChebyshevOutput(s_hi, s_end, los[order], hw[order], coef[order])
-    t = np.concatenate([[s_hi], np.maximum(los, s_end)])
+    dense = _dense(acc, s_hi, s_end)
+    t = np.concatenate([[s_hi], np.maximum(dense.lo, s_end)])
     if t[-1] != s_end:
         t = np.append(t, s_end)
     t = np.unique(t)[::-1]
@@ -566,11 +568,13 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
 
 
 def _dense(acc: _Stretch, s_hi: float, s_lo: float) -> ChebyshevOutput:
-    """The dense output of the sub-panels accepted so far."""
+    """The dense output on [s_lo, s_hi] of the sub-panels accepted so far."""
     his, los = np.concatenate(acc.hi), np.concatenate(acc.lo)
-    order = np.argsort(los)
-    return ChebyshevOutput(s_hi, s_lo, los[order], 0.5 * (his - los)[order],
-                           np.concatenate(acc.coef)[order])
+    keep = his > s_lo
+    order = np.argsort(los[keep])
+    his, los = his[keep][order], los[keep][order]
+    return ChebyshevOutput(s_hi, s_lo, los, 0.5 * (his - los),
+                           np.concatenate(acc.coef)[keep][order])
 
 
 def _empty(s_hi: float, y_hi: float, resume: float) -> FrozenSegment:
