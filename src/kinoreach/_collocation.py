@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from . import frozen
 from .control import ActuationController, ConstantController
 from .errors import IntegrationError
 from .tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
@@ -79,8 +80,7 @@ _A = np.array([[0.25, 0.25 - _R3 / 6.0], [0.25 + _R3 / 6.0, 0.25]])
 
 def applies(problem, controller) -> bool:
     """Whether the vectorised s-integration is exact in form for this pair."""
-    return (type(controller) is ActuationController
-            and isinstance(problem.xset, ClosedForm) and problem.dynamics_cache is not None)
+    return type(controller) is ActuationController and frozen.applies(problem)
 
 
 @dataclass
