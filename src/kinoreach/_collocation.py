@@ -2,7 +2,7 @@
 
 With y = ṡ² the forward system (11) is dy/ds = F(s, y) = 2 (D + λ (A − D)). For the
 Theorem 1 controller (:class:`~kinoreach.control.ActuationController`) λ is smooth
-between the knots of its table (Z_u², Z_l² are linear there) and kinked at every knot;
+between the knots of its table (Z_u², Z_l² are cubics there) and kinked at every knot;
 D and A are smooth between the switches of their active rows. An adaptive time
 stepper meets every knot as a kink and shrinks its step at each (tens of thousands of
 steps on a planner path). Here the grid in s is fixed beforehand: the controller's
@@ -10,7 +10,7 @@ knots, the dynamics cache's panel ends and a largest spacing ``H_MAX``, so every
 interval is smooth but for switches of the active rows and of λ's clipping. Those are
 found after a solve (the mode, i.e. active rows and clipping, differs between
 neighbouring stages), located by bisection on the collocation polynomial and made
-nodes of the grid; pieces where Z = √(linear) is steep (Z_l leaving 0) or y varies
+nodes of the grid; pieces where Z = √(cubic) is steep (Z_l leaving 0) or y varies
 fast are split evenly (``KINK_SPLIT``, at most ``KINK_LEVELS`` times).
 
 On each interval the 2-stage Gauss method (order 4, A-stable) is solved for the whole
@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from . import frozen
 from .control import ActuationController, ConstantController
+from .dynamics import _horner
 from .errors import IntegrationError
 from .tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
 from .tolerances import ZERO_INERTIA_RTOL
@@ -61,7 +62,7 @@ KINK_LEVELS = 4
 #: intervals where h |F| / y exceeds this are split too (t = ∫ ds / √y needs y smooth)
 Y_VARIATION = 0.05
 #: ... and where Z_u² or Z_l² of the controller changes by more than this part of
-#: itself between the stages (Z = √(linear) is steep where the linear piece is near 0)
+#: itself between the stages (Z = √(cubic) is steep where the cubic piece is near 0)
 Z_VARIATION = 0.05
 #: bisections locating a switch of mode inside an interval (to 2^-30 of it: the
 #: order-2 error of a kink off by that is ~1e-18 of the interval's)
@@ -70,6 +71,8 @@ BISECTIONS = 30
 COARSE = 16
 #: sweeps per window before the window is halved
 NEWTON_SWEEPS = 12
+#: fewer points per panel than this on average: evaluate them by gathering
+SCATTERED = 16
 #: intervals per window of the first Newton solve
 WINDOW = 4096
 
@@ -176,7 +179,7 @@ class _Field:
         if self.constant:
             zu = zl = zero
         else:
-            zu, zl = _inner_boundaries(self.controller, s)
+            zu, zl = self.controller.inner_boundaries(s)
         return _Rows(D0, bD, A0, bA, zu, zl)
 
     def evaluate(self, r: _Rows, Y: Array) -> tuple[Array, Array, Array, Array, Array]:
@@ -211,30 +214,17 @@ class _Field:
         return F, J, mode, D, A
 
 
-def _inner_boundaries(c: ActuationController, s: Array) -> tuple[Array, Array]:
-    """The controller's √interp of (Z_u − band)² and (Z_l + band)² at s, as its
-    ``__call__`` computes them (np.interp), one knot search for both."""
-    ks = c.s
-    k = np.clip(np.searchsorted(ks, s, side="right") - 1, 0, ks.size - 2)
-    a, b = ks[k], ks[k + 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        w = np.where(b > a, (s - a) / (b - a), 0.0)
-    out = []
-    for tab in (c.upper_in_sq, c.lower_in_sq):
-        ya, yb = tab[k], tab[k + 1]
-        v = ya + w * (yb - ya)
-        v = np.where(s <= ks[0], tab[0], np.where(s >= ks[-1], tab[-1], v))
-        out.append(np.sqrt(v))
-    return out[0], out[1]
-
-
 def _panel_horner(coef: Array, cache, s: Array) -> Array:
     """The cache's panel polynomials ``coef`` (deg+1, panels, m) at sorted ``s``, a
-    panel at a time (no per-point gather of coefficients)."""
+    panel at a time (no per-point gather of coefficients), or by the gathering
+    :func:`~kinoreach.dynamics._horner` where the points are spread over many panels
+    (the bisections' points); the same operations in the same order either way."""
     starts = cache.starts
     k = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, starts.size - 1)
-    out = np.empty((s.size, coef.shape[2]))
     cuts = np.flatnonzero(np.diff(k)) + 1
+    if SCATTERED * (cuts.size + 1) > s.size:  # few points per panel: gather instead
+        return _horner(coef, k, (s - cache.centres[k]) / cache.half[k])
+    out = np.empty((s.size, coef.shape[2]))
     bounds = np.concatenate([[0], cuts, [s.size]])
     for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
         j = int(k[a])
@@ -370,7 +360,7 @@ def _collocation_y(sol: _Solution, k: NDArray[np.intp], theta: Array) -> Array:
 
 def _steep(rows: _Rows) -> NDArray[np.bool_]:
     """Intervals where λ's boundary Z_u² or Z_l² changes by a large part of itself
-    between the stages (√ of a linear piece that starts near 0, where Z_l leaves 0)."""
+    between the stages (√ of a cubic piece that starts near 0, where Z_l leaves 0)."""
     bad = np.zeros(rows.zu.size // 2, dtype=bool)
     for z in (rows.zu, rows.zl):
         z2 = (z * z).reshape(-1, 2)

@@ -11,6 +11,8 @@ band are docs/paper_map.md, departure 13.
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_right
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
@@ -22,6 +24,7 @@ from .errors import InvalidInputError
 from .tolerances import JUMP_WIDTH
 
 if TYPE_CHECKING:
+    from .problem import Side
     from .reachavoid import ReachAvoidSet
 
 Array = NDArray[np.float64]
@@ -60,30 +63,64 @@ class ConstantController:
             raise _bad_state(s, sd) from exc
 
 
+def _hermite(s: Array, y: Array, slopes: Array | None) -> Array:
+    """Per-interval cubic coefficients (n − 1, 4) of the Hermite interpolant of y at the
+    knots s, in t = (x − s_k) / h_k ∈ [0, 1]: y = c0 + t (c1 + t (c2 + t c3)).
+    ``slopes`` (n − 1, 2) are dy/ds at each interval's left and right end; None (or a
+    non-finite slope, or a zero-width interval) gives the secant: linear interpolation."""
+    h = np.diff(s)
+    ya, yb = y[:-1], y[1:]
+    secant = np.zeros_like(h)
+    np.divide(yb - ya, h, out=secant, where=h > 0)
+    if slopes is None:
+        ma = mb = secant
+    else:
+        ok = np.isfinite(slopes).all(axis=1) & (h > 0)
+        ma = np.where(ok, slopes[:, 0], secant)
+        mb = np.where(ok, slopes[:, 1], secant)
+    ha, hb = h * ma, h * mb
+    d = yb - ya
+    return np.stack([ya, ha, 3.0 * d - 2.0 * ha - hb, -2.0 * d + ha + hb], axis=1)
+
+
 @dataclass(frozen=True)
 class ActuationController:
     """The Theorem 1 controller on tabulated boundaries of R_ε.
 
-    Z_u² and Z_l² (smooth in s even where Z_l → 0) are tabulated at every integrator
-    step, every piece end and a grid of ``spacing`` in s, refined until linear
-    interpolation is within ``tol`` (relative to the local Z_u; default a quarter of
-    ``band_rtol``) of the exact boundaries at every midpoint, so a call costs a few
-    binary searches (a few µs for one state, well under a µs per state for arrays).
-    ``band`` (per knot) is twice the midpoint error left next to the knot and at least
-    ``band_rtol · Z_u`` there: the law uses Z_u − band and Z_l + band, so λ is exactly
-    0 on (and above) the true upper boundary and exactly 1 on (and below) the true
-    lower boundary, as Theorem 1 needs, also at the off-trajectory stages of an ODE
-    solver that rides the boundary (a band thinner than the solver's stage error lets
-    λ chatter above 0 there and the closed loop drift across Z_u by about the stage
-    error). Outside [s_min, c] end values are held.
+    Z_u² and Z_l² (smooth in s even where Z_l → 0) are tabulated with their slopes
+    d(Z²)/ds (:meth:`~kinoreach.ReachAvoidSet.slope_sq`, exact: 2 s̈ of the flow along
+    a trajectory) at every integrator step, every piece end and a grid of ``spacing``
+    in s, and interpolated by cubic Hermite pieces (error O(h⁴), largest mid-interval).
+    The table is refined until the interpolant is within ``tol`` (relative to the local
+    Z_u; default a quarter of ``band_rtol``) of the exact boundaries at every midpoint,
+    so a call costs one binary search and two cubics (a few µs for one state, well
+    under a µs per state for arrays).
+    ``band`` (per knot, interpolated linearly) is twice the midpoint error left next to
+    the knot and at least ``band_rtol · Z_u`` there: the law uses Z_u − band and
+    Z_l + band, so λ is exactly 0 on (and above) the true upper boundary and exactly 1
+    on (and below) the true lower boundary, as Theorem 1 needs, also at the
+    off-trajectory stages of an ODE solver that rides the boundary (a band thinner than
+    the solver's stage error lets λ chatter above 0 there and the closed loop drift
+    across Z_u by about the stage error). Outside [s_min, c] end values are held.
+
+    ``upper_slope`` / ``lower_slope`` (``(len(s) − 1, 2)``: d(Z²)/ds at each interval's
+    left and right end) may be None: the table is then interpolated linearly.
     """
 
     s: Array
     upper_sq: Array
     lower_sq: Array
     band: Array
-    upper_in_sq: Array = field(init=False, repr=False)  # (Z_u - band)², tabulated
-    lower_in_sq: Array = field(init=False, repr=False)  # (Z_l + band)²
+    upper_slope: Array | None = None
+    lower_slope: Array | None = None
+    #: (n − 1, 10): on each interval the cubics of Z_u² and Z_l² (:func:`_hermite`)
+    #: and the band's line, in t = (x − s_k) / h_k
+    coefficients: Array = field(init=False, repr=False)
+    _columns: Array = field(init=False, repr=False)  # coefficients.T, contiguous
+    _inv_h: Array = field(init=False, repr=False)  # 1 / h_k (0 on zero-width intervals)
+    _knots: list[float] = field(init=False, repr=False)  # the scalar path's copies
+    _inv_h_list: list[float] = field(init=False, repr=False)
+    _rows: list[list[float]] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = as_vector(self.s, "controller.s")
@@ -96,16 +133,32 @@ class ActuationController:
             if np.any(arr < 0):
                 raise InvalidInputError(f"controller.{name}: values must be >= 0", field=f"controller.{name}")
             object.__setattr__(self, name, arr)
+        for name in ("upper_slope", "lower_slope"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (s.size - 1, 2):
+                raise InvalidInputError(f"controller.{name}: expected shape ({s.size - 1}, 2), "
+                                        f"got {arr.shape}", field=f"controller.{name}")
+            object.__setattr__(self, name, arr)
         object.__setattr__(self, "s", s)
-        up = np.maximum(np.sqrt(np.maximum(self.upper_sq, 0.0)) - self.band, 0.0)
-        lo = np.sqrt(np.maximum(self.lower_sq, 0.0)) + self.band
-        object.__setattr__(self, "upper_in_sq", up * up)
-        object.__setattr__(self, "lower_in_sq", lo * lo)
+        band = self.band
+        coef = np.concatenate([_hermite(s, self.upper_sq, self.upper_slope),
+                               _hermite(s, self.lower_sq, self.lower_slope),
+                               np.stack([band[:-1], np.diff(band)], axis=1)], axis=1)
+        h = np.diff(s)
+        inv_h = np.zeros_like(h)
+        np.divide(1.0, h, out=inv_h, where=h > 0)
+        for name, value in (("coefficients", coef), ("_columns", np.ascontiguousarray(coef.T)),
+                            ("_inv_h", inv_h), ("_knots", s.tolist()),
+                            ("_inv_h_list", inv_h.tolist()), ("_rows", coef.tolist())):
+            object.__setattr__(self, name, value)
 
     @classmethod
     def from_set(cls, ras: ReachAvoidSet, spacing: float = 2e-4, tol: float | None = None,
                  max_refinements: int = 12, band_rtol: float = 1e-6) -> ActuationController:
-        if not all(callable(getattr(ras, a, None)) for a in ("knots", "upper", "lower")):
+        if not all(callable(getattr(ras, a, None)) for a in ("knots", "upper", "lower", "slope_sq")):
             raise InvalidInputError(f"ras: expected a kinoreach.ReachAvoidSet, got "
                                     f"{type(ras).__name__}", field="ras")
         spacing = as_scalar(spacing, "spacing", positive=True, lo=SPACING_MIN)
@@ -113,63 +166,135 @@ class ActuationController:
             tol = as_scalar(tol, "tol", positive=True, hi=1.0)
         max_refinements = as_int(max_refinements, "max_refinements", 0, 30)
         band_rtol = as_scalar(band_rtol, "band_rtol", positive=True, hi=1e-2)
+        sides: tuple[Side, Side] = ("upper", "lower")
+
+        def values(x: Array) -> list[Array]:
+            return [ras.upper(x) ** 2, ras.lower(x) ** 2]
+
+        def slopes(x: Array, direction: str) -> list[Array]:
+            return [ras.slope_sq(side, x, direction) for side in sides]
+
         s = ras.knots(spacing)
-        up, lo = ras.upper(s) ** 2, ras.lower(s) ** 2
-        # check every interval's midpoint; split only those off by more than tol
-        # (relative to the local boundary value, which may span many decades)
-        intervals: list[tuple[Array, Array, Array]] = []  # (a, b, error) of checked ones
+        y = values(s)
+        # intervals being checked: ends a, b, values and end slopes per side
         a, b = s[:-1], s[1:]
-        ya_u, yb_u, ya_l, yb_l = up[:-1], up[1:], lo[:-1], lo[1:]
-        new_s, new_u, new_l = [s], [up], [lo]
+        ya, yb = [v[:-1] for v in y], [v[1:] for v in y]
+        ma, mb = slopes(a, "right"), slopes(b, "left")
+        # accepted intervals: (a, b, slopes (upper, lower), error)
+        done: list[tuple[Array, Array, list[Array], list[Array], Array]] = []
+        new_s, new_y = [s], [y]
         for _ in range(max_refinements + 1):
-            keep = (b - a) > 2.5 * JUMP_WIDTH  # narrower pairs bracket a jump
-            a, b, ya_u, yb_u, ya_l, yb_l = (x[keep] for x in (a, b, ya_u, yb_u, ya_l, yb_l))
+            narrow = (b - a) <= 2.5 * JUMP_WIDTH  # such pairs bracket a jump: linear there
+            if narrow.any():
+                nan = np.full(int(narrow.sum()), np.nan)
+                done.append((a[narrow], b[narrow], [nan, nan], [nan, nan], np.zeros(nan.size)))
+            keep = ~narrow
+            a, b = a[keep], b[keep]
+            ya, yb, ma, mb = ([v[keep] for v in x] for x in (ya, yb, ma, mb))
             if a.size == 0:
                 break
             mid = 0.5 * (a + b)
-            mu, ml = ras.upper(mid), ras.lower(mid)
-            e = np.maximum(np.abs(mu - np.sqrt(0.5 * (ya_u + yb_u))),
-                           np.abs(ml - np.sqrt(0.5 * (ya_l + yb_l))))
+            h = b - a
+            exact = values(mid)
+            e = np.zeros(a.size)
+            for j in range(2):
+                ok = np.isfinite(ma[j]) & np.isfinite(mb[j])
+                sa = np.where(ok, ma[j], (yb[j] - ya[j]) / h)
+                sb = np.where(ok, mb[j], (yb[j] - ya[j]) / h)
+                guess = 0.5 * (ya[j] + yb[j]) + 0.125 * h * (sa - sb)  # the cubic at t = 1/2
+                with np.errstate(invalid="ignore"):
+                    e = np.maximum(e, np.abs(np.sqrt(exact[j]) - np.sqrt(np.maximum(guess, 0.0))))
             e = np.where(np.isfinite(e), e, 0.0)
-            limit = (0.25 * band_rtol if tol is None else tol) * np.maximum(mu, 1e-12)
+            zu_mid = np.sqrt(exact[0])
+            limit = (0.25 * band_rtol if tol is None else tol) * np.maximum(zu_mid, 1e-12)
             bad = e > limit
-            intervals.append((a[~bad], b[~bad], e[~bad]))
-            if not bad.any():
+            if not bad.any() or _ == max_refinements:  # exhausted: the rest keep their error
+                done.append((a, b, ma, mb, e))
                 break
-            unresolved = (a[bad], b[bad], e[bad])
-            new_s.append(mid[bad])
-            new_u.append(mu[bad] ** 2)
-            new_l.append(ml[bad] ** 2)
-            m_u, m_l = mu[bad] ** 2, ml[bad] ** 2
-            a = np.concatenate([a[bad], mid[bad]])
-            b = np.concatenate([mid[bad], b[bad]])
-            ya_u, yb_u = np.concatenate([ya_u[bad], m_u]), np.concatenate([m_u, yb_u[bad]])
-            ya_l, yb_l = np.concatenate([ya_l[bad], m_l]), np.concatenate([m_l, yb_l[bad]])
-        else:  # refinements exhausted: the last intervals still off keep their error
-            intervals.append(unresolved)
-        s, up, lo = (np.concatenate(x) for x in (new_s, new_u, new_l))
+            good = ~bad
+            done.append((a[good], b[good], [v[good] for v in ma], [v[good] for v in mb], e[good]))
+            m = mid[bad]
+            ym = [v[bad] for v in exact]
+            # a new knot is a generic point (a kink of Z lies on it with probability 0):
+            # its one slope serves both intervals it ends
+            left = right = slopes(m, "right")
+            new_s.append(m)
+            new_y.append(ym)
+            a = np.concatenate([a[bad], m])
+            b = np.concatenate([m, b[bad]])
+            ya = [np.concatenate([v[bad], w]) for v, w in zip(ya, ym)]
+            yb = [np.concatenate([w, v[bad]]) for v, w in zip(yb, ym)]
+            ma = [np.concatenate([v[bad], w]) for v, w in zip(ma, right)]
+            mb = [np.concatenate([w, v[bad]]) for v, w in zip(mb, left)]
+        s = np.concatenate(new_s)
+        up = np.concatenate([v[0] for v in new_y])
+        lo = np.concatenate([v[1] for v in new_y])
         order = np.argsort(s, kind="stable")
         s, up, lo = s[order], up[order], lo[order]
-        # per-knot band: twice the interpolation error left next to it, and at least
-        # band_rtol times the local Z_u
+        # every interval of the final table is one of the accepted ones: place their
+        # slopes by their left end (duplicate knots give zero-width, linear intervals)
+        slope_u = np.full((s.size - 1, 2), np.nan)
+        slope_l = np.full((s.size - 1, 2), np.nan)
         err = np.zeros(s.size)
-        for ia, ib, ie in intervals:
+        for ia, ib, left_end, right_end, ie in done:
+            k = np.clip(np.searchsorted(s, ia, side="right") - 1, 0, s.size - 2)
+            fits = s[k + 1] == ib
+            slope_u[k[fits]] = np.stack([left_end[0][fits], right_end[0][fits]], axis=1)
+            slope_l[k[fits]] = np.stack([left_end[1][fits], right_end[1][fits]], axis=1)
+            # per-knot band: twice the interpolation error left next to it
             for ends in (ia, ib):
-                k = np.clip(np.searchsorted(s, ends), 0, s.size - 1)
-                np.maximum.at(err, k, ie)
+                kk = np.clip(np.searchsorted(s, ends), 0, s.size - 1)
+                np.maximum.at(err, kk, ie)
         band = np.maximum(2.0 * err, band_rtol * np.sqrt(np.maximum(up, 0.0)))
-        return cls(s=s, upper_sq=up, lower_sq=lo, band=band)
+        return cls(s=s, upper_sq=up, lower_sq=lo, band=band, upper_slope=slope_u,
+                   lower_slope=slope_l)
+
+    def _locate(self, x: Array) -> tuple[NDArray[np.intp], Array]:
+        """Interval index and t ∈ [0, 1] of each point (end values held outside)."""
+        ks = self.s
+        k = np.searchsorted(ks, x, side="right") - 1
+        np.clip(k, 0, ks.size - 2, out=k)
+        t = (x - ks[k]) * self._inv_h[k]
+        return k, np.minimum(np.maximum(t, 0.0), 1.0)
+
+    def inner_boundaries(self, s: ArrayLike) -> tuple[Array, Array]:
+        """(Z_u − band, Z_l + band) at ``s`` (arrays): the boundaries the law of
+        Theorem 1 uses, from the table's cubics and the band interpolated linearly."""
+        x = np.atleast_1d(np.asarray(s, dtype=float))
+        k, t = self._locate(x.ravel())
+        c = self._columns
+        zu_sq = c[0][k] + t * (c[1][k] + t * (c[2][k] + t * c[3][k]))
+        zl_sq = c[4][k] + t * (c[5][k] + t * (c[6][k] + t * c[7][k]))
+        band = c[8][k] + t * c[9][k]
+        zu = np.maximum(np.sqrt(np.maximum(zu_sq, 0.0)) - band, 0.0)
+        zl = np.sqrt(np.maximum(zl_sq, 0.0)) + band
+        return zu.reshape(x.shape), zl.reshape(x.shape)
+
+    def _scalar(self, s: float, sd: float) -> float:
+        """λ at one state, in Python floats (a NumPy call costs more than the cubics)."""
+        ks = self._knots
+        k = min(max(bisect_right(ks, s) - 1, 0), len(ks) - 2)
+        h_inv = self._inv_h_list[k]
+        t = min(max((s - ks[k]) * h_inv, 0.0), 1.0)
+        u0, u1, u2, u3, l0, l1, l2, l3, b0, b1 = self._rows[k]
+        band = b0 + t * b1
+        zu = max(math.sqrt(max(u0 + t * (u1 + t * (u2 + t * u3)), 0.0)) - band, 0.0)
+        zl = math.sqrt(max(l0 + t * (l1 + t * (l2 + t * l3)), 0.0)) + band
+        lam = (sd - zu) / min(zl - zu, -1e-12)
+        return min(max(lam, 0.0), 1.0)
 
     def __call__(self, s: ArrayLike, sd: ArrayLike) -> Array | float:
         """λ(s, sd) ∈ [0, 1]; a float for scalar input, else an array."""
+        if isinstance(s, float | int) and isinstance(sd, float | int) and not (
+                isinstance(s, bool) or isinstance(sd, bool)):
+            if math.isfinite(s) and math.isfinite(sd):
+                return self._scalar(float(s), float(sd))
         try:
-            s_arr = np.asarray(s, dtype=float)
-            zu = np.sqrt(np.interp(s_arr, self.s, self.upper_in_sq))
-            zl = np.sqrt(np.interp(s_arr, self.s, self.lower_in_sq))
+            zu, zl = self.inner_boundaries(s)
             width = np.minimum(zl - zu, -1e-12)
             lam = np.clip((np.asarray(sd, dtype=float) - zu) / width, 0.0, 1.0)
         except (TypeError, ValueError) as exc:  # not numbers, or shapes that do not broadcast
             raise _bad_state(s, sd) from exc
-        if np.ndim(lam) == 0:
+        if np.ndim(s) == 0 and np.ndim(sd) == 0:
             return float(lam)
         return lam

@@ -24,7 +24,7 @@ from ..problem import Problem, Side
 from ..target import Target
 from ..tolerances import JUMP_WIDTH
 from .condition import BoundaryInterval
-from .extend import Piece, Sweep, eval_pieces
+from .extend import Piece, Sweep, eval_pieces, slope_pieces_sq
 
 if TYPE_CHECKING:
     from ..control import ActuationController
@@ -146,6 +146,21 @@ class ReachAvoidSet:
     def lower(self, s: ArrayLike) -> Array:
         """Z_l(s), the lower boundary; ``nan`` outside [s_min, c]."""
         return self._boundary("lower", s)
+
+    def slope_sq(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
+        """One-sided d(Z²)/ds of Z_u (``side="upper"``) or Z_l at ``s`` (``direction``
+        ``"right"`` or ``"left"``); ``nan`` outside [s_min, c]. Finite where ṡ → 0,
+        unlike dZ/ds: along a trajectory it is 2 s̈ of the flow."""
+        side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
+        direction = as_choice(direction, "direction", ("left", "right"))
+        s_arr, _ = as_s_array(s)
+        out = np.full(s_arr.shape, np.nan)
+        inside = (s_arr >= self.s_min) & (s_arr <= self.target.s)
+        if inside.any():
+            sweep = self.upper_sweep if side == "upper" else self.lower_sweep
+            out[inside] = slope_pieces_sq(self.problem, sweep.pieces, side, s_arr[inside],
+                                          direction)
+        return out
 
     def contains(self, s: ArrayLike, sd: ArrayLike) -> NDArray[np.bool_]:
         """Whether each state (s, sd) lies in R_ε (boundaries included)."""
