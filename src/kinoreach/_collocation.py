@@ -9,7 +9,7 @@ steps on a planner path). Here the grid in s is fixed beforehand: the controller
 knots, the dynamics cache's panel ends and a largest spacing ``H_MAX``, so every
 interval is smooth but for switches of the active rows and of λ's clipping. Those are
 found after a solve (the mode, i.e. active rows and clipping, differs between
-neighbouring stages), located by bisection on the collocation polynomial and made
+neighbouring stages), located by a 16-section search on the collocation polynomial and made
 nodes of the grid; pieces where Z = √(cubic) is steep (Z_l leaving 0) or y varies
 fast are split evenly (``KINK_SPLIT``, at most ``KINK_LEVELS`` times).
 
@@ -64,15 +64,22 @@ Y_VARIATION = 0.05
 #: ... and where Z_u² or Z_l² of the controller changes by more than this part of
 #: itself between the stages (Z = √(cubic) is steep where the cubic piece is near 0)
 Z_VARIATION = 0.05
-#: bisections locating a switch of mode inside an interval (to 2^-30 of it: the
-#: order-2 error of a kink off by that is ~1e-18 of the interval's)
+#: bisections locating where the run leaves X inside an interval (to 2^-30 of it)
 BISECTIONS = 30
+#: a switch of mode is located by rounds of a search on this many points inside its
+#: bracket (16-section: 8 rounds reach 2^-32 of the interval, as 32 bisections would;
+#: the order-2 error of a kink off by that is ~1e-19 of the interval's)
+SECTIONS = 15
+SECTION_ROUNDS = 8
 #: the first guess of a window comes from its grid thinned by this factor
 COARSE = 16
 #: sweeps per window before the window is halved
 NEWTON_SWEEPS = 12
 #: fewer points per panel than this on average: evaluate them by gathering
 SCATTERED = 16
+#: after two sweeps, a sweep covers at most this many intervals, or four times the
+#: last advances of the converged prefix if more
+MIN_SPAN = 512
 #: intervals per window of the first Newton solve
 WINDOW = 4096
 
@@ -218,7 +225,7 @@ def _panel_horner(coef: Array, cache, s: Array) -> Array:
     """The cache's panel polynomials ``coef`` (deg+1, panels, m) at sorted ``s``, a
     panel at a time (no per-point gather of coefficients), or by the gathering
     :func:`~kinoreach.dynamics._horner` where the points are spread over many panels
-    (the bisections' points); the same operations in the same order either way."""
+    (the switch searches' points); the same operations in the same order either way."""
     starts = cache.starts
     k = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, starts.size - 1)
     cuts = np.flatnonzero(np.diff(k)) + 1
@@ -292,18 +299,24 @@ def _newton(field: _Field, s: Array, rows: _Rows, y0: float, guess: Array
     F_all, mode_all = np.empty((n, 2)), np.empty((n, 2), dtype=np.intp)
     D_all, A_all = np.empty((n, 2)), np.empty((n, 2))
     done = 0
-    for _ in range(NEWTON_SWEEPS):
-        # the converged prefix stays: each sweep works on the intervals after it
+    hi = n
+    advances = [n, n]
+    for sweep in range(NEWTON_SWEEPS):
+        # the converged prefix stays: each sweep works on the intervals after it, and
+        # once the front of convergence moves slowly (the guess is off ahead of it
+        # until the front arrives) only on a few times its last advances ahead
         lo = done
-        h = h_all[lo:]
-        r = rows.slice(2 * lo, 2 * n)
-        Yw = Y[lo:]
+        if sweep >= 2:
+            hi = min(n, lo + max(MIN_SPAN, 4 * max(advances[-2:])))
+        h = h_all[lo:hi]
+        r = rows.slice(2 * lo, 2 * hi)
+        Yw = Y[lo:hi]
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
             F, J, mode, D, A = field.evaluate(r, Yw.ravel())
             m = h.size
             F, J = F.reshape(m, 2), J.reshape(m, 2)
-            F_all[lo:], mode_all[lo:] = F, mode.reshape(m, 2)
-            D_all[lo:], A_all[lo:] = D.reshape(m, 2), A.reshape(m, 2)
+            F_all[lo:hi], mode_all[lo:hi] = F, mode.reshape(m, 2)
+            D_all[lo:hi], A_all[lo:hi] = D.reshape(m, 2), A.reshape(m, 2)
             g = F - J * Yw
             # (I − h A diag J) Y = y_k e + h A g, a 2×2 system per interval
             m11 = 1.0 - h * _A[0, 0] * J[:, 0]
@@ -323,16 +336,17 @@ def _newton(field: _Field, s: Array, rows: _Rows, y0: float, guess: Array
             change = np.maximum(d[:, 0], d[:, 1])
             # the error left after this sweep: the change itself, or change² / last
             # once Newton converges fast (from the contraction of the last two)
-            prev = last[lo:]
+            prev = last[lo:hi]
             rho = np.where((prev > 0) & (prev < np.inf), change / prev, 1.0)
             left = np.where(rho < 0.5, change * rho / (1.0 - rho), change)
             ok = left <= NEWTON_RTOL * np.maximum(np.abs(new[:, 0]), np.abs(new[:, 1]))  # nan: False
-        y_all[lo + 1:] = y[1:]
+        y_all[lo + 1:hi + 1] = y[1:]
         bad = np.flatnonzero(~ok)
-        done = n if bad.size == 0 else lo + int(bad[0])
+        done = hi if bad.size == 0 else lo + int(bad[0])
+        advances.append(done - lo)
         # where the iterate is not finite or not positive, keep the last one
-        Y[lo:] = np.where(np.isfinite(new) & (new > 0.0), new, Yw)
-        last[lo:] = change
+        Y[lo:hi] = np.where(np.isfinite(new) & (new > 0.0), new, Yw)
+        last[lo:hi] = change
         if done == n:
             break
     if done == 0:
@@ -407,7 +421,7 @@ def _even_cuts(s: Array, bad: NDArray[np.bool_]) -> tuple[NDArray[np.intp], Arra
 
 def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
            ) -> tuple[NDArray[np.intp], Array, NDArray[np.bool_]]:
-    """Where the mode switches: ``(interval, s of the switch)`` by bisection on the
+    """Where the mode switches: ``(interval, s of the switch)`` by a 16-section search on the
     collocation polynomial (one switch per interval and pass), and the intervals with
     y varying too fast (to be split evenly)."""
     m = sol.mode
@@ -434,12 +448,20 @@ def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
     k, first = np.unique(k, return_index=True)
     th_lo, th_hi, mode_lo = th_lo[first], th_hi[first], mode_lo[first]
     if k.size:
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (th_lo + th_hi)
-            r = field.rows(s[k] + h[k] * mid)
-            same = field.evaluate(r, _collocation_y(sol, k, mid))[2] == mode_lo
-            th_lo = np.where(same, mid, th_lo)
-            th_hi = np.where(same, th_hi, mid)
+        # (SECTIONS + 1)-section search: each round evaluates SECTIONS points of every
+        # bracket at once and keeps the cell where the mode first differs
+        frac = np.arange(1, SECTIONS + 1) / (SECTIONS + 1)
+        kk = np.repeat(k, SECTIONS)
+        rows_k = np.arange(k.size)
+        for _ in range(SECTION_ROUNDS):
+            th = th_lo[:, None] + (th_hi - th_lo)[:, None] * frac
+            r = field.rows(s[kk] + h[kk] * th.ravel())
+            mode = field.evaluate(r, _collocation_y(sol, kk, th.ravel()))[2]
+            differs = mode.reshape(k.size, SECTIONS) != mode_lo[:, None]
+            first = np.where(differs.any(axis=1), differs.argmax(axis=1), SECTIONS)
+            th_lo, th_hi = (np.where(first > 0, th[rows_k, np.maximum(first - 1, 0)], th_lo),
+                            np.where(first < SECTIONS, th[rows_k, np.minimum(first, SECTIONS - 1)],
+                                     th_hi))
     cut = s[k] + h[k] * th_hi
     ok = (cut > s[k]) & (cut < s[k + 1])
     ymin = np.minimum(np.minimum(sol.Y[:, 0], sol.Y[:, 1]), np.minimum(sol.y[:-1], sol.y[1:]))
