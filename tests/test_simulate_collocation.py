@@ -142,3 +142,29 @@ def test_unknown_method_is_named(ur5_problem, readme):
     with pytest.raises(kr.InvalidInputError) as err:
         kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="rk4")
     assert err.value.field == "method" and str(err.value).startswith("method")
+
+
+@pytest.mark.parametrize("name", ["ur10_chord", "xarm7_8"])
+def test_planner_splines_match_a_tight_time_integration(name):
+    """On the corpus's 50-waypoint UR10 spline (chord knots) and the 8-piece xArm7
+    spline, from the middle of R_ε at s_min into X_T: t_final within 2e-10 (relative)
+    and ṡ(c) within 1e-10 of DOP853 at rtol 1e-12 (observed 6e-11 and 5e-12; DOP853's
+    own spread between rtol 1e-11 and 1e-13 is ~1e-10 there)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import corpus
+
+    built = corpus.build(corpus.case_by_name(name))
+    problem = built.problem()
+    ras = kr.reach_avoid_set(problem, built.target, eps=1e-3)
+    ctrl = ras.controller()
+    s0 = ras.s_min
+    x0 = [s0, 0.5 * float(ras.upper([s0])[0] + ras.lower([s0])[0])]
+    ref = kr.simulate(problem, ctrl, x0, built.target, rtol=1e-12, atol=1e-14,
+                      max_evaluations=10**7, method="time")
+    run = kr.simulate(problem, ctrl, x0, built.target)
+    assert ref.status == run.status == "reached"
+    assert abs(run.t_final - ref.t_final) <= 2e-10 * ref.t_final
+    assert abs(run.sd[-1] - ref.sd[-1]) <= 1e-10
