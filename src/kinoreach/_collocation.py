@@ -501,24 +501,40 @@ def _refine(field: _Field, sol: _Solution, rows: _Rows, kink: NDArray[np.bool_],
     return out, rows.slice(0, 2 * n), new_kink[:n + 1], True
 
 
+def _band_guess(field: _Field, st: Array, s0: float, y0: float, slope: float) -> Array:
+    """Stage values ``st`` (any shape) guessed ahead of (s0, y0): for the Theorem 1
+    controller, the same relative place between its boundaries as at s0 (they carry
+    the shape of R_ε, which the run follows); else the line of the last slope."""
+    line = np.maximum(y0 + slope * (st - s0), 0.25 * y0)
+    if field.constant:
+        return line
+    zu, zl = field.controller.inner_boundaries(np.concatenate([[s0], st.ravel()]))
+    width = zl[0] - zu[0]
+    if not width < 0.0:
+        return line
+    lam = min(max((math.sqrt(y0) - zu[0]) / width, 0.0), 1.0)
+    sd = (zu[1:] + lam * (zl[1:] - zu[1:])).reshape(st.shape)
+    return np.where(sd > 0.0, sd * sd, line)
+
+
 def _predict(field: _Field, s: Array, y0: float, slope: float) -> Array:
     """A first guess of the stage values on the grid ``s``: the collocation solution
-    on every COARSE-th node (kinks and all: a guess), at the fine stages; a linear
-    extrapolation where that fails or the grid is short."""
+    on every COARSE-th node (kinks and all: a guess), at the fine stages; where that
+    fails or the grid is short, :func:`_band_guess`."""
     st = _stages(s).reshape(-1, 2)
-    line = np.maximum(y0 + slope * (st - s[0]), 0.25 * y0)
     if s.size < 8 * COARSE:
-        return line
+        return _band_guess(field, st, float(s[0]), y0, slope)
     sc = np.append(s[:-1:COARSE], s[-1])
-    coarse = _newton(field, sc, field.rows(_stages(sc)),
-                     y0, np.maximum(y0 + slope * (_stages(sc).reshape(-1, 2) - s[0]), 0.25 * y0))
+    st_c = _stages(sc)
+    coarse = _newton(field, sc, field.rows(st_c), y0,
+                     _band_guess(field, st_c.reshape(-1, 2), float(s[0]), y0, slope))
     if coarse is None:
-        return line
+        return _band_guess(field, st, float(s[0]), y0, slope)
     sc = coarse.s  # perhaps a prefix of the coarse grid
     k = np.clip(np.searchsorted(sc, st, side="right") - 1, 0, sc.size - 2)
     theta = np.minimum((st - sc[k]) / (sc[k + 1] - sc[k]), 1.0)
     inside = _collocation_y(coarse, k, theta)
-    past = np.maximum(coarse.y[-1] + coarse.F[-1, 1] * (st - sc[-1]), 0.25 * coarse.y[-1])
+    past = _band_guess(field, st, float(sc[-1]), float(coarse.y[-1]), float(coarse.F[-1, 1]))
     return np.where(st <= sc[-1], inside, past)
 
 
