@@ -11,7 +11,8 @@ interval is smooth but for switches of the active rows and of λ's clipping. Tho
 found after a solve (the mode, i.e. active rows and clipping, differs between
 neighbouring stages), located by a 16-section search on the collocation polynomial and made
 nodes of the grid; pieces where Z = √(cubic) is steep (Z_l leaving 0) or y varies
-fast are split evenly (``KINK_SPLIT``, at most ``KINK_LEVELS`` times).
+fast are split evenly (``KINK_SPLIT``, at most ``KINK_LEVELS`` times; y on the first
+guess before the solve, then on the solution).
 
 On each interval the 2-stage Gauss method (order 4, A-stable) is solved for the whole
 grid at once by Newton's method: linearised at the current stage values, each interval
@@ -35,6 +36,7 @@ caller (:func:`kinoreach.simulate`) integrates the rest in time as before.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -464,9 +466,7 @@ def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
                                      th_hi))
     cut = s[k] + h[k] * th_hi
     ok = (cut > s[k]) & (cut < s[k + 1])
-    ymin = np.minimum(np.minimum(sol.Y[:, 0], sol.Y[:, 1]), np.minimum(sol.y[:-1], sol.y[1:]))
-    fmax = np.maximum(np.abs(sol.F[:, 0]), np.abs(sol.F[:, 1]))
-    fast_y = h * fmax > Y_VARIATION * np.maximum(ymin, 1e-300)
+    fast_y = _fast(h, np.column_stack([sol.Y, sol.y[:-1], sol.y[1:]]), sol.F)
     return k[ok], cut[ok], fast_y
 
 
@@ -517,25 +517,60 @@ def _band_guess(field: _Field, st: Array, s0: float, y0: float, slope: float) ->
     return np.where(sd > 0.0, sd * sd, line)
 
 
-def _predict(field: _Field, s: Array, y0: float, slope: float) -> Array:
-    """A first guess of the stage values on the grid ``s``: the collocation solution
-    on every COARSE-th node (kinks and all: a guess), at the fine stages; where that
-    fails or the grid is short, :func:`_band_guess`."""
-    st = _stages(s).reshape(-1, 2)
+def _predictor(field: _Field, s: Array, y0: float, slope: float) -> Callable[[Array], Array]:
+    """A first guess of stage values on the grid ``s`` (and any refinement of it), as a
+    function of the stage points: the collocation solution on every COARSE-th node
+    (kinks and all: a guess); where that fails or the grid is short,
+    :func:`_band_guess`."""
+    s0 = float(s[0])
     if s.size < 8 * COARSE:
-        return _band_guess(field, st, float(s[0]), y0, slope)
+        return lambda st: _band_guess(field, st, s0, y0, slope)
     sc = np.append(s[:-1:COARSE], s[-1])
     st_c = _stages(sc)
     coarse = _newton(field, sc, field.rows(st_c), y0,
-                     _band_guess(field, st_c.reshape(-1, 2), float(s[0]), y0, slope))
+                     _band_guess(field, st_c.reshape(-1, 2), s0, y0, slope))
     if coarse is None:
-        return _band_guess(field, st, float(s[0]), y0, slope)
-    sc = coarse.s  # perhaps a prefix of the coarse grid
-    k = np.clip(np.searchsorted(sc, st, side="right") - 1, 0, sc.size - 2)
-    theta = np.minimum((st - sc[k]) / (sc[k + 1] - sc[k]), 1.0)
-    inside = _collocation_y(coarse, k, theta)
-    past = _band_guess(field, st, float(sc[-1]), float(coarse.y[-1]), float(coarse.F[-1, 1]))
-    return np.where(st <= sc[-1], inside, past)
+        return lambda st: _band_guess(field, st, s0, y0, slope)
+    sol = coarse  # perhaps a prefix of the coarse grid
+    end = float(sol.s[-1])
+
+    def guess(st: Array) -> Array:
+        k = np.clip(np.searchsorted(sol.s, st, side="right") - 1, 0, sol.s.size - 2)
+        theta = np.minimum((st - sol.s[k]) / (sol.s[k + 1] - sol.s[k]), 1.0)
+        inside = _collocation_y(sol, k, theta)
+        past = _band_guess(field, st, end, float(sol.y[-1]), float(sol.F[-1, 1]))
+        return np.where(st <= end, inside, past)
+
+    return guess
+
+
+def _fast(h: Array, Y: Array, F: Array) -> NDArray[np.bool_]:
+    """Intervals where y changes by more than Y_VARIATION of itself (stage values and
+    slopes (n, 2); node values may be appended as more columns of ``Y``)."""
+    ymin = Y.min(axis=1)
+    fmax = np.abs(F).max(axis=1)
+    return h * fmax > Y_VARIATION * np.maximum(ymin, 1e-300)
+
+
+def _split_fast(field: _Field, s: Array, rows: _Rows, predict: Callable[[Array], Array]
+                ) -> tuple[Array, _Rows]:
+    """The grid with the intervals where y varies fast on the guess (its slope between
+    the stages) split evenly, at most KINK_LEVELS times, before the solve: each split
+    found only after a solve costs a solve of the rest of the window."""
+    check = np.arange(s.size - 1)
+    for _ in range(KINK_LEVELS):
+        h = np.diff(s)[check]
+        g = predict(_stages(s).reshape(-1, 2)[check])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            slope = np.abs(g[:, 1] - g[:, 0]) / (h * (_C[1] - _C[0]))
+        fast = check[_fast(h, g, slope[:, None])]
+        if fast.size == 0:
+            break
+        bad = np.zeros(s.size - 1, dtype=bool)
+        bad[fast] = True
+        s, rows, fresh, _ = _insert(s, rows, *_even_cuts(s, bad), field)
+        check = np.flatnonzero(fresh)
+    return s, rows
 
 
 def _join(parts: list[_Solution]) -> _Solution:
@@ -625,7 +660,9 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
             if not bad.any():
                 break
             s, rows, _, _ = _insert(s, rows, *_even_cuts(s, bad), field)
-        guess = _predict(field, s, y0, slope)
+        predict = _predictor(field, s, y0, slope)
+        s, rows = _split_fast(field, s, rows, predict)
+        guess = predict(_stages(s).reshape(-1, 2))
         sol = _newton(field, s, rows, y0, guess)
         if sol is not None:
             rows = rows.slice(0, 2 * (sol.s.size - 1))
