@@ -97,8 +97,9 @@ def applies(problem, controller) -> bool:
 
 @dataclass
 class _Rows:
-    """Per-stage data on a grid: the rows' D_i = aD + bD y, A_i = aA + bA y (n, K) and
-    the controller's inner boundaries (n,)."""
+    """Per-stage data on a grid: the rows' D_i = aD + bD y, A_i = aA + bA y (K, n): a
+    contiguous line of stages per row, so gathers and reductions run along n) and the
+    controller's inner boundaries (n,)."""
 
     aD: Array
     bD: Array
@@ -107,17 +108,15 @@ class _Rows:
     zu: Array
     zl: Array
 
+    def fields(self) -> tuple[Array, ...]:
+        return self.aD, self.bD, self.aA, self.bA, self.zu, self.zl
+
     def slice(self, a: int, b: int) -> _Rows:
         """Stages a … b − 1 (views)."""
-        return _Rows(*(x[a:b] for x in (self.aD, self.bD, self.aA, self.bA, self.zu, self.zl)))
+        return _Rows(*(x[..., a:b] for x in self.fields()))
 
     def take(self, idx: NDArray[np.intp]) -> _Rows:
-        return _Rows(*(x[idx] for x in (self.aD, self.bD, self.aA, self.bA, self.zu, self.zl)))
-
-    @staticmethod
-    def concat(parts: list[_Rows]) -> _Rows:
-        return _Rows(*(np.concatenate([getattr(p, f) for p in parts]) for f in
-                       ("aD", "bD", "aA", "bA", "zu", "zl")))
+        return _Rows(*(x.take(idx, axis=-1) for x in self.fields()))
 
 
 class _Field:
@@ -134,7 +133,7 @@ class _Field:
             cache = problem.dynamics_cache
             nv = problem.robot.nv
             self._mcg = np.ascontiguousarray(cache.coef[:, :, 3 * nv:6 * nv])
-            self._tau = (problem.torque.tau_min, problem.torque.tau_max)
+            self._tau = (problem.torque.tau_min[:, None], problem.torque.tau_max[:, None])
 
     def _coefficients(self, s: Array) -> tuple[Array, Array, Array, Array]:
         """``(aD, bD, aA, bA)``: D_i = aD + bD y and A_i = aA + bA y of every row at s."""
@@ -144,10 +143,10 @@ class _Field:
             # the torque rows from the cache's M, C, g alone (eqs. (2)–(3)):
             # D_i = (τ_lo,i − g_i − C_i y) / M_i with τ_lo the limit on M_i's side
             y = _panel_horner(self._mcg, cache, s)
-            nv = y.shape[1] // 3
-            M, C, g = y[:, :nv], y[:, nv:2 * nv], y[:, 2 * nv:]
+            nv = y.shape[0] // 3
+            M, C, g = y[:nv], y[nv:2 * nv], y[2 * nv:]
             absM = np.abs(M)
-            active = absM > ZERO_INERTIA_RTOL * absM.max(axis=1, keepdims=True)
+            active = absM > ZERO_INERTIA_RTOL * absM.max(axis=0, keepdims=True)
             lo, hi = self._tau
             if active.all():
                 inv = 1.0 / M
@@ -171,7 +170,7 @@ class _Field:
         with np.errstate(invalid="ignore"):
             bD = np.where(np.isfinite(D0), D1 - D0, 0.0)
             bA = np.where(np.isfinite(A0), A1 - A0, 0.0)
-        return D0, bD, A0, bA
+        return tuple(np.ascontiguousarray(x.T) for x in (D0, bD, A0, bA))  # type: ignore[return-value]
 
     def rows(self, s: Array) -> _Rows:
         """Evaluate the rows' coefficients and λ's boundaries at the points ``s``
@@ -193,17 +192,16 @@ class _Field:
 
     def evaluate(self, r: _Rows, Y: Array) -> tuple[Array, Array, Array, Array, Array]:
         """``(F, dF/dy, mode, D, A)`` at stage values ``Y`` (same shape as r.zu)."""
-        yy = Y[:, None]
-        n, K = r.aD.shape
-        base = np.arange(n) * K
-        Di = r.bD * yy
+        K, n = r.aD.shape
+        base = np.arange(n)
+        Di = r.bD * Y
         Di += r.aD
-        jd = base + Di.argmax(axis=1)
-        Ai = r.bA * yy
+        row_d = Di.argmax(axis=0)
+        Ai = r.bA * Y
         Ai += r.aA
-        ja = base + Ai.argmin(axis=1)
-        D, A = Di.ravel()[jd], Ai.ravel()[ja]
-        dD, dA = r.bD.ravel()[jd], r.bA.ravel()[ja]
+        row_a = Ai.argmin(axis=0)
+        D, A = Di[row_d, base], Ai[row_a, base]
+        dD, dA = r.bD[row_d, base], r.bA[row_a, base]  # r's fields may be views
         sd = np.sqrt(np.maximum(Y, 0.0))
         if self.constant:
             lam = np.full(Y.size, float(self.controller.lam))
@@ -219,30 +217,30 @@ class _Field:
         F = 2.0 * (D + lam * (A - D))
         with np.errstate(divide="ignore", invalid="ignore"):
             J = 2.0 * (dD + lam * (dA - dD)) + np.where(dlam != 0.0, (A - D) * dlam / sd, 0.0)
-        mode = clip + 3 * ((jd - base) + K * (ja - base))
+        mode = clip + 3 * (row_d + K * row_a)
         return F, J, mode, D, A
 
 
 def _panel_horner(coef: Array, cache, s: Array) -> Array:
-    """The cache's panel polynomials ``coef`` (deg+1, panels, m) at sorted ``s``, a
-    panel at a time (no per-point gather of coefficients), or by the gathering
+    """The cache's panel polynomials ``coef`` (deg+1, panels, m) at sorted ``s``, as
+    (m, len(s)), a panel at a time (no per-point gather of coefficients), or by the gathering
     :func:`~kinoreach.dynamics._horner` where the points are spread over many panels
     (the switch searches' points); the same operations in the same order either way."""
     starts = cache.starts
     k = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, starts.size - 1)
     cuts = np.flatnonzero(np.diff(k)) + 1
     if SCATTERED * (cuts.size + 1) > s.size:  # few points per panel: gather instead
-        return _horner(coef, k, (s - cache.centres[k]) / cache.half[k])
-    out = np.empty((s.size, coef.shape[2]))
+        return np.ascontiguousarray(_horner(coef, k, (s - cache.centres[k]) / cache.half[k]).T)
+    out = np.empty((coef.shape[2], s.size))
     bounds = np.concatenate([[0], cuts, [s.size]])
     for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
         j = int(k[a])
-        u = ((s[a:b] - cache.centres[j]) / cache.half[j])[:, None]
-        acc = np.broadcast_to(coef[0, j], (b - a, coef.shape[2])).copy()
+        u = (s[a:b] - cache.centres[j]) / cache.half[j]
+        acc = np.broadcast_to(coef[0, j][:, None], (coef.shape[2], b - a)).copy()
         for c in coef[1:, j]:
             acc *= u
-            acc += c
-        out[a:b] = acc
+            acc += c[:, None]
+        out[:, a:b] = acc
     return out
 
 
@@ -384,46 +382,46 @@ def _steep(rows: _Rows) -> NDArray[np.bool_]:
     return bad
 
 
-def _insert(s: Array, rows: _Rows, owner_cut: NDArray[np.intp], cuts: Array, field: _Field
+def _insert(s: Array, rows: _Rows, cuts: Array, field: _Field
             ) -> tuple[Array, _Rows, NDArray[np.bool_], NDArray[np.intp]]:
-    """The grid with the points ``cuts`` (inside the intervals ``owner_cut``) added:
+    """The grid with the points ``cuts`` (inside its intervals) added:
     ``(new s, rows at its stages, changed, parent)``, where ``changed`` marks the new
     intervals whose stages were evaluated afresh and ``parent`` the old interval each
     new one lies in."""
     n = s.size - 1
-    new_s = np.unique(np.concatenate([s, cuts]))
-    parent = np.clip(np.searchsorted(s, new_s[:-1], side="right") - 1, 0, n - 1)
-    hit = np.zeros(n, dtype=bool)
-    hit[owner_cut] = True
-    changed = hit[parent]
-    old = np.flatnonzero(~changed)
+    cuts = np.unique(cuts)
+    cuts = cuts[~np.isin(cuts, s)]
+    pos = np.searchsorted(s, cuts)
+    new_s = np.insert(s, pos, cuts)
+    # old interval k becomes intervals k + (cuts before it) ... : its parent index
+    counts = np.bincount(pos - 1, minlength=n)[:n]  # cuts inside each old interval
+    parent = np.repeat(np.arange(n), counts + 1)
+    changed = np.repeat(counts > 0, counts + 1)
     fresh = np.flatnonzero(changed)
-    st = _stages(new_s).reshape(-1, 2)
-    new_rows = field.rows(st[fresh].ravel())
-    src = np.stack([2 * parent[old], 2 * parent[old] + 1], axis=1).ravel()
-    at_old = np.stack([2 * old, 2 * old + 1], axis=1).ravel()
-    at_new = np.stack([2 * fresh, 2 * fresh + 1], axis=1).ravel()
-    merged = []
-    for f in ("aD", "bD", "aA", "bA", "zu", "zl"):
-        a, b = getattr(rows, f), getattr(new_rows, f)
-        out = np.empty((2 * (new_s.size - 1),) + a.shape[1:])
-        out[at_old] = a[src]
-        out[at_new] = b
-        merged.append(out)
+    h = new_s[fresh + 1] - new_s[fresh]
+    fresh_st = (new_s[fresh][:, None] + h[:, None] * _C[None, :]).ravel()
+    new_rows = field.rows(fresh_st)
+    # each new stage's source: its old stage (kept intervals) or its fresh evaluation
+    keep = np.repeat(~changed, 2)
+    index = np.empty(keep.size, dtype=np.intp)
+    index[keep] = np.flatnonzero(np.repeat(counts == 0, 2))
+    index[~keep] = 2 * n + np.arange(2 * fresh.size)
+    merged = [np.concatenate([a, b], axis=-1).take(index, axis=-1)
+              for a, b in zip(rows.fields(), new_rows.fields())]
     return new_s, _Rows(*merged), changed, parent
 
 
-def _even_cuts(s: Array, bad: NDArray[np.bool_]) -> tuple[NDArray[np.intp], Array]:
+def _even_cuts(s: Array, bad: NDArray[np.bool_]) -> Array:
     """Points splitting every ``bad`` interval in KINK_SPLIT equal parts."""
     k = np.flatnonzero(bad)
     frac = np.arange(1, KINK_SPLIT) / KINK_SPLIT
     h = s[k + 1] - s[k]
-    return np.repeat(k, KINK_SPLIT - 1), (s[k][:, None] + h[:, None] * frac).ravel()
+    return (s[k][:, None] + h[:, None] * frac).ravel()
 
 
 def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
-           ) -> tuple[NDArray[np.intp], Array, NDArray[np.bool_]]:
-    """Where the mode switches: ``(interval, s of the switch)`` by a 16-section search on the
+           ) -> tuple[Array, NDArray[np.bool_]]:
+    """Where the mode switches (the s of each) by a 16-section search on the
     collocation polynomial (one switch per interval and pass), and the intervals with
     y varying too fast (to be split evenly)."""
     m = sol.mode
@@ -467,7 +465,7 @@ def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
     cut = s[k] + h[k] * th_hi
     ok = (cut > s[k]) & (cut < s[k + 1])
     fast_y = _fast(h, np.column_stack([sol.Y, sol.y[:-1], sol.y[1:]]), sol.F)
-    return k[ok], cut[ok], fast_y
+    return cut[ok], fast_y
 
 
 def _refine(field: _Field, sol: _Solution, rows: _Rows, kink: NDArray[np.bool_],
@@ -475,13 +473,15 @@ def _refine(field: _Field, sol: _Solution, rows: _Rows, kink: NDArray[np.bool_],
     """One pass: nodes at the switches of mode, even splits where y varies fast, and
     the solution again from the first changed interval on. Returns the solution, its
     rows and kink-node marks, and whether anything changed."""
-    k_cut, cuts, fast_y = _kinks(field, sol, kink)
-    k_even, even = _even_cuts(sol.s, fast_y)
-    owner = np.concatenate([k_cut, k_even])
-    if owner.size == 0:
+    cuts, fast_y = _kinks(field, sol, kink)
+    even = _even_cuts(sol.s, fast_y)
+    if cuts.size + even.size == 0:
         return sol, rows, kink, False
     s_old = sol.s
-    s, rows, changed, parent = _insert(s_old, rows, owner, np.concatenate([cuts, even]), field)
+    s, new_rows, changed, parent = _insert(s_old, rows, np.concatenate([cuts, even]), field)
+    if not changed.any():  # every cut was a node already
+        return sol, rows, kink, False
+    rows = new_rows
     new_kink = np.isin(s, cuts) | np.isin(s, s_old[kink])
     f = int(np.argmax(changed))  # the first changed interval: the prefix is kept
     st = _stages(s).reshape(-1, 2)
@@ -568,7 +568,7 @@ def _split_fast(field: _Field, s: Array, rows: _Rows, predict: Callable[[Array],
             break
         bad = np.zeros(s.size - 1, dtype=bool)
         bad[fast] = True
-        s, rows, fresh, _ = _insert(s, rows, *_even_cuts(s, bad), field)
+        s, rows, fresh, _ = _insert(s, rows, _even_cuts(s, bad), field)
         check = np.flatnonzero(fresh)
     return s, rows
 
@@ -659,7 +659,7 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
             bad = _steep(rows)
             if not bad.any():
                 break
-            s, rows, _, _ = _insert(s, rows, *_even_cuts(s, bad), field)
+            s, rows, _, _ = _insert(s, rows, _even_cuts(s, bad), field)
         predict = _predictor(field, s, y0, slope)
         s, rows = _split_fast(field, s, rows, predict)
         guess = predict(_stages(s).reshape(-1, 2))
