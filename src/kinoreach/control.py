@@ -158,7 +158,8 @@ class ActuationController:
     @classmethod
     def from_set(cls, ras: ReachAvoidSet, spacing: float = 2e-4, tol: float | None = None,
                  max_refinements: int = 12, band_rtol: float = 1e-6) -> ActuationController:
-        if not all(callable(getattr(ras, a, None)) for a in ("knots", "upper", "lower", "slope_sq")):
+        if not all(callable(getattr(ras, a, None))
+                   for a in ("knots", "breaks", "upper", "lower", "slope_sq")):
             raise InvalidInputError(f"ras: expected a kinoreach.ReachAvoidSet, got "
                                     f"{type(ras).__name__}", field="ras")
         spacing = as_scalar(spacing, "spacing", positive=True, lo=SPACING_MIN)
@@ -179,7 +180,15 @@ class ActuationController:
         # intervals being checked: ends a, b, values and end slopes per side
         a, b = s[:-1], s[1:]
         ya, yb = [v[:-1] for v in y], [v[1:] for v in y]
-        ma, mb = slopes(a, "right"), slopes(b, "left")
+        # one slope per knot, from its right, but for the right ends of intervals at a
+        # break of Z (a jump or kink: the slope from the left differs there)
+        ma = slopes(a, "right")
+        at_break = np.isin(b, ras.breaks())
+        at_break[-1] = True
+        left_b = slopes(b[at_break], "left")
+        mb = [np.append(v[1:], 0.0) for v in ma]
+        for v, w in zip(mb, left_b):
+            v[at_break] = w
         # accepted intervals: (a, b, slopes (upper, lower), error)
         done: list[tuple[Array, Array, list[Array], list[Array], Array]] = []
         new_s, new_y = [s], [y]

@@ -180,18 +180,25 @@ class ReachAvoidSet:
         """Sorted s-values: piece ends, integrator steps and a grid of ``spacing``."""
         spacing = as_scalar(spacing, "spacing", positive=True, lo=SPACING_MIN)
         lo, hi = self.s_min, self.target.s
-        pts = [np.linspace(lo, hi, max(int((hi - lo) / spacing), 2) + 1)]
+        pts = [np.linspace(lo, hi, max(int((hi - lo) / spacing), 2) + 1), self.breaks()]
         for side in ("upper", "lower"):
             for piece in self.pieces(side):
-                # both sides of each piece end: the ε offsets make Z_u, Z_l jump there
-                ends = np.array([piece.s_lo, piece.s_hi])
-                pts.append(np.concatenate([ends, ends - JUMP_WIDTH, ends + JUMP_WIDTH]))
                 if isinstance(piece, Trajectory):
                     pts.append(piece.knots())
-            for iv in self.intervals[side]:  # kinks of C_u / C_l and roots of S
+        return np.unique(np.clip(np.concatenate(pts), lo, hi))
+
+    def breaks(self) -> Array:
+        """Sorted s-values in [s_min, c] where Z_u or Z_l may jump or kink: piece ends
+        (and JUMP_WIDTH either side: the ε offsets make Z_u, Z_l jump there), and the
+        ends of the I_in / I_out intervals (kinks of C_u / C_l and roots of S)."""
+        pts = [np.zeros(0)]
+        for side in ("upper", "lower"):
+            for piece in self.pieces(side):
+                ends = np.array([piece.s_lo, piece.s_hi])
+                pts.append(np.concatenate([ends, ends - JUMP_WIDTH, ends + JUMP_WIDTH]))
+            for iv in self.intervals[side]:
                 pts.append(np.array([iv.s_lo, iv.s_hi]))
-        s = np.unique(np.clip(np.concatenate(pts), lo, hi))
-        return s
+        return np.unique(np.clip(np.concatenate(pts), self.s_min, self.target.s))
 
     def controller(self, spacing: float = 2e-4) -> ActuationController:
         """The Theorem 1 controller λ(x) (docs/paper_map.md, typo 6); see
