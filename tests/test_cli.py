@@ -374,6 +374,32 @@ def test_file_robot_lock_payload_and_gravity_vector(tmp_path):
         parse_problem({"robot": {"name": "ur5", "gravity": [0.0, 9.81]}, **base})
 
 
+def test_file_torque_limits_with_lock_list_either_joint_set():
+    """With robot.lock, robot.torque_limits may list the joints left after the lock (as
+    every other per-joint array of the file does) or all of them; both give the same
+    limits on the moving joints. Before, neither count was accepted."""
+    from kinoreach.io.problem_file import ProblemFileError, build, parse_problem
+
+    lock = {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+    base = {"path": {"kind": "line", "start": [0.1, 0.2, 0.0, -1.5, 0.0, 1.8, 0.5],
+                     "end": [0.5, 0.4, 0.2, -1.2, 0.3, 2.0, 0.9]},
+            "target": {"s": 0.9, "sd_min": 0.0, "sd_max": 0.1}}
+    tau = np.array([80.0, 70.0, 60.0, 50.0, 40.0, 30.0, 20.0])
+    got = []
+    for values in (tau, np.append(tau, [5.0, 5.0])):
+        spec = parse_problem({"robot": {"name": "panda", "lock": lock, "torque_limits": {
+            "min": (-values).tolist(), "max": values.tolist()}}, **base})
+        robot = build(spec).problem.robot
+        assert robot.nv == 7
+        got.append(robot.torque_limits)
+    for lo, hi in got:
+        np.testing.assert_array_equal(hi, tau)
+        np.testing.assert_array_equal(lo, -tau)
+    with pytest.raises(ProblemFileError, match="robot.torque_limits.min: has 3 values"):
+        build(parse_problem({"robot": {"name": "panda", "lock": lock, "torque_limits": {
+            "min": [-1.0] * 3, "max": [1.0] * 3}}, **base}))
+
+
 def test_file_joint_acceleration_limits_are_the_librarys(tmp_path):
     from kinoreach.io.problem_file import build, parse_problem
 

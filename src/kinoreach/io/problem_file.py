@@ -51,6 +51,7 @@ Input bounds (refused with the field named): a file of at most
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from collections.abc import Callable
@@ -656,7 +657,7 @@ def build(spec: ProblemSpec) -> BuiltProblem:
     """Turn a validated spec into a :class:`~kinoreach.Problem` and a target."""
     ck = _Checker(spec.source)
     r = spec.robot
-    robot = _build_robot(ck, spec)
+    robot, limits_given = _build_robot(ck, spec)
     if r.lock is not None:
         lock = r.lock
         robot = _library(ck, "robot.lock", lambda: robot.lock(lock))
@@ -664,13 +665,11 @@ def build(spec: ProblemSpec) -> BuiltProblem:
         pl = r.payload
         robot = _library(ck, "robot.payload", lambda: robot.with_payload(
             pl.frame, pl.mass, com=pl.com or (0.0, 0.0, 0.0), inertia=pl.inertia))
-    _check_joint_counts(ck, spec, robot)
-    if r.torque_limits is not None and r.name == "planar2r":  # the others took them at load
+    _check_joint_counts(ck, spec, robot, limits_given)
+    if r.torque_limits is not None and not limits_given:  # the joints left after robot.lock
         tl = r.torque_limits
-        robot = _library(ck, "robot.torque_limits", lambda: Robot(
-            model=robot.model, torque_limits=(np.asarray(tl.min), np.asarray(tl.max)),
-            velocity_limits=robot.velocity_limits, name=robot.name,
-            joint_names=robot.joint_names))
+        robot = _library(ck, "robot.torque_limits", lambda: dataclasses.replace(
+            robot, torque_limits=(np.asarray(tl.min), np.asarray(tl.max))))
     ts = r.torque_speed
     torque = None if ts is None else _library(
         ck, "robot.torque_speed", lambda: TorqueSpeedCurve(ts.stall, ts.no_load_speed))
@@ -713,34 +712,56 @@ def _joint_velocity_limits(value: list[float] | str | None, robot: Robot
     return value
 
 
-def _build_robot(ck: _Checker, spec: ProblemSpec) -> Robot:
+def _build_robot(ck: _Checker, spec: ProblemSpec) -> tuple[Robot, bool]:
+    """The robot as loaded, before ``robot.lock`` and ``robot.payload``, and whether it
+    took ``robot.torque_limits`` already.
+
+    ``robot.torque_limits`` lists all of the robot's joints or, with ``robot.lock``,
+    the joints left after it (as every other per-joint array of the file does); those
+    are applied after the lock. A robot whose URDF has no effort limits needs them at
+    load, so for it they must list all joints."""
     r = spec.robot
-    if r.urdf is not None:
-        urdf = spec.base_dir / r.urdf
-        tl = None if r.torque_limits is None else (r.torque_limits.min, r.torque_limits.max)
-        return _library(ck, "robot.urdf",
-                        lambda: Robot.from_urdf(urdf, torque_limits=tl, gravity=r.gravity))
-    assert r.name is not None
-    if r.name == "planar2r":
-        kw: dict[str, Any] = {"gravity": r.gravity}
-        if r.lengths is not None:
-            kw["lengths"] = r.lengths
-        if r.masses is not None:
-            kw["masses"] = r.masses
-        return _library(ck, "robot", lambda: robots.planar2r(**kw))
-    name = r.name
     tl = None if r.torque_limits is None else (r.torque_limits.min, r.torque_limits.max)
-    return _library(ck, "robot.name",
-                    lambda: robots.load(name, gravity=r.gravity, torque_limits=tl))
+
+    def load(limits: tuple[list[float], list[float]] | None) -> Robot:
+        if r.urdf is not None:
+            urdf = spec.base_dir / r.urdf
+            return Robot.from_urdf(urdf, torque_limits=limits, gravity=r.gravity)
+        assert r.name is not None
+        if r.name == "planar2r":
+            kw: dict[str, Any] = {"gravity": r.gravity}
+            if r.lengths is not None:
+                kw["lengths"] = r.lengths
+            if r.masses is not None:
+                kw["masses"] = r.masses
+            return robots.planar2r(**kw)
+        return robots.load(r.name, gravity=r.gravity, torque_limits=limits)
+
+    where = "robot.urdf" if r.urdf is not None else "robot" if r.name == "planar2r" \
+        else "robot.name"
+    if tl is None or r.name == "planar2r":
+        return _library(ck, where, lambda: load(None)), False
+    if r.lock is not None:
+        try:
+            own = load(None)
+        except InvalidInputError:  # no effort limits in the URDF: they are needed now
+            own = None
+        if own is not None and len(tl[0]) != own.nv:
+            return own, False  # limits for the joints left after the lock
+    return _library(ck, where, lambda: load(tl)), True
 
 
-def _check_joint_counts(ck: _Checker, spec: ProblemSpec, robot: Robot) -> None:
-    """Every per-joint array of the file against the robot's joint count (once)."""
+def _check_joint_counts(ck: _Checker, spec: ProblemSpec, robot: Robot, loaded_limits: bool
+                        ) -> None:
+    """Every per-joint array of the file against the robot's joint count (once); the
+    torque limits only if they are applied to this robot (``loaded_limits``: the robot
+    took them at load, before robot.lock, and checked them against all its joints)."""
     nv, who = robot.nv, robot.name
     r, p, lim = spec.robot, spec.path, spec.limits
+    tl = None if loaded_limits else r.torque_limits
     arrays: list[tuple[str, Any, str]] = [
-        ("robot.torque_limits.min", r.torque_limits and r.torque_limits.min, "values"),
-        ("robot.torque_limits.max", r.torque_limits and r.torque_limits.max, "values"),
+        ("robot.torque_limits.min", tl and tl.min, "values"),
+        ("robot.torque_limits.max", tl and tl.max, "values"),
         ("robot.torque_speed.stall", r.torque_speed and r.torque_speed.stall, "values"),
         ("robot.torque_speed.no_load_speed", r.torque_speed and r.torque_speed.no_load_speed,
          "values"),
