@@ -133,7 +133,12 @@ class DynamicsCache:
         self.s_lo, self.s_hi = float(edges[0]), float(edges[-1])
         self._panels: Array | None = None
         self._column_panels: dict[tuple[int, ...], Array] = {}
+        self._column_coef: dict[tuple[int, ...], Array] = {}
+        self._column_lists: dict[int, list[list[float]]] = {}
+        self._centres_list: list[float] = []
+        self._half_list: list[float] = []
         self._dcoef: Array | None = None
+        self._vdcoef: Array | None = None
         self._starts_list: list[float] = []
         self._powers: NDArray[np.intp] = np.empty(0, dtype=np.intp)
         self._last_panel = 0  # where _panel looks first
@@ -209,6 +214,34 @@ class DynamicsCache:
         differently, and closed-loop simulations amplify that ~1e-16 past 1e-9)."""
         return self.point(s, columns).tolist()
 
+    def column_point(self, s: float, column: int) -> float:
+        """One column of :meth:`values` at one s as a plain float, bit for bit the
+        value :meth:`values` gives (the same panel and Horner's scheme on floats): the
+        scalar root finders' function, without the array set-up."""
+        st = self._starts_list
+        if not st:
+            st = self._starts_list = self.starts.tolist()
+        if not self._centres_list:
+            self._centres_list, self._half_list = self.centres.tolist(), self.half.tolist()
+        coef = self._column_lists.get(column)
+        if coef is None:
+            coef = self._column_lists[column] = self.coef[:, :, column].T.tolist()
+        k = min(max(bisect_right(st, s) - 1, 0), len(st) - 1)
+        u = (s - self._centres_list[k]) / self._half_list[k]
+        c = coef[k]
+        out = c[0]
+        for ck in c[1:]:
+            out = out * u + ck
+        return out
+
+    def column_values(self, s: Array, columns: tuple[int, ...]) -> Array:
+        """The given ``columns`` of :meth:`values` at ``s``, ``(n, len(columns))``, bit
+        for bit (each column's Horner scheme is independent of the others)."""
+        coef = self._column_coef.get(columns)
+        if coef is None:
+            coef = self._column_coef[columns] = np.ascontiguousarray(self.coef[:, :, list(columns)])
+        return _horner(coef, *self._locate(s))
+
     def inertia_bound(self, s: float) -> float:
         """An upper bound of max_i |M_i| on the panel of s: the largest sum of the
         absolute coefficients of an M_i polynomial (|u| ≤ 1 on a panel), enlarged by
@@ -230,29 +263,60 @@ class DynamicsCache:
         """The stacked interpolant ``[q, q', q'', M, C, g]`` at ``s``, ``(n, 6 nv)``."""
         return _horner(self.coef, *self._locate(s))
 
-    def derivatives(self, s: Array) -> DynamicsSlope:
-        """d/ds of M, C and g at ``s`` (exact derivatives of the panel polynomials)."""
+    def _derivative_coef(self) -> Array:
+        """The panel polynomials of d/ds of M, C, g (degree − 1)."""
         if self._dcoef is None:
             p = self.degree
             powers = np.arange(p, 0, -1, dtype=float)[:, None, None]
             self._dcoef = self.coef[:-1, :, 3 * self.nv:] * powers / self.half[None, :, None]
-        y = _horner(self._dcoef, *self._locate(s))
+        return self._dcoef
+
+    def derivatives(self, s: Array) -> DynamicsSlope:
+        """d/ds of M, C and g at ``s`` (exact derivatives of the panel polynomials)."""
+        y = _horner(self._derivative_coef(), *self._locate(s))
         nv = self.nv
         return DynamicsSlope(M=y[:, :nv], C=y[:, nv:2 * nv], g=y[:, 2 * nv:])
 
     def sample(self, s: Array) -> PathSample:
         return PathSample.from_stacked(s, self.values(s))
 
+    def sample_with_derivatives(self, s: Array) -> tuple[PathSample, DynamicsSlope]:
+        """:meth:`sample` and :meth:`derivatives` at ``s``, bit for bit, from one Horner
+        scheme: the derivative polynomials, a degree lower, get a leading zero
+        coefficient (0 · u + c = c exactly)."""
+        if self._vdcoef is None:
+            d = self._derivative_coef()
+            pad = np.zeros((1, *d.shape[1:]))
+            self._vdcoef = np.ascontiguousarray(
+                np.concatenate([self.coef, np.concatenate([pad, d])], axis=2))
+        y = _horner(self._vdcoef, *self._locate(s))
+        nv = self.nv
+        d = y[:, 6 * nv:]
+        return (PathSample.from_stacked(s, y[:, :6 * nv]),
+                DynamicsSlope(M=d[:, :nv], C=d[:, nv:2 * nv], g=d[:, 2 * nv:]))
+
 
 def _horner(coef: Array, k: NDArray[np.intp], u: Array) -> Array:
     """Evaluate the per-panel polynomials ``coef`` (deg+1, n_panels, m) of the panels
-    ``k`` at local ``u`` (both (n,)); one row gather per degree keeps it in cache."""
-    out = coef[0].take(k, axis=0)
+    ``k`` at local ``u`` (both (n,)); one row gather per degree keeps a large one in
+    cache, a small one gathers all degrees at once (fewer calls, the same arithmetic)."""
     uu = u[:, None]
+    if k.size * coef.shape[2] <= _HORNER_GATHER:
+        g = coef.take(k, axis=1)
+        out = g[0].copy()
+        for c in g[1:]:
+            out *= uu
+            out += c
+        return out
+    out = coef[0].take(k, axis=0)
     for c in coef[1:]:
         out *= uu
         out += c.take(k, axis=0)
     return out
+
+
+#: :func:`_horner` gathers every degree at once up to this many values per degree
+_HORNER_GATHER = 20000
 
 
 def _stack(smp: PathSample) -> Array:

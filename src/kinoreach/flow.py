@@ -339,12 +339,11 @@ def _singular_exit(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
     pts = np.unique(np.concatenate([steps[(steps > s_end) & (steps < s0)], [s_end, s0]]))[::-1]
     checks: list[tuple[float, float]] = []  # (point to check, an inside point right of it)
     if pts.size >= 2:
-        M = problem.sample(pts).M
+        M = problem.xset.inertia(pts)
         k_idx, m_idx = np.nonzero(M[:-1] * M[1:] < 0.0)
         for k, m in zip(k_idx.tolist(), m_idx.tolist()):
             a, b = float(pts[k + 1]), float(pts[k])
-            root = brentq(lambda s, m=m: float(problem.xset.sample_point(s).M[0, m]), a, b,
-                          xtol=1e-14)
+            root = brentq(problem.xset.inertia_point, a, b, args=(m,), xtol=1e-14)
             checks.append((root, b))
     if check_end:
         checks.append((s_end, s0))

@@ -20,6 +20,7 @@ from .._validation import as_s_array
 from ..dynamics import PathSample
 from ..problem import SCAN_POINTS, Problem, Side
 from ..roots import illinois
+from ..xset.candidates import accel_bound
 
 Array = NDArray[np.float64]
 
@@ -65,9 +66,10 @@ def condition_s(problem: Problem, side: Side, s: ArrayLike, direction: str = "ri
 
 def _condition(problem: Problem, side: Side, smp: PathSample, x2: Array, m: Array) -> Array:
     """S at the boundary states (smp.s, x2) whose boundary slope is m."""
-    D, A = problem.accel_bounds_at(smp, x2)
+    rows = problem.rows
+    bound = accel_bound(rows.sample(smp), x2, rows, "D" if side == "upper" else "A")
     with np.errstate(invalid="ignore"):
-        S = D - m * x2 if side == "upper" else m * x2 - A  # condition (21) through S(x)
+        S = bound - m * x2 if side == "upper" else m * x2 - bound  # condition (21) via S(x)
     # an unbounded stretch of C_u is never reached: count it as I_in
     return np.where(np.isfinite(x2), S, -np.inf)
 
@@ -174,8 +176,8 @@ def _condition_with(problem: Problem, side: Side, s: Array, cand: NDArray[np.int
     out = np.empty(s.size)
     known = cand >= 0
     if known.any() and problem.xset.knows_candidate(side, s[known], cand[known]):
-        out[known] = _condition(problem, side,
-                                *problem.xset.candidate_with_slope(side, s[known], cand[known]))
+        out[known] = _condition(problem, side, *problem.xset.known_candidate_with_slope(
+            side, s[known], cand[known]))
     else:
         known[:] = False
     if not known.all():

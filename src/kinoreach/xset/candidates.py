@@ -170,6 +170,26 @@ def accel_candidates(sample: PathSample, sd: Array, torque: TorqueLimit) -> tupl
     return np.where(active, L / denom, -np.inf), np.where(active, U / denom, np.inf)
 
 
+def accel_bound(sample: PathSample, sd: Array, torque: TorqueLimit, which: Literal["D", "A"]
+                ) -> Array:
+    """D = max_i D_i (``which="D"``) or A = min_i A_i (``"A"``) alone at the states
+    ``(sample.s, sd)``: :func:`accel_bounds` without the other bound (the same values)."""
+    sd = np.asarray(sd, dtype=float)
+    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
+    M = sample.M
+    sigma = np.where(M >= 0.0, 1.0, -1.0)
+    tau = np.where(sigma > 0, tau_min, tau_max) if which == "D" else \
+        np.where(sigma > 0, tau_max, tau_min)
+    rest = sample.g + sample.C * (sd * sd)[:, None]
+    absM = np.abs(M)
+    groups = torque.groups if isinstance(torque, AffineRows) else None
+    active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
+    bound = sigma * (tau - rest) / np.where(active, absM, 1.0)
+    if which == "D":
+        return np.where(active, bound, -np.inf).max(axis=1)
+    return np.where(active, bound, np.inf).min(axis=1)
+
+
 def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
     """``(D, A)`` at the states ``(sample.s, sd)``, eqs. (2)–(4).
 

@@ -78,6 +78,14 @@ class Numeric:
         self._last_point = smp
         return smp
 
+    def inertia(self, s: Array) -> Array:
+        """M(s) of the path dynamics at ``s``, ``(n, nv)`` (the sample's ``M``)."""
+        return self.sample(s).M
+
+    def inertia_point(self, s: float, joint: int) -> float:
+        """M_joint(s) at one s (the function of the root finders of zero inertia)."""
+        return float(self.sample_point(s).M[0, joint])
+
     def accel_candidates_point(self, s: float, y: float) -> tuple[list[float], list[float]]:
         """Per-joint ``(D_i, A_i)`` at one state (s, ṡ² = y), so that D = max D_i and
         A = min A_i (eqs. (2)–(3)); ``(-inf, inf)`` for zero-inertia joints (y ≥ 0)."""
@@ -157,6 +165,12 @@ class Numeric:
             slope = one_sided_difference(c0, c1, c2, h)
         return smp_all.take(slice(0, n)), c0, np.where(np.isfinite(slope), slope, 0.0)
 
+    def known_candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp]
+                                   ) -> tuple[PathSample, Array, Array]:
+        """:meth:`candidate_with_slope` where :meth:`knows_candidate` holds (not checked
+        again)."""
+        return self.candidate_with_slope(side, s, k)
+
     def pair_difference(self, side: Side, s: Array, ka: NDArray[np.intp],
                         kb: NDArray[np.intp]) -> Array:
         """Candidate ``ka`` minus candidate ``kb`` of C_u² (or C_l²) at ``s``, one pair
@@ -235,6 +249,18 @@ class ClosedForm(Numeric):
         return _horner(self._d3, k, (s - cache.centres[k]) / cache.half[k])
 
     # ---------------------------------------------------------- one state at a time
+    def inertia(self, s: Array) -> Array:
+        cache = self.cache
+        if not cache.covers(s):
+            return super().inertia(s)
+        return cache.column_values(s, self._m_columns)
+
+    def inertia_point(self, s: float, joint: int) -> float:
+        cache = self._built or self.cache
+        if not cache.s_lo <= s <= cache.s_hi:
+            return super().inertia_point(s, joint)
+        return cache.column_point(s, self._m_columns[joint])
+
     def accel_candidates_point(self, s: float, y: float) -> tuple[list[float], list[float]]:
         """As :meth:`Numeric.accel_candidates_point`, in plain Python on the cached
         dynamics (any y, continued affinely below 0)."""
@@ -303,8 +329,8 @@ class ClosedForm(Numeric):
         tied state-limit columns."""
         if not self._covers(s, s + 2 * _step(direction)):
             return super().boundary_with_slope(side, s, direction)
-        smp = self.cache.sample(s)
-        return self._analytic_slopes(side, s, direction, smp, self.cache.derivatives(s),
+        smp, d_smp = self.cache.sample_with_derivatives(s)
+        return self._analytic_slopes(side, s, direction, smp, d_smp,
                                      self.candidates.columns(smp))
 
     def table_slopes(self, side: Side, table: BoundaryTable) -> tuple[PathSample, Array, Array]:
@@ -392,11 +418,15 @@ class ClosedForm(Numeric):
                              ) -> tuple[PathSample, Array, Array]:
         if not self.knows_candidate(side, s, k):
             return super().candidate_with_slope(side, s, k)
-        smp = self.cache.sample(s)
+        return self.known_candidate_with_slope(side, s, k)
+
+    def known_candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp]
+                                   ) -> tuple[PathSample, Array, Array]:
         if side == "lower":
-            return smp, np.zeros(s.size), np.zeros(s.size)
+            return self.cache.sample(s), np.zeros(s.size), np.zeros(s.size)
+        smp, d_smp = self.cache.sample_with_derivatives(s)
         i, j = self.layout.pair_joints(k)
-        r_smp, r_d = self._row_sample(smp, self.cache.derivatives(s))
+        r_smp, r_d = self._row_sample(smp, d_smp)
         y, dy = torque_pair_candidates(r_smp, r_d, np.arange(s.size), i, j,
                                        self.rows.tau_min, self.rows.tau_max)
         assert dy is not None  # derivatives were given
