@@ -21,7 +21,7 @@ ROOT = Path(kinoreach.__file__).parent
 #: lowest layer first: robot model -> path -> path dynamics -> constraints -> problem
 #: -> flow -> controller / reach-avoid set -> simulation -> outputs
 LAYERS = [
-    "_version", "errors", "tolerances", "_stderr", "_validation", "_files", "roots",
+    "_version", "errors", "tolerances", "_stderr", "_validation", "_files", "_rows", "roots",
     "robot", "robots", "path", "dynamics", "limits", "xset",
     "problem", "target", "frozen", "flow", "control", "trajectory", "reachavoid", "retime",
     "_collocation", "simulate",

@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
+from ._rows import row_all, row_max, row_min
 from .dynamics import DynamicsCache, PathSample, _horner
 from .problem import Problem
 from .tolerances import ZERO_INERTIA_RTOL
@@ -272,7 +273,7 @@ class _Equation:
         for term in self.terms:
             m, c = v[:, term.m], v[:, term.c]
             g = v[:, term.g] if term.g is not None else np.zeros(v.shape[0])
-            thresh = ZERO_INERTIA_RTOL * np.abs(v[:, term.group]).max(axis=1)
+            thresh = ZERO_INERTIA_RTOL * row_max(np.abs(v[:, term.group]))
             pos = (m > 0).reshape(s.shape)
             ok &= (pos.all(axis=1) | (~pos).all(axis=1)) \
                 & (np.abs(m) > thresh).reshape(s.shape).all(axis=1)
@@ -282,8 +283,8 @@ class _Equation:
                 b += 2.0 * term.weight * (tau - g) / m
                 b_size += 2.0 * term.weight * (np.abs(tau) + np.abs(g)) / np.abs(m)
         a2, b2 = a.reshape(s.shape), b.reshape(s.shape)
-        ok &= np.isfinite(a2).all(axis=1) & np.isfinite(b2).all(axis=1)
-        b_scale = np.where(ok, b_size.reshape(s.shape).max(axis=1), 0.0)
+        ok &= row_all(np.isfinite(a2)) & row_all(np.isfinite(b2))
+        b_scale = np.where(ok, row_max(b_size.reshape(s.shape)), 0.0)
         return a2, b2, b_scale, ok
 
 
@@ -293,8 +294,8 @@ def _resolved(values: Array, tinv: Array, tol: Array | float,
     ``tol`` (per row) times its largest absolute value, or times ``scale`` (per row)
     where that is larger (a function that is rounding noise around 0)."""
     coef = values @ tinv.T
-    tail = np.abs(coef[:, -2:]).max(axis=1)
-    return tail <= tol * np.maximum(np.abs(values).max(axis=1), scale) + 1e-300
+    tail = row_max(np.abs(coef[:, -2:]))
+    return tail <= tol * np.maximum(row_max(np.abs(values)), scale) + 1e-300
 
 
 def _rounding_noise(s: Array, f: Array) -> Array:
@@ -303,9 +304,9 @@ def _rounding_noise(s: Array, f: Array) -> Array:
     neighbouring points). Next to a pole of C_k / M_k it is far above 1e-11: no
     sub-panel, however small, has Chebyshev tails below it."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        slope = np.abs(np.diff(f, axis=1) / np.diff(s, axis=1)).max(axis=1)
-        noise = (ROUNDING_NOISE * np.finfo(float).eps * np.abs(s).max(axis=1) * slope
-                 / np.abs(f).max(axis=1))
+        slope = row_max(np.abs(np.diff(f, axis=1) / np.diff(s, axis=1)))
+        noise = (ROUNDING_NOISE * np.finfo(float).eps * row_max(np.abs(s)) * slope
+                 / row_max(np.abs(f)))
     return np.where(np.isfinite(noise), noise, 0.0)
 
 
@@ -322,14 +323,14 @@ def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: fl
     a = np.where(ok[:, None], a, 0.0)
     b = np.where(ok[:, None], b, 0.0)
     big = hw[:, None] * (a @ qmat.T)  # A at the nodes, 0 at the right end
-    ok &= np.abs(big).max(axis=1) <= MAX_EXPONENT
+    ok &= row_max(np.abs(big)) <= MAX_EXPONENT
     big = np.where(ok[:, None], big, 0.0)
     phi = np.exp(big)
     w = b / phi
     psi = phi * (hw[:, None] * (w @ qmat.T))
     # b, e^-A b and psi are measured against the size of b's terms too
-    w_scale = b_scale / phi.min(axis=1)
-    psi_scale = 2.0 * hw * w_scale * phi.max(axis=1)
+    w_scale = b_scale / row_min(phi)
+    psi_scale = 2.0 * hw * w_scale * row_max(phi)
 
     # the tails are asked to be below tol, or below the noise that the rounding of s
     # leaves in a and b (next to a zero-inertia point of a frozen row)
@@ -426,11 +427,11 @@ def lost_active(D: Array, A: Array, lam: float, mode: tuple[int, int]) -> NDArra
         if lam < 1.0 and D.shape[1] > 1:
             others = D.copy()
             others[:, kD] = -np.inf
-            g = D[:, kD] - others.max(axis=1)
+            g = D[:, kD] - row_max(others)
         if lam > 0.0 and A.shape[1] > 1:
             others = A.copy()
             others[:, kA] = np.inf
-            g = np.minimum(g, others.min(axis=1) - A[:, kA])
+            g = np.minimum(g, row_min(others) - A[:, kA])
     ref = np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))
     return ~(g >= -SWITCH_RTOL * (1.0 + ref))
 

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ._rows import row_max, row_min
 from ._validation import N_SCAN_MAX, N_SCAN_MIN, as_choice, as_int, as_states, as_unit_s
 from .dynamics import DynamicsCache, PathSample, project
 from .errors import InfeasibleError, InvalidInputError
@@ -287,8 +288,8 @@ class Problem:
     def bounds_sq_at(self, smp: PathSample, *, check: bool = True) -> tuple[Array, Array]:
         """``(C_l², C_u²)`` at a sample; raises where X is empty if ``check``."""
         cols = self.columns(smp)
-        lo = cols.lower.max(axis=1)
-        up = cols.upper.min(axis=1)
+        lo = row_max(cols.lower)
+        up = row_min(cols.upper)
         if check:
             self.check_nonempty(smp.s, lo, up)
         return lo, up
@@ -335,7 +336,7 @@ class Problem:
         """C_u(s)² or C_l(s)², without the emptiness check."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
         cols = self.columns(self.sample(s)).side(side)
-        return cols.min(axis=1) if side == "upper" else cols.max(axis=1)
+        return row_min(cols) if side == "upper" else row_max(cols)
 
     def boundary_slope(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
         """One-sided derivative dC/ds of C_u (``side="upper"``) or C_l (see

@@ -38,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .._rows import row_any, row_max, row_min
 from ..dynamics import DynamicsSlope, PathSample
 from ..limits import ConstantTorqueLimit, JointAccelerationLimit, StateLimit, TorqueLimit
 from ..tolerances import (
@@ -140,8 +141,8 @@ def inertia_scale(absM: Array, groups: tuple[tuple[int, int], ...] | None) -> Ar
     """max |M_j| over each row's group (:attr:`AffineRows.groups`), the scale of the
     zero-inertia test: ``(n, 1)`` for one group, else ``(n, K)``."""
     if groups is None:
-        return absM.max(axis=1, keepdims=True)
-    return np.concatenate([np.repeat(absM[:, a:b].max(axis=1, keepdims=True), b - a, axis=1)
+        return row_max(absM)[:, None]
+    return np.concatenate([np.repeat(row_max(absM[:, a:b])[:, None], b - a, axis=1)
                            for a, b in groups], axis=1)
 
 def _signed_terms(sample: PathSample, tau_min: Array, tau_max: Array):
@@ -186,8 +187,8 @@ def accel_bound(sample: PathSample, sd: Array, torque: TorqueLimit, which: Liter
     active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
     bound = sigma * (tau - rest) / np.where(active, absM, 1.0)
     if which == "D":
-        return np.where(active, bound, -np.inf).max(axis=1)
-    return np.where(active, bound, np.inf).min(axis=1)
+        return row_max(np.where(active, bound, -np.inf))
+    return row_min(np.where(active, bound, np.inf))
 
 
 def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
@@ -196,7 +197,7 @@ def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Ar
     Outside X' the result has ``D > A`` (no admissible acceleration).
     """
     D_i, A_i = accel_candidates(sample, sd, torque)
-    return D_i.max(axis=1), A_i.min(axis=1)  # eqs. (3), (2)
+    return row_max(D_i), row_min(A_i)  # eqs. (3), (2)
 
 
 def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
@@ -224,8 +225,8 @@ def _pair_coefficients(sample: PathSample, tau_min: Array, tau_max: Array,
     u0 = sigma * (tau_hi - sample.g)
     l0 = sigma * (tau_lo - sample.g)
     u1 = -sigma * sample.C
-    tiny = np.maximum(BETA_SAMPLE_RTOL * (np.abs(u1).max(axis=1, keepdims=True)
-                               * absM.max(axis=1, keepdims=True) + 1e-300), beta_floor)
+    tiny = np.maximum(BETA_SAMPLE_RTOL * (row_max(np.abs(u1))[:, None]
+                                          * row_max(absM)[:, None] + 1e-300), beta_floor)
     return _pair_form(u0, absM, l0), _pair_form(u1, absM, u1), tiny, u0, absM
 
 
@@ -248,10 +249,10 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array,
         root = np.divide(alpha, beta)
     np.negative(root, out=root)
     upper = np.where(neg, root, np.inf)
-    lower = np.maximum(np.where(pos, root, 0.0).max(axis=1), 0.0)
-    alpha_tol = ALPHA_RTOL * (np.abs(u0).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True))
+    lower = np.maximum(row_max(np.where(pos, root, 0.0)), 0.0)
+    alpha_tol = ALPHA_RTOL * (row_max(np.abs(u0))[:, None] * row_max(absM)[:, None])
     flat_bad = (alpha < -alpha_tol) & ~(neg | pos)
-    lower = np.where(flat_bad.any(axis=1), np.inf, lower)
+    lower = np.where(row_any(flat_bad), np.inf, lower)
     return upper, lower
 
 
@@ -468,7 +469,7 @@ def one_sided_difference(f0: Array, f1: Array, f2: Array, h: float) -> Array:
 
 def envelope(cols: Array, side: Side) -> Array:
     """C_u² = min of the candidates (``upper``) or C_l² = max (``lower``), per row."""
-    return cols.min(axis=1) if side == "upper" else cols.max(axis=1)
+    return row_min(cols) if side == "upper" else row_max(cols)
 
 
 def active(cols: Array, side: Side) -> NDArray[np.intp]:
@@ -499,9 +500,9 @@ def envelope_slope(tied_: NDArray[np.bool_], slopes: Array, side: Side, directio
     """
     usable = tied_ & np.isfinite(slopes)
     if (side == "upper") == (direction == "right"):
-        out = np.where(usable, slopes, np.inf).min(axis=1)
+        out = row_min(np.where(usable, slopes, np.inf))
     else:
-        out = np.where(usable, slopes, -np.inf).max(axis=1)
+        out = row_max(np.where(usable, slopes, -np.inf))
     return usable, out
 
 

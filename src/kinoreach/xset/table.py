@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from .._rows import row_max, row_min
 from ..dynamics import DynamicsSlope, PathSample
 from ..tolerances import SCAN_GAP_RTOL
 from .candidates import BoundaryColumns, Side, active
@@ -58,8 +59,8 @@ class BoundaryTable:
         if self._envelopes is None:
             cols = self.columns
             self._envelopes = (_read_only(self.sample.s.copy()),
-                               _read_only(cols.lower.max(axis=1)),
-                               _read_only(cols.upper.min(axis=1)))
+                               _read_only(row_max(cols.lower)),
+                               _read_only(row_min(cols.upper)))
         return self._envelopes
 
     def active(self, side: Side) -> NDArray[np.intp]:
