@@ -53,6 +53,7 @@ from ._rows import row_all, row_max, row_min
 from .dynamics import DynamicsCache, PathSample, _horner
 from .problem import Problem
 from .tolerances import ZERO_INERTIA_RTOL
+from .xset.candidates import affine_coefficients
 
 if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time)
     from scipy.integrate import OdeSolution
@@ -277,10 +278,12 @@ class _Equation:
             pos = (m > 0).reshape(s.shape)
             ok &= (pos.all(axis=1) | (~pos).all(axis=1)) \
                 & (np.abs(m) > thresh).reshape(s.shape).all(axis=1)
-            tau = np.where((m > 0) == term.low, term.tau_min, term.tau_max)
             with np.errstate(divide="ignore", invalid="ignore"):
-                a -= 2.0 * term.weight * c / m
-                b += 2.0 * term.weight * (tau - g) / m
+                # y' = 2u: the row's D_k (or A_k) = a_k + b_k y, weighted by (1 − λ) or λ
+                aD, bD, aA, bA = affine_coefficients(m, c, g, term.tau_min, term.tau_max)
+                a += 2.0 * term.weight * (bD if term.low else bA)
+                b += 2.0 * term.weight * (aD if term.low else aA)
+                tau = np.where((m >= 0.0) == term.low, term.tau_min, term.tau_max)
                 b_size += 2.0 * term.weight * (np.abs(tau) + np.abs(g)) / np.abs(m)
         a2, b2 = a.reshape(s.shape), b.reshape(s.shape)
         ok &= row_all(np.isfinite(a2)) & row_all(np.isfinite(b2))

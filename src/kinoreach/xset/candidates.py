@@ -161,34 +161,56 @@ def _upper_lower(sample: PathSample, sd: Array, torque: TorqueLimit
     return sigma * (tau_hi - rest), sigma * (tau_lo - rest), np.abs(sample.M)
 
 
+def affine_coefficients(M: Array, C: Array, g: Array, tau_min: Array | float,
+                        tau_max: Array | float, active: NDArray[np.bool_] | None = None
+                        ) -> tuple[Array, Array, Array, Array]:
+    """``(aD, bD, aA, bA)``: the per-row candidates of eqs. (2)–(3) as affine functions
+    of y = ṡ², D_i = aD_i + bD_i y and A_i = aA_i + bA_i y.
+
+    Row i, lo_i ≤ M_i s̈ + C_i y + g_i ≤ hi_i, gives s̈ = (τ − g_i − C_i y) / M_i with
+    τ = lo_i for D_i and hi_i for A_i where M_i ≥ 0, swapped where M_i < 0; so
+    aD = (τ_lo − g) / M, aA = (τ_hi − g) / M and bD = bA = −C / M. Rows that are not
+    ``active`` (zero inertia, :data:`~kinoreach.tolerances.ZERO_INERTIA_RTOL`) give
+    D_i = −inf, A_i = inf (aD = −inf, aA = inf, b = 0); without ``active`` every row
+    is divided by its M (the caller handles M = 0). The arrays broadcast together.
+    """
+    pos = M >= 0.0
+    t_lo = np.where(pos, tau_min, tau_max)
+    t_hi = np.where(pos, tau_max, tau_min)
+    if active is None:
+        b = -C / M
+        return (t_lo - g) / M, b, (t_hi - g) / M, b
+    Mi = np.where(active, M, 1.0)
+    b = np.where(active, -C / Mi, 0.0)
+    return (np.where(active, (t_lo - g) / Mi, -np.inf), b,
+            np.where(active, (t_hi - g) / Mi, np.inf), b)
+
+
+def _coefficients_at(sample: PathSample, sd: Array, torque: TorqueLimit
+                     ) -> tuple[Array, Array, Array, Array, Array]:
+    """:func:`affine_coefficients` of the rows at the states ``(sample.s, sd)`` (the
+    bounds of a state-dependent limit taken there), and y = ṡ² as a column."""
+    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
+    absM = np.abs(sample.M)
+    groups = torque.groups if isinstance(torque, AffineRows) else None
+    active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
+    return (*affine_coefficients(sample.M, sample.C, sample.g, tau_min, tau_max, active),
+            (sd * sd)[:, None])
+
+
 def accel_candidates(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
     """Per-joint ``(D_i, A_i)``, each ``(n, nv)``, at the states ``(sample.s, sd)``;
     ``(-inf, inf)`` for zero-inertia joints (:data:`~kinoreach.tolerances.ZERO_INERTIA_RTOL`)."""
-    U, L, absM = _upper_lower(sample, np.asarray(sd, dtype=float), torque)
-    groups = torque.groups if isinstance(torque, AffineRows) else None
-    active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
-    denom = np.where(active, absM, 1.0)
-    return np.where(active, L / denom, -np.inf), np.where(active, U / denom, np.inf)
+    aD, bD, aA, bA, y = _coefficients_at(sample, np.asarray(sd, dtype=float), torque)
+    return aD + bD * y, aA + bA * y
 
 
 def accel_bound(sample: PathSample, sd: Array, torque: TorqueLimit, which: Literal["D", "A"]
                 ) -> Array:
     """D = max_i D_i (``which="D"``) or A = min_i A_i (``"A"``) alone at the states
     ``(sample.s, sd)``: :func:`accel_bounds` without the other bound (the same values)."""
-    sd = np.asarray(sd, dtype=float)
-    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
-    M = sample.M
-    sigma = np.where(M >= 0.0, 1.0, -1.0)
-    tau = np.where(sigma > 0, tau_min, tau_max) if which == "D" else \
-        np.where(sigma > 0, tau_max, tau_min)
-    rest = sample.g + sample.C * (sd * sd)[:, None]
-    absM = np.abs(M)
-    groups = torque.groups if isinstance(torque, AffineRows) else None
-    active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
-    bound = sigma * (tau - rest) / np.where(active, absM, 1.0)
-    if which == "D":
-        return row_max(np.where(active, bound, -np.inf))
-    return row_min(np.where(active, bound, np.inf))
+    aD, bD, aA, bA, y = _coefficients_at(sample, np.asarray(sd, dtype=float), torque)
+    return row_max(aD + bD * y) if which == "D" else row_min(aA + bA * y)
 
 
 def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
