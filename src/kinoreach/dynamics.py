@@ -72,10 +72,11 @@ def project(model: pin.Model, data: pin.Data, path: Path, s: Array) -> PathSampl
     rnea = pin.rnea
     for k in range(n):
         qk = qc[k]
-        gk = rnea(model, data, qk, zero, zero)
-        g[k] = gk
-        M[k] = rnea(model, data, qk, zero, dq[k]) - gk
-        C[k] = rnea(model, data, qk, dq[k], ddq[k]) - gk
+        g[k] = rnea(model, data, qk, zero, zero)
+        M[k] = rnea(model, data, qk, zero, dq[k])
+        C[k] = rnea(model, data, qk, dq[k], ddq[k])
+    M -= g  # RNEA(q, 0, q') − g and RNEA(q, q', q'') − g, in one pass each
+    C -= g
     return PathSample(s=s, q=q, dq=dq, ddq=ddq, M=M, C=C, g=g)
 
 

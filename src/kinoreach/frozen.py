@@ -40,6 +40,7 @@ which is the Chebyshev series of y per sub-panel (:class:`ChebyshevOutput`).
 from __future__ import annotations
 
 import math
+import weakref
 from bisect import bisect_right
 from dataclasses import dataclass
 from functools import cache
@@ -142,28 +143,44 @@ class ChebyshevOutput:
         with np.errstate(divide="ignore"):
             self.inv_hw = np.where(hw > 0.0, 1.0 / hw, 0.0)  # a zero-width piece: u = 0
         self._lo_list = lo.tolist()
+        self._mid_list: list[float] = []
+        self._inv_hw_list: list[float] = []
+        self._coef_lists: dict[int, tuple[float, list[float]]] = {}
+
+    def value(self, ts: float) -> float:
+        """y at one s as a float (root finding): no array set-up."""
+        lo = self._lo_list
+        if not self._mid_list:
+            self._mid_list, self._inv_hw_list = self.mid.tolist(), self.inv_hw.tolist()
+        p = min(max(bisect_right(lo, ts) - 1, 0), len(lo) - 1)
+        u = min(max((ts - self._mid_list[p]) * self._inv_hw_list[p], -1.0), 1.0)
+        c = self._coef_lists.get(p)
+        if c is None:
+            row = self.coef[p].tolist()
+            c = self._coef_lists[p] = (row[0], row[:0:-1])
+        b1 = b2 = 0.0
+        for ck in c[1]:  # Clenshaw's recurrence, as for arrays below
+            b1, b2 = ck + 2.0 * u * b1 - b2, b1
+        return c[0] + u * b1 - b2
 
     def __call__(self, s: float | Array) -> Array:
         """y at one s (shape (1,)) or at an array of s (shape (1, n))."""
         t = np.asarray(s, dtype=float)
         if t.ndim == 0:  # one s (root finding): no array set-up
-            ts = float(t)
-            p = min(max(bisect_right(self._lo_list, ts) - 1, 0), len(self._lo_list) - 1)
-            u = min(max((ts - float(self.mid[p])) * float(self.inv_hw[p]), -1.0), 1.0)
-            c = self.coef[p].tolist()
-            b1 = b2 = 0.0
-            for ck in c[:0:-1]:  # Clenshaw's recurrence, as for arrays below
-                b1, b2 = ck + 2.0 * u * b1 - b2, b1
-            return np.array([c[0] + u * b1 - b2])
+            return np.array([self.value(float(t))])
         ps = np.clip(np.searchsorted(self.lo, t, side="right") - 1, 0, self.lo.size - 1)
         uu = np.clip((t - self.mid[ps]) * self.inv_hw[ps], -1.0, 1.0)
-        # Clenshaw's recurrence, one coefficient column gathered at a time
+        # Clenshaw's recurrence on the coefficients of each point's sub-panel
+        c = self.coef[ps].T
         two_u = 2.0 * uu
         v1 = np.zeros(t.size)
         v2 = np.zeros(t.size)
-        for k in range(self.coef.shape[1] - 1, 0, -1):
-            v1, v2 = self.coef[ps, k] + two_u * v1 - v2, v1
-        return (self.coef[ps, 0] + uu * v1 - v2)[None, :]
+        for k in range(c.shape[0] - 1, 0, -1):
+            nxt = two_u * v1
+            nxt += c[k]  # c_k + 2u v1 − v2, as the scalar path rounds it
+            nxt -= v2
+            v1, v2 = nxt, v1
+        return (c[0] + uu * v1 - v2)[None, :]
 
 
 @dataclass(frozen=True)
@@ -219,6 +236,12 @@ class _Term:
     low: bool
 
 
+#: the equations built per dynamics cache (of one problem, whose rows and limits do
+#: not change), by (λ, kD, kA); kept only while the cache lives
+_EQUATIONS: weakref.WeakKeyDictionary[DynamicsCache, dict[tuple[float, int, int], _Equation]] = \
+    weakref.WeakKeyDictionary()
+
+
 @dataclass(frozen=True)
 class _Equation:
     """The linear equation of one frozen mode: the cache's panel polynomials of the
@@ -230,8 +253,20 @@ class _Equation:
 
     @classmethod
     def of(cls, problem: Problem, lam: float, mode: tuple[int, int]) -> _Equation:
+        """The equation of ``mode``, built once per problem, λ and mode (a reach-avoid
+        set integrates the same few modes in many segments)."""
         cache_ = problem.dynamics_cache
         assert cache_ is not None
+        known = _EQUATIONS.setdefault(cache_, {})
+        key = (float(lam), int(mode[0]), int(mode[1]))
+        eq = known.get(key)
+        if eq is None:
+            eq = known[key] = cls._build(problem, cache_, lam, mode)
+        return eq
+
+    @classmethod
+    def _build(cls, problem: Problem, cache_: DynamicsCache, lam: float,
+               mode: tuple[int, int]) -> _Equation:
         nv, rows = problem.robot.nv, problem.rows
         cols: list[int] = []
 
@@ -462,7 +497,7 @@ def _refine(problem: Problem, lam: float, mode: tuple[int, int], event: int,
     sign (it may hold within its tolerance at the nodes between), or ``s_nodes[0]``
     if it holds at all of them."""
     def f(s: float) -> float:
-        y = float(dense(s)[0])
+        y = dense.value(s)
         if event == 2:
             return switch_margin(problem.xset.accel_candidates_point(s, y), lam, mode)
         return y - problem.xset.boundary_sq_point("upper" if event == 0 else "lower", s)

@@ -287,9 +287,7 @@ class Problem:
 
     def bounds_sq_at(self, smp: PathSample, *, check: bool = True) -> tuple[Array, Array]:
         """``(C_l², C_u²)`` at a sample; raises where X is empty if ``check``."""
-        cols = self.columns(smp)
-        lo = row_max(cols.lower)
-        up = row_min(cols.upper)
+        lo, up = self.xset.candidates.bounds_sq(smp)
         if check:
             self.check_nonempty(smp.s, lo, up)
         return lo, up

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cache
 from typing import Literal
 
 import numpy as np
@@ -276,6 +277,50 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array,
     flat_bad = (alpha < -alpha_tol) & ~(neg | pos)
     lower = np.where(row_any(flat_bad), np.inf, lower)
     return upper, lower
+
+
+@cache
+def _unordered_pairs(k: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """The pairs i < j of k rows."""
+    i, j = np.triu_indices(k, 1)
+    return i.astype(np.intp), j.astype(np.intp)
+
+
+def torque_sq_envelope(sample: PathSample, tau_min: Array, tau_max: Array,
+                       beta_floor: float = 0.0) -> tuple[Array, Array]:
+    """``(y_lo, y_hi)`` of :func:`torque_sq_bounds` (its ``lower`` and
+    ``upper.min(axis=1)``), bit for bit, without the candidate of every ordered pair:
+    β_ji = −β_ij exactly (the same two products) and α / (−β) = −(α / β), so the
+    unordered pair i < j gives both of its candidates, −α_ij / β_ij and α_ji / β_ij,
+    one an upper and one a lower bound by the sign of β_ij."""
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    absM = np.abs(sample.M)
+    u0 = sigma * (tau_hi - sample.g)
+    l0 = sigma * (tau_lo - sample.g)
+    u1 = -sigma * sample.C
+    m_max = row_max(absM)[:, None]
+    tiny = np.maximum(BETA_SAMPLE_RTOL * (row_max(np.abs(u1))[:, None] * m_max + 1e-300),
+                      beta_floor)
+    alpha_tol = ALPHA_RTOL * (row_max(np.abs(u0))[:, None] * m_max)
+    # the diagonal pairs (β_ii = 0): τ_max,i < τ_min,i beyond rounding
+    flat_bad = row_any(u0 * absM - absM * l0 < -alpha_tol)
+    i, j = _unordered_pairs(absM.shape[1])
+    if not i.size:
+        return np.where(flat_bad, np.inf, 0.0), np.full(absM.shape[0], np.inf)
+    Mi, Mj = absM[:, i], absM[:, j]
+    beta = u1[:, i] * Mj - Mi * u1[:, j]
+    a_ij = u0[:, i] * Mj - Mi * l0[:, j]
+    a_ji = u0[:, j] * Mi - Mj * l0[:, i]
+    neg = beta < -tiny
+    pos = beta > tiny
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_ij = a_ij / beta
+        r_ji = a_ji / beta
+    upper = row_min(np.where(neg, -r_ij, np.where(pos, r_ji, np.inf)))
+    lower = np.maximum(row_max(np.where(pos, -r_ij, np.where(neg, r_ji, 0.0))), 0.0)
+    flat = ~(neg | pos)
+    flat_bad |= row_any(flat & ((a_ij < -alpha_tol) | (a_ji < -alpha_tol)))
+    return np.where(flat_bad, np.inf, lower), upper
 
 
 def torque_pair_candidates(sample: PathSample, d_sample: DynamicsSlope | None,
@@ -683,6 +728,26 @@ class Candidates:
     def side(self, side: Side, smp: PathSample) -> Array:
         """The candidate columns of one side at a sample."""
         return self.columns(smp).side(side)
+
+    def bounds_sq(self, smp: PathSample) -> tuple[Array, Array]:
+        """``(C_l², C_u²)`` at a sample: the max of :attr:`BoundaryColumns.lower` and the
+        min of :attr:`BoundaryColumns.upper` of :meth:`columns` (the same values; for
+        constant limits from :func:`torque_sq_envelope`, without every pair's column)."""
+        rows = self.rows
+        if not rows.is_constant:
+            cols = self.columns(smp)
+            return row_max(cols.lower), row_min(cols.upper)
+        lo, up = torque_sq_envelope(rows.sample(smp), rows.tau_min, rows.tau_max,
+                                    self._beta_floor())
+        lo = np.maximum(lo, 0.0)  # the column "rest"
+        for side in ("upper", "lower"):
+            extra = self.limit_columns(side, smp)
+            if extra.shape[1]:
+                if side == "upper":
+                    up = np.minimum(up, row_min(extra))
+                else:
+                    lo = np.maximum(lo, row_max(extra))
+        return lo, up
 
     def envelope(self, side: Side, smp: PathSample) -> Array:
         """C_u (or C_l) itself, not squared, at a sample."""
