@@ -235,8 +235,8 @@ def _on_grid(problem: Problem, sol: OdeSolution, s_lo: float, s_hi: float
              ) -> tuple[NDArray[np.intp], Array]:
     """Rows of the boundary table strictly inside (s_lo, s_hi), right to left, and the
     dense output y there: what the grid checks of one segment look at."""
-    s = problem.table().sample.s
-    idx = np.flatnonzero((s > s_lo) & (s < s_hi))[::-1]
+    s = problem.table().sample.s  # ascending: the rows in (s_lo, s_hi) are a run
+    idx = np.arange(np.searchsorted(s, s_lo, "right"), np.searchsorted(s, s_hi, "left"))[::-1]
     return idx, (sol(s[idx])[0] if idx.size else np.empty(0))
 
 

@@ -336,16 +336,23 @@ def _resolved(values: Array, tinv: Array, tol: Array | float,
     return tail <= tol * np.maximum(row_max(np.abs(values)), scale) + 1e-300
 
 
-def _rounding_noise(s: Array, f: Array) -> Array:
+def _rounding_noise(s: Array, *fs: Array) -> Array:
     """Per row: the relative error of ``f`` at the points ``s`` (m, n) that the rounding
     of s alone causes, ROUNDING_NOISE · eps · |s| · max |f'| / max |f| (f' from
-    neighbouring points). Next to a pole of C_k / M_k it is far above 1e-11: no
-    sub-panel, however small, has Chebyshev tails below it."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope = row_max(np.abs(np.diff(f, axis=1) / np.diff(s, axis=1)))
-        noise = (ROUNDING_NOISE * np.finfo(float).eps * row_max(np.abs(s)) * slope
-                 / row_max(np.abs(f)))
-    return np.where(np.isfinite(noise), noise, 0.0)
+    neighbouring points), the largest of the functions ``fs``. Next to a pole of
+    C_k / M_k it is far above 1e-11: no sub-panel, however small, has Chebyshev tails
+    below it."""
+    ds = np.diff(s, axis=1)
+    s_eps = ROUNDING_NOISE * np.finfo(float).eps * row_max(np.abs(s))
+    out: Array | None = None
+    for f in fs:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = row_max(np.abs(np.diff(f, axis=1) / ds))
+            noise = s_eps * slope / row_max(np.abs(f))
+        noise = np.where(np.isfinite(noise), noise, 0.0)
+        out = noise if out is None else np.maximum(out, noise)
+    assert out is not None
+    return out
 
 
 def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: float):
@@ -380,8 +387,7 @@ def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: fl
     good = ok & resolved(slice(None), tol)
     again = np.flatnonzero(ok & ~good)
     if again.size:
-        noise = np.minimum(np.maximum(_rounding_noise(s[again], a[again]),
-                                      _rounding_noise(s[again], b[again])), NOISE_RTOL_MAX)
+        noise = np.minimum(_rounding_noise(s[again], a[again], b[again]), NOISE_RTOL_MAX)
         more = noise > tol
         if more.any():
             good[again[more]] = resolved(again[more], noise[more])

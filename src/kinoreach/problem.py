@@ -14,7 +14,6 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._rows import row_max, row_min
 from ._validation import N_SCAN_MAX, N_SCAN_MIN, as_choice, as_int, as_states, as_unit_s
 from .dynamics import DynamicsCache, PathSample, project
 from .errors import InfeasibleError, InvalidInputError
@@ -333,8 +332,8 @@ class Problem:
     def boundary_sq(self, side: Side, s: ArrayLike) -> Array:
         """C_u(s)² or C_l(s)², without the emptiness check."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
-        cols = self.columns(self.sample(s)).side(side)
-        return row_min(cols) if side == "upper" else row_max(cols)
+        lo, up = self.xset.candidates.bounds_sq(self.sample(s))
+        return up if side == "upper" else lo
 
     def boundary_slope(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
         """One-sided derivative dC/ds of C_u (``side="upper"``) or C_l (see
