@@ -257,7 +257,8 @@ class DynamicsCache:
 
     def _locate(self, s: Array) -> tuple[NDArray[np.intp], Array]:
         """Panel of each s and the local coordinate u in [-1, 1] there."""
-        k = np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, self.starts.size - 1)
+        k = np.minimum(np.maximum(np.searchsorted(self.starts, s, side="right") - 1, 0),
+                       self.starts.size - 1)
         return k, (s - self.centres[k]) / self.half[k]
 
     def values(self, s: Array) -> Array:

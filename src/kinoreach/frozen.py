@@ -81,6 +81,7 @@ TAIL_RTOL_MIN = 1e-13
 
 #: multiple of eps · |s| · |f'| taken as the rounding noise of a coefficient f at a point
 ROUNDING_NOISE = 4.0
+_EPS = float(np.finfo(float).eps)
 
 #: the rounding-noise allowance is at most this (relative; ~4 eps / distance reaches
 #: it ~1e-9 of s from a pole): closer, the sub-panel is handed back to the adaptive
@@ -168,8 +169,9 @@ class ChebyshevOutput:
         t = np.asarray(s, dtype=float)
         if t.ndim == 0:  # one s (root finding): no array set-up
             return np.array([self.value(float(t))])
-        ps = np.clip(np.searchsorted(self.lo, t, side="right") - 1, 0, self.lo.size - 1)
-        uu = np.clip((t - self.mid[ps]) * self.inv_hw[ps], -1.0, 1.0)
+        ps = np.minimum(np.maximum(np.searchsorted(self.lo, t, side="right") - 1, 0),
+                        self.lo.size - 1)
+        uu = np.minimum(np.maximum((t - self.mid[ps]) * self.inv_hw[ps], -1.0), 1.0)
         # Clenshaw's recurrence on the coefficients of each point's sub-panel
         c = self.coef[ps].T
         two_u = 2.0 * uu
@@ -343,7 +345,7 @@ def _rounding_noise(s: Array, *fs: Array) -> Array:
     C_k / M_k it is far above 1e-11: no sub-panel, however small, has Chebyshev tails
     below it."""
     ds = np.diff(s, axis=1)
-    s_eps = ROUNDING_NOISE * np.finfo(float).eps * row_max(np.abs(s))
+    s_eps = ROUNDING_NOISE * _EPS * row_max(np.abs(s))
     out: Array | None = None
     for f in fs:
         with np.errstate(divide="ignore", invalid="ignore"):

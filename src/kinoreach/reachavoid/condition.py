@@ -152,10 +152,13 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         # ±inf (unbounded stretches) would stall the secant: clip to a finite proxy
         big = np.nanmax(np.abs(np.concatenate([fa, fb])[np.isfinite(np.concatenate([fa, fb]))]),
                         initial=1.0)
-        fa, fb = np.clip(fa, -10 * big, 10 * big), np.clip(fb, -10 * big, 10 * big)
+        def clipped(v: Array) -> Array:
+            return np.minimum(np.maximum(v, -10 * big), 10 * big)
+
+        fa, fb = clipped(fa), clipped(fb)
         cand = np.array([first[k] for k, _ in brackets])
-        found = illinois(lambda x, idx: np.clip(_condition_with(problem, side, x, cand[idx]),
-                                                -10 * big, 10 * big), a, b, fa, fb)
+        found = illinois(lambda x, idx: clipped(_condition_with(problem, side, x, cand[idx])),
+                         a, b, fa, fb)
         roots = {key: float(r) for key, r in zip(brackets, found)}
     out: list[BoundaryInterval] = []
     for k, ((a0, b0), S) in enumerate(zip(segs, values)):

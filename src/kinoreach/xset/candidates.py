@@ -191,7 +191,10 @@ def _coefficients_at(sample: PathSample, sd: Array, torque: TorqueLimit
                      ) -> tuple[Array, Array, Array, Array, Array]:
     """:func:`affine_coefficients` of the rows at the states ``(sample.s, sd)`` (the
     bounds of a state-dependent limit taken there), and y = ṡ² as a column."""
-    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
+    if torque.is_constant and isinstance(torque, (AffineRows, ConstantTorqueLimit)):
+        tau_min, tau_max = torque.tau_min, torque.tau_max  # per row, broadcast below
+    else:
+        tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
     absM = np.abs(sample.M)
     groups = torque.groups if isinstance(torque, AffineRows) else None
     active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
@@ -232,8 +235,8 @@ def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
 def _pair_form(a: Array, absM: Array, b: Array) -> Array:
     """``a_i |M_j| − |M_i| b_j`` for all pairs, ``(n, nv*nv)`` with column i*nv + j."""
     n = a.shape[0]
-    out = np.einsum("ni,nj->nij", a, absM).reshape(n, -1)
-    out -= np.einsum("ni,nj->nij", absM, b).reshape(n, -1)
+    out = (a[:, :, None] * absM[:, None, :]).reshape(n, -1)
+    out -= (absM[:, :, None] * b[:, None, :]).reshape(n, -1)
     return out
 
 
@@ -331,28 +334,37 @@ def torque_pair_candidates(sample: PathSample, d_sample: DynamicsSlope | None,
     s-derivatives of M, C, g in ``d_sample`` (None: values only). The sign pattern σ
     is held fixed, as it is on either side of a zero-inertia point; ``nan`` where
     β_ij = 0."""
-    M = sample.M
-    mi, mj = M[rows, i], M[rows, j]
-    si, sj = np.where(mi >= 0.0, 1.0, -1.0), np.where(mj >= 0.0, 1.0, -1.0)
-    ami, amj = si * mi, sj * mj  # |M_i|, |M_j|
-    u0 = si * (np.where(si > 0, tau_max[i], tau_min[i]) - sample.g[rows, i])
-    l0 = sj * (np.where(sj > 0, tau_min[j], tau_max[j]) - sample.g[rows, j])
-    ui, uj = -si * sample.C[rows, i], -sj * sample.C[rows, j]
+    # rows i and j side by side (column 0: i, column 1: j), the same arithmetic per entry
+    ij = np.stack([i, j], axis=1)
+    r2 = rows[:, None]
+    m = sample.M[r2, ij]
+    sg = np.where(m >= 0.0, 1.0, -1.0)
+    am = sg * m  # |M_i|, |M_j|
+    # u0 = σ_i (τ_i^{σ_i} − g_i) and l0 = σ_j (τ_j^{−σ_j} − g_j)
+    tau = np.where((sg > 0) == _FIRST_OF_PAIR, tau_max[ij], tau_min[ij])
+    ul = sg * (tau - sample.g[r2, ij])
+    nsg = -sg
+    uu = nsg * sample.C[r2, ij]
+    u0, l0, ui, uj, ami, amj = ul[:, 0], ul[:, 1], uu[:, 0], uu[:, 1], am[:, 0], am[:, 1]
     alpha = u0 * amj - l0 * ami
     beta = ui * amj - uj * ami
     flat = beta == 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         value = np.where(flat, np.nan, -alpha / beta)
-    if d_sample is None:
-        return value, None
-    dM = d_sample.M
-    dami, damj = si * dM[rows, i], sj * dM[rows, j]
-    du0, dl0 = -si * d_sample.g[rows, i], -sj * d_sample.g[rows, j]
-    dui, duj = -si * d_sample.C[rows, i], -sj * d_sample.C[rows, j]
-    d_alpha = du0 * amj + u0 * damj - dl0 * ami - l0 * dami
-    d_beta = dui * amj + ui * damj - duj * ami - uj * dami
-    with np.errstate(divide="ignore", invalid="ignore"):
+        if d_sample is None:
+            return value, None
+        dam = sg * d_sample.M[r2, ij]
+        dul = nsg * d_sample.g[r2, ij]
+        duu = nsg * d_sample.C[r2, ij]
+        dami, damj, du0, dl0, dui, duj = dam[:, 0], dam[:, 1], dul[:, 0], dul[:, 1], \
+            duu[:, 0], duu[:, 1]
+        d_alpha = du0 * amj + u0 * damj - dl0 * ami - l0 * dami
+        d_beta = dui * amj + ui * damj - duj * ami - uj * dami
         return value, np.where(flat, np.nan, (alpha * d_beta - d_alpha * beta) / (beta * beta))
+
+
+#: which side of a pair each column of :func:`torque_pair_candidates` is (i, then j)
+_FIRST_OF_PAIR = np.array([True, False])
 
 
 def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Array,
