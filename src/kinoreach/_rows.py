@@ -18,12 +18,14 @@ from numpy.typing import NDArray
 _A = NDArray[Any]
 
 #: the transposed copy pays from this many rows, with at most a quarter as many columns
-TALL = 32
+#: and at most NARROW columns (wider rows reduce fast enough: the 324 pair columns of a
+#: 2001-row table take 5x longer transposed)
+TALL, NARROW = 32, 40
 
 
 def _tall(x: np.ndarray) -> bool:
     n, k = x.shape
-    return n >= TALL and n >= 4 * k
+    return n >= TALL and 4 * k <= n and k <= NARROW
 
 
 def row_max(x: _A) -> _A:
