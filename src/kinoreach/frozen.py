@@ -328,14 +328,17 @@ class _Equation:
         return a2, b2, b_scale, ok
 
 
-def _resolved(values: Array, tinv: Array, tol: Array | float,
-              scale: Array | float = 0.0) -> NDArray[np.bool_]:
-    """Per row of ``values`` (m, n): its last two Chebyshev coefficients are below
-    ``tol`` (per row) times its largest absolute value, or times ``scale`` (per row)
-    where that is larger (a function that is rounding noise around 0)."""
+def _resolved(values: Array, tinv: Array, tol: Array | float, scale: Array | float = 0.0
+              ) -> NDArray[np.bool_]:
+    """Per row of ``values`` (k, m, n: k functions stacked): the last two Chebyshev
+    coefficients of all k are below ``tol`` (per row) times each one's largest
+    absolute value, or times its ``scale`` (k, m) where that is larger (a function
+    that is rounding noise around 0). The stacked product takes each (m, n) slice
+    on its own, as an unstacked one would."""
     coef = values @ tinv.T
-    tail = row_max(np.abs(coef[:, -2:]))
-    return tail <= tol * np.maximum(row_max(np.abs(values)), scale) + 1e-300
+    tail = np.abs(coef[..., -2:]).max(axis=-1)
+    ok = tail <= tol * np.maximum(np.abs(values).max(axis=-1), scale) + 1e-300
+    return np.asarray(ok.all(axis=0))
 
 
 def _rounding_noise(s: Array, *fs: Array) -> Array:
@@ -344,17 +347,12 @@ def _rounding_noise(s: Array, *fs: Array) -> Array:
     neighbouring points), the largest of the functions ``fs``. Next to a pole of
     C_k / M_k it is far above 1e-11: no sub-panel, however small, has Chebyshev tails
     below it."""
-    ds = np.diff(s, axis=1)
     s_eps = ROUNDING_NOISE * _EPS * row_max(np.abs(s))
-    out: Array | None = None
-    for f in fs:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            slope = row_max(np.abs(np.diff(f, axis=1) / ds))
-            noise = s_eps * slope / row_max(np.abs(f))
-        noise = np.where(np.isfinite(noise), noise, 0.0)
-        out = noise if out is None else np.maximum(out, noise)
-    assert out is not None
-    return out
+    f = np.stack(fs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.abs(np.diff(f, axis=-1) / np.diff(s, axis=1)).max(axis=-1)
+        noise = s_eps * slope / np.abs(f).max(axis=-1)
+    return np.asarray(np.where(np.isfinite(noise), noise, 0.0).max(axis=0))
 
 
 def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: float):
@@ -381,10 +379,12 @@ def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: fl
 
     # the tails are asked to be below tol, or below the noise that the rounding of s
     # leaves in a and b (next to a zero-inertia point of a frozen row)
+    zero = np.zeros(a.shape[0])
+    scales = np.stack([zero, w_scale, zero, psi_scale])
+
     def resolved(rows: NDArray[np.intp] | slice, tols: Array | float) -> NDArray[np.bool_]:
-        return (_resolved(a[rows], tinv, tols) & _resolved(w[rows], tinv, tols, w_scale[rows])
-                & _resolved(phi[rows], tinv, tols)
-                & _resolved(psi[rows], tinv, tols, psi_scale[rows]))
+        return _resolved(np.stack([a[rows], w[rows], phi[rows], psi[rows]]), tinv, tols,
+                         scales[:, rows])
 
     good = ok & resolved(slice(None), tol)
     again = np.flatnonzero(ok & ~good)
