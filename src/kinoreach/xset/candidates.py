@@ -508,22 +508,32 @@ def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
     pairs; β_ji = −β_ij, so each unordered pair is visited once, and β_ii = 0 with
     α_ii = |M_i| (τ_max,i − τ_min,i) ≥ 0 never bounds y)."""
     n = len(M)
-    sig = [1.0 if m >= 0 else -1.0 for m in M]
-    absm = [abs(m) for m in M]
-    u0 = [s_ * ((hi if s_ > 0 else lo) - gg) for s_, hi, lo, gg in zip(sig, tau_max, tau_min, g)]
-    l0 = [s_ * ((lo if s_ > 0 else hi) - gg) for s_, hi, lo, gg in zip(sig, tau_max, tau_min, g)]
-    u1 = [-s_ * c for s_, c in zip(sig, C)]
-    scale = max(abs(x) for x in u1) * max(absm) + 1e-300
+    # σ_i (τ − g_i) and −σ_i C_i with σ_i = ±1: the products by ±1 are exact negations
+    absm, u0, l0, u1 = [], [], [], []
+    for m, c, gg, lo, hi in zip(M, C, g, tau_min, tau_max):
+        absm.append(abs(m))
+        if m >= 0:
+            u0.append(hi - gg)
+            l0.append(lo - gg)
+            u1.append(-c)
+        else:
+            u0.append(-(lo - gg))
+            l0.append(-(hi - gg))
+            u1.append(c)
+    m_max = max(absm)
+    scale = max(map(abs, u1)) * m_max + 1e-300
     tiny = max(BETA_SAMPLE_RTOL * scale, beta_floor)
-    alpha_tol = ALPHA_RTOL * max(abs(x) for x in u0) * max(absm)
+    alpha_tol = ALPHA_RTOL * max(map(abs, u0)) * m_max
     y_hi, y_lo = math.inf, 0.0
     for i in range(n):
-        if absm[i] * (u0[i] - l0[i]) < -alpha_tol:  # the diagonal pair (τ_max < τ_min)
+        mi, u0i, l0i, u1i = absm[i], u0[i], l0[i], u1[i]
+        if mi * (u0i - l0i) < -alpha_tol:  # the diagonal pair (τ_max < τ_min)
             y_lo = math.inf
         for j in range(i + 1, n):
-            beta = u1[i] * absm[j] - u1[j] * absm[i]
-            a_ij = u0[i] * absm[j] - l0[j] * absm[i]
-            a_ji = u0[j] * absm[i] - l0[i] * absm[j]
+            mj = absm[j]
+            beta = u1i * mj - u1[j] * mi
+            a_ij = u0i * mj - l0[j] * mi
+            a_ji = u0[j] * mi - l0i * mj
             if beta < -tiny:  # (i, j) bounds y from above, (j, i) from below
                 r_hi, r_lo = -a_ij / beta, a_ji / beta
             elif beta > tiny:
