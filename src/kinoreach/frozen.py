@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from functools import cache
 from typing import TYPE_CHECKING
@@ -110,6 +110,7 @@ JUMP_XTOL = 1e-14
 #: xArm7 spline) and start next to a pole of C_k / M_k, where a panel is slow to
 #: resolve
 FIRST_CHUNK, MAX_CHUNK, FIRST_WIDTH = 4, 128, 1e-9
+_GRADES = 8.0 ** np.arange(12) - 1.0  # the pieces' ends are s_hi − FIRST_WIDTH · _GRADES / 7
 
 
 @cache
@@ -252,6 +253,9 @@ class _Equation:
     cache: DynamicsCache
     coef: Array
     terms: tuple[_Term, ...]
+    #: the cache panels' right ends, and their left ends as floats (for bisection)
+    ends: Array
+    starts_list: list[float]
 
     @classmethod
     def of(cls, problem: Problem, lam: float, mode: tuple[int, int]) -> _Equation:
@@ -291,7 +295,8 @@ class _Equation:
             terms.append(_Term(weight, m, c, g, slice(min(base), max(base) + 1),
                                float(rows.tau_min[k]), float(rows.tau_max[k]), low))
         assert all(t.group.stop - t.group.start == nv for t in terms)  # contiguous
-        return cls(cache_, np.ascontiguousarray(cache_.coef[:, :, cols]), tuple(terms))
+        return cls(cache_, np.ascontiguousarray(cache_.coef[:, :, cols]), tuple(terms),
+                   cache_.starts + 2.0 * cache_.half, cache_.starts.tolist())
 
     def coefficients(self, panel: NDArray[np.intp], s: Array
                      ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
@@ -541,9 +546,10 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
     eq = _Equation.of(problem, lam, mode)
     cache_ = eq.cache
     tol = max(0.1 * rtol, TAIL_RTOL_MIN)
-    starts, ends = cache_.starts, cache_.starts + 2.0 * cache_.half
-    k_hi = int(np.clip(np.searchsorted(starts, s_hi, side="left") - 1, 0, starts.size - 1))
-    k_lo = int(np.clip(np.searchsorted(starts, s_lo, side="right") - 1, 0, starts.size - 1))
+    starts, ends = cache_.starts, eq.ends
+    last = starts.size - 1
+    k_hi = min(max(bisect_left(eq.starts_list, s_hi) - 1, 0), last)
+    k_lo = min(max(bisect_right(eq.starts_list, s_lo) - 1, 0), last)
     panels = np.arange(k_hi, k_lo - 1, -1)
     p_lo = np.maximum(starts[panels], s_lo)
     p_hi = np.minimum(ends[panels], s_hi)
@@ -552,7 +558,7 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
     # the first cache panel in pieces growing 8-fold from FIRST_WIDTH at the start
     graded = 0
     if panels.size:
-        edges = s_hi - FIRST_WIDTH * max(1.0, abs(s_hi)) * (8.0 ** np.arange(12) - 1.0) / 7.0
+        edges = s_hi - FIRST_WIDTH * max(1.0, abs(s_hi)) * _GRADES / 7.0
         edges = np.append(edges[edges > p_lo[0]], p_lo[0])
         graded = edges.size - 2  # pieces more than the panel
         panels = np.concatenate([np.full(edges.size - 1, panels[0]), panels[1:]])
