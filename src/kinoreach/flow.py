@@ -235,8 +235,8 @@ def _on_grid(problem: Problem, sol: OdeSolution, s_lo: float, s_hi: float
              ) -> tuple[NDArray[np.intp], Array]:
     """Rows of the boundary table strictly inside (s_lo, s_hi), right to left, and the
     dense output y there: what the grid checks of one segment look at."""
-    s = problem.table().sample.s
-    idx = np.flatnonzero((s > s_lo) & (s < s_hi))[::-1]
+    s = problem.table().sample.s  # ascending: the rows in (s_lo, s_hi) are a run
+    idx = np.arange(np.searchsorted(s, s_lo, "right"), np.searchsorted(s, s_hi, "left"))[::-1]
     return idx, (sol(s[idx])[0] if idx.size else np.empty(0))
 
 
@@ -339,12 +339,11 @@ def _singular_exit(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
     pts = np.unique(np.concatenate([steps[(steps > s_end) & (steps < s0)], [s_end, s0]]))[::-1]
     checks: list[tuple[float, float]] = []  # (point to check, an inside point right of it)
     if pts.size >= 2:
-        M = problem.sample(pts).M
+        M = problem.xset.inertia(pts)
         k_idx, m_idx = np.nonzero(M[:-1] * M[1:] < 0.0)
         for k, m in zip(k_idx.tolist(), m_idx.tolist()):
             a, b = float(pts[k + 1]), float(pts[k])
-            root = brentq(lambda s, m=m: float(problem.xset.sample_point(s).M[0, m]), a, b,
-                          xtol=1e-14)
+            root = brentq(problem.xset.inertia_point, a, b, args=(m,), xtol=1e-14)
             checks.append((root, b))
     if check_end:
         checks.append((s_end, s0))

@@ -40,7 +40,8 @@ which is the Chebyshev series of y per sub-panel (:class:`ChebyshevOutput`).
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
+import weakref
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from functools import cache
 from typing import TYPE_CHECKING
@@ -49,9 +50,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
+from ._rows import row_all, row_max, row_min
 from .dynamics import DynamicsCache, PathSample, _horner
 from .problem import Problem
 from .tolerances import ZERO_INERTIA_RTOL
+from .xset.candidates import affine_coefficients
 
 if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time)
     from scipy.integrate import OdeSolution
@@ -78,6 +81,7 @@ TAIL_RTOL_MIN = 1e-13
 
 #: multiple of eps · |s| · |f'| taken as the rounding noise of a coefficient f at a point
 ROUNDING_NOISE = 4.0
+_EPS = float(np.finfo(float).eps)
 
 #: the rounding-noise allowance is at most this (relative; ~4 eps / distance reaches
 #: it ~1e-9 of s from a pole): closer, the sub-panel is handed back to the adaptive
@@ -106,6 +110,7 @@ JUMP_XTOL = 1e-14
 #: xArm7 spline) and start next to a pole of C_k / M_k, where a panel is slow to
 #: resolve
 FIRST_CHUNK, MAX_CHUNK, FIRST_WIDTH = 4, 128, 1e-9
+_GRADES = 8.0 ** np.arange(12) - 1.0  # the pieces' ends are s_hi − FIRST_WIDTH · _GRADES / 7
 
 
 @cache
@@ -140,28 +145,45 @@ class ChebyshevOutput:
         with np.errstate(divide="ignore"):
             self.inv_hw = np.where(hw > 0.0, 1.0 / hw, 0.0)  # a zero-width piece: u = 0
         self._lo_list = lo.tolist()
+        self._mid_list: list[float] = []
+        self._inv_hw_list: list[float] = []
+        self._coef_lists: dict[int, tuple[float, list[float]]] = {}
+
+    def value(self, ts: float) -> float:
+        """y at one s as a float (root finding): no array set-up."""
+        lo = self._lo_list
+        if not self._mid_list:
+            self._mid_list, self._inv_hw_list = self.mid.tolist(), self.inv_hw.tolist()
+        p = min(max(bisect_right(lo, ts) - 1, 0), len(lo) - 1)
+        u = min(max((ts - self._mid_list[p]) * self._inv_hw_list[p], -1.0), 1.0)
+        c = self._coef_lists.get(p)
+        if c is None:
+            row = self.coef[p].tolist()
+            c = self._coef_lists[p] = (row[0], row[:0:-1])
+        b1 = b2 = 0.0
+        for ck in c[1]:  # Clenshaw's recurrence, as for arrays below
+            b1, b2 = ck + 2.0 * u * b1 - b2, b1
+        return c[0] + u * b1 - b2
 
     def __call__(self, s: float | Array) -> Array:
         """y at one s (shape (1,)) or at an array of s (shape (1, n))."""
         t = np.asarray(s, dtype=float)
         if t.ndim == 0:  # one s (root finding): no array set-up
-            ts = float(t)
-            p = min(max(bisect_right(self._lo_list, ts) - 1, 0), len(self._lo_list) - 1)
-            u = min(max((ts - float(self.mid[p])) * float(self.inv_hw[p]), -1.0), 1.0)
-            c = self.coef[p].tolist()
-            b1 = b2 = 0.0
-            for ck in c[:0:-1]:  # Clenshaw's recurrence, as for arrays below
-                b1, b2 = ck + 2.0 * u * b1 - b2, b1
-            return np.array([c[0] + u * b1 - b2])
-        ps = np.clip(np.searchsorted(self.lo, t, side="right") - 1, 0, self.lo.size - 1)
-        uu = np.clip((t - self.mid[ps]) * self.inv_hw[ps], -1.0, 1.0)
-        # Clenshaw's recurrence, one coefficient column gathered at a time
+            return np.array([self.value(float(t))])
+        ps = np.minimum(np.maximum(np.searchsorted(self.lo, t, side="right") - 1, 0),
+                        self.lo.size - 1)
+        uu = np.minimum(np.maximum((t - self.mid[ps]) * self.inv_hw[ps], -1.0), 1.0)
+        # Clenshaw's recurrence on the coefficients of each point's sub-panel
+        c = self.coef[ps].T
         two_u = 2.0 * uu
         v1 = np.zeros(t.size)
         v2 = np.zeros(t.size)
-        for k in range(self.coef.shape[1] - 1, 0, -1):
-            v1, v2 = self.coef[ps, k] + two_u * v1 - v2, v1
-        return (self.coef[ps, 0] + uu * v1 - v2)[None, :]
+        for k in range(c.shape[0] - 1, 0, -1):
+            nxt = two_u * v1
+            nxt += c[k]  # c_k + 2u v1 − v2, as the scalar path rounds it
+            nxt -= v2
+            v1, v2 = nxt, v1
+        return (c[0] + uu * v1 - v2)[None, :]
 
 
 @dataclass(frozen=True)
@@ -217,6 +239,12 @@ class _Term:
     low: bool
 
 
+#: the equations built per dynamics cache (of one problem, whose rows and limits do
+#: not change), by (λ, kD, kA); kept only while the cache lives
+_EQUATIONS: weakref.WeakKeyDictionary[DynamicsCache, dict[tuple[float, int, int], _Equation]] = \
+    weakref.WeakKeyDictionary()
+
+
 @dataclass(frozen=True)
 class _Equation:
     """The linear equation of one frozen mode: the cache's panel polynomials of the
@@ -225,11 +253,26 @@ class _Equation:
     cache: DynamicsCache
     coef: Array
     terms: tuple[_Term, ...]
+    #: the cache panels' right ends, and their left ends as floats (for bisection)
+    ends: Array
+    starts_list: list[float]
 
     @classmethod
     def of(cls, problem: Problem, lam: float, mode: tuple[int, int]) -> _Equation:
+        """The equation of ``mode``, built once per problem, λ and mode (a reach-avoid
+        set integrates the same few modes in many segments)."""
         cache_ = problem.dynamics_cache
         assert cache_ is not None
+        known = _EQUATIONS.setdefault(cache_, {})
+        key = (float(lam), int(mode[0]), int(mode[1]))
+        eq = known.get(key)
+        if eq is None:
+            eq = known[key] = cls._build(problem, cache_, lam, mode)
+        return eq
+
+    @classmethod
+    def _build(cls, problem: Problem, cache_: DynamicsCache, lam: float,
+               mode: tuple[int, int]) -> _Equation:
         nv, rows = problem.robot.nv, problem.rows
         cols: list[int] = []
 
@@ -252,7 +295,8 @@ class _Equation:
             terms.append(_Term(weight, m, c, g, slice(min(base), max(base) + 1),
                                float(rows.tau_min[k]), float(rows.tau_max[k]), low))
         assert all(t.group.stop - t.group.start == nv for t in terms)  # contiguous
-        return cls(cache_, np.ascontiguousarray(cache_.coef[:, :, cols]), tuple(terms))
+        return cls(cache_, np.ascontiguousarray(cache_.coef[:, :, cols]), tuple(terms),
+                   cache_.starts + 2.0 * cache_.half, cache_.starts.tolist())
 
     def coefficients(self, panel: NDArray[np.intp], s: Array
                      ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
@@ -272,41 +316,48 @@ class _Equation:
         for term in self.terms:
             m, c = v[:, term.m], v[:, term.c]
             g = v[:, term.g] if term.g is not None else np.zeros(v.shape[0])
-            thresh = ZERO_INERTIA_RTOL * np.abs(v[:, term.group]).max(axis=1)
+            thresh = ZERO_INERTIA_RTOL * row_max(np.abs(v[:, term.group]))
             pos = (m > 0).reshape(s.shape)
             ok &= (pos.all(axis=1) | (~pos).all(axis=1)) \
                 & (np.abs(m) > thresh).reshape(s.shape).all(axis=1)
-            tau = np.where((m > 0) == term.low, term.tau_min, term.tau_max)
             with np.errstate(divide="ignore", invalid="ignore"):
-                a -= 2.0 * term.weight * c / m
-                b += 2.0 * term.weight * (tau - g) / m
+                # y' = 2u: the row's D_k (or A_k) = a_k + b_k y, weighted by (1 − λ) or λ
+                aD, bD, aA, bA = affine_coefficients(m, c, g, term.tau_min, term.tau_max)
+                a += 2.0 * term.weight * (bD if term.low else bA)
+                b += 2.0 * term.weight * (aD if term.low else aA)
+                tau = np.where((m >= 0.0) == term.low, term.tau_min, term.tau_max)
                 b_size += 2.0 * term.weight * (np.abs(tau) + np.abs(g)) / np.abs(m)
         a2, b2 = a.reshape(s.shape), b.reshape(s.shape)
-        ok &= np.isfinite(a2).all(axis=1) & np.isfinite(b2).all(axis=1)
-        b_scale = np.where(ok, b_size.reshape(s.shape).max(axis=1), 0.0)
+        ok &= row_all(np.isfinite(a2)) & row_all(np.isfinite(b2))
+        b_scale = np.where(ok, row_max(b_size.reshape(s.shape)), 0.0)
         return a2, b2, b_scale, ok
 
 
-def _resolved(values: Array, tinv: Array, tol: Array | float,
-              scale: Array | float = 0.0) -> NDArray[np.bool_]:
-    """Per row of ``values`` (m, n): its last two Chebyshev coefficients are below
-    ``tol`` (per row) times its largest absolute value, or times ``scale`` (per row)
-    where that is larger (a function that is rounding noise around 0)."""
+def _resolved(values: Array, tinv: Array, tol: Array | float, scale: Array | float = 0.0
+              ) -> NDArray[np.bool_]:
+    """Per row of ``values`` (k, m, n: k functions stacked): the last two Chebyshev
+    coefficients of all k are below ``tol`` (per row) times each one's largest
+    absolute value, or times its ``scale`` (k, m) where that is larger (a function
+    that is rounding noise around 0). The stacked product takes each (m, n) slice
+    on its own, as an unstacked one would."""
     coef = values @ tinv.T
-    tail = np.abs(coef[:, -2:]).max(axis=1)
-    return tail <= tol * np.maximum(np.abs(values).max(axis=1), scale) + 1e-300
+    tail = np.abs(coef[..., -2:]).max(axis=-1)
+    ok = tail <= tol * np.maximum(np.abs(values).max(axis=-1), scale) + 1e-300
+    return np.asarray(ok.all(axis=0))
 
 
-def _rounding_noise(s: Array, f: Array) -> Array:
+def _rounding_noise(s: Array, *fs: Array) -> Array:
     """Per row: the relative error of ``f`` at the points ``s`` (m, n) that the rounding
     of s alone causes, ROUNDING_NOISE · eps · |s| · max |f'| / max |f| (f' from
-    neighbouring points). Next to a pole of C_k / M_k it is far above 1e-11: no
-    sub-panel, however small, has Chebyshev tails below it."""
+    neighbouring points), the largest of the functions ``fs``. Next to a pole of
+    C_k / M_k it is far above 1e-11: no sub-panel, however small, has Chebyshev tails
+    below it."""
+    s_eps = ROUNDING_NOISE * _EPS * row_max(np.abs(s))
+    f = np.stack(fs)
     with np.errstate(divide="ignore", invalid="ignore"):
-        slope = np.abs(np.diff(f, axis=1) / np.diff(s, axis=1)).max(axis=1)
-        noise = (ROUNDING_NOISE * np.finfo(float).eps * np.abs(s).max(axis=1) * slope
-                 / np.abs(f).max(axis=1))
-    return np.where(np.isfinite(noise), noise, 0.0)
+        slope = np.abs(np.diff(f, axis=-1) / np.diff(s, axis=1)).max(axis=-1)
+        noise = s_eps * slope / np.abs(f).max(axis=-1)
+    return np.asarray(np.where(np.isfinite(noise), noise, 0.0).max(axis=0))
 
 
 def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: float):
@@ -322,27 +373,28 @@ def _solve(eq: _Equation, lo: Array, hi: Array, panel: NDArray[np.intp], tol: fl
     a = np.where(ok[:, None], a, 0.0)
     b = np.where(ok[:, None], b, 0.0)
     big = hw[:, None] * (a @ qmat.T)  # A at the nodes, 0 at the right end
-    ok &= np.abs(big).max(axis=1) <= MAX_EXPONENT
+    ok &= row_max(np.abs(big)) <= MAX_EXPONENT
     big = np.where(ok[:, None], big, 0.0)
     phi = np.exp(big)
     w = b / phi
     psi = phi * (hw[:, None] * (w @ qmat.T))
     # b, e^-A b and psi are measured against the size of b's terms too
-    w_scale = b_scale / phi.min(axis=1)
-    psi_scale = 2.0 * hw * w_scale * phi.max(axis=1)
+    w_scale = b_scale / row_min(phi)
+    psi_scale = 2.0 * hw * w_scale * row_max(phi)
 
     # the tails are asked to be below tol, or below the noise that the rounding of s
     # leaves in a and b (next to a zero-inertia point of a frozen row)
+    zero = np.zeros(a.shape[0])
+    scales = np.stack([zero, w_scale, zero, psi_scale])
+
     def resolved(rows: NDArray[np.intp] | slice, tols: Array | float) -> NDArray[np.bool_]:
-        return (_resolved(a[rows], tinv, tols) & _resolved(w[rows], tinv, tols, w_scale[rows])
-                & _resolved(phi[rows], tinv, tols)
-                & _resolved(psi[rows], tinv, tols, psi_scale[rows]))
+        return _resolved(np.stack([a[rows], w[rows], phi[rows], psi[rows]]), tinv, tols,
+                         scales[:, rows])
 
     good = ok & resolved(slice(None), tol)
     again = np.flatnonzero(ok & ~good)
     if again.size:
-        noise = np.minimum(np.maximum(_rounding_noise(s[again], a[again]),
-                                      _rounding_noise(s[again], b[again])), NOISE_RTOL_MAX)
+        noise = np.minimum(_rounding_noise(s[again], a[again], b[again]), NOISE_RTOL_MAX)
         more = noise > tol
         if more.any():
             good[again[more]] = resolved(again[more], noise[more])
@@ -426,11 +478,11 @@ def lost_active(D: Array, A: Array, lam: float, mode: tuple[int, int]) -> NDArra
         if lam < 1.0 and D.shape[1] > 1:
             others = D.copy()
             others[:, kD] = -np.inf
-            g = D[:, kD] - others.max(axis=1)
+            g = D[:, kD] - row_max(others)
         if lam > 0.0 and A.shape[1] > 1:
             others = A.copy()
             others[:, kA] = np.inf
-            g = np.minimum(g, others.min(axis=1) - A[:, kA])
+            g = np.minimum(g, row_min(others) - A[:, kA])
     ref = np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))
     return ~(g >= -SWITCH_RTOL * (1.0 + ref))
 
@@ -458,7 +510,7 @@ def _refine(problem: Problem, lam: float, mode: tuple[int, int], event: int,
     sign (it may hold within its tolerance at the nodes between), or ``s_nodes[0]``
     if it holds at all of them."""
     def f(s: float) -> float:
-        y = float(dense(s)[0])
+        y = dense.value(s)
         if event == 2:
             return switch_margin(problem.xset.accel_candidates_point(s, y), lam, mode)
         return y - problem.xset.boundary_sq_point("upper" if event == 0 else "lower", s)
@@ -494,9 +546,10 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
     eq = _Equation.of(problem, lam, mode)
     cache_ = eq.cache
     tol = max(0.1 * rtol, TAIL_RTOL_MIN)
-    starts, ends = cache_.starts, cache_.starts + 2.0 * cache_.half
-    k_hi = int(np.clip(np.searchsorted(starts, s_hi, side="left") - 1, 0, starts.size - 1))
-    k_lo = int(np.clip(np.searchsorted(starts, s_lo, side="right") - 1, 0, starts.size - 1))
+    starts, ends = cache_.starts, eq.ends
+    last = starts.size - 1
+    k_hi = min(max(bisect_left(eq.starts_list, s_hi) - 1, 0), last)
+    k_lo = min(max(bisect_right(eq.starts_list, s_lo) - 1, 0), last)
     panels = np.arange(k_hi, k_lo - 1, -1)
     p_lo = np.maximum(starts[panels], s_lo)
     p_hi = np.minimum(ends[panels], s_hi)
@@ -505,7 +558,7 @@ def integrate_frozen(problem: Problem, lam: float, mode: tuple[int, int], s_hi: 
     # the first cache panel in pieces growing 8-fold from FIRST_WIDTH at the start
     graded = 0
     if panels.size:
-        edges = s_hi - FIRST_WIDTH * max(1.0, abs(s_hi)) * (8.0 ** np.arange(12) - 1.0) / 7.0
+        edges = s_hi - FIRST_WIDTH * max(1.0, abs(s_hi)) * _GRADES / 7.0
         edges = np.append(edges[edges > p_lo[0]], p_lo[0])
         graded = edges.size - 2  # pieces more than the panel
         panels = np.concatenate([np.full(edges.size - 1, panels[0]), panels[1:]])

@@ -286,9 +286,7 @@ class Problem:
 
     def bounds_sq_at(self, smp: PathSample, *, check: bool = True) -> tuple[Array, Array]:
         """``(C_l², C_u²)`` at a sample; raises where X is empty if ``check``."""
-        cols = self.columns(smp)
-        lo = cols.lower.max(axis=1)
-        up = cols.upper.min(axis=1)
+        lo, up = self.xset.candidates.bounds_sq(smp)
         if check:
             self.check_nonempty(smp.s, lo, up)
         return lo, up
@@ -334,8 +332,8 @@ class Problem:
     def boundary_sq(self, side: Side, s: ArrayLike) -> Array:
         """C_u(s)² or C_l(s)², without the emptiness check."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
-        cols = self.columns(self.sample(s)).side(side)
-        return cols.min(axis=1) if side == "upper" else cols.max(axis=1)
+        lo, up = self.xset.candidates.bounds_sq(self.sample(s))
+        return up if side == "upper" else lo
 
     def boundary_slope(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
         """One-sided derivative dC/ds of C_u (``side="upper"``) or C_l (see

@@ -20,6 +20,7 @@ from .._validation import as_s_array
 from ..dynamics import PathSample
 from ..problem import SCAN_POINTS, Problem, Side
 from ..roots import illinois
+from ..xset.candidates import accel_bound
 
 Array = NDArray[np.float64]
 
@@ -65,9 +66,10 @@ def condition_s(problem: Problem, side: Side, s: ArrayLike, direction: str = "ri
 
 def _condition(problem: Problem, side: Side, smp: PathSample, x2: Array, m: Array) -> Array:
     """S at the boundary states (smp.s, x2) whose boundary slope is m."""
-    D, A = problem.accel_bounds_at(smp, x2)
+    rows = problem.rows
+    bound = accel_bound(rows.sample(smp), x2, rows, "D" if side == "upper" else "A")
     with np.errstate(invalid="ignore"):
-        S = D - m * x2 if side == "upper" else m * x2 - A  # condition (21) through S(x)
+        S = bound - m * x2 if side == "upper" else m * x2 - bound  # condition (21) via S(x)
     # an unbounded stretch of C_u is never reached: count it as I_in
     return np.where(np.isfinite(x2), S, -np.inf)
 
@@ -150,10 +152,13 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         # ±inf (unbounded stretches) would stall the secant: clip to a finite proxy
         big = np.nanmax(np.abs(np.concatenate([fa, fb])[np.isfinite(np.concatenate([fa, fb]))]),
                         initial=1.0)
-        fa, fb = np.clip(fa, -10 * big, 10 * big), np.clip(fb, -10 * big, 10 * big)
+        def clipped(v: Array) -> Array:
+            return np.minimum(np.maximum(v, -10 * big), 10 * big)
+
+        fa, fb = clipped(fa), clipped(fb)
         cand = np.array([first[k] for k, _ in brackets])
-        found = illinois(lambda x, idx: np.clip(_condition_with(problem, side, x, cand[idx]),
-                                                -10 * big, 10 * big), a, b, fa, fb)
+        found = illinois(lambda x, idx: clipped(_condition_with(problem, side, x, cand[idx])),
+                         a, b, fa, fb)
         roots = {key: float(r) for key, r in zip(brackets, found)}
     out: list[BoundaryInterval] = []
     for k, ((a0, b0), S) in enumerate(zip(segs, values)):
@@ -174,8 +179,8 @@ def _condition_with(problem: Problem, side: Side, s: Array, cand: NDArray[np.int
     out = np.empty(s.size)
     known = cand >= 0
     if known.any() and problem.xset.knows_candidate(side, s[known], cand[known]):
-        out[known] = _condition(problem, side,
-                                *problem.xset.candidate_with_slope(side, s[known], cand[known]))
+        out[known] = _condition(problem, side, *problem.xset.known_candidate_with_slope(
+            side, s[known], cand[known]))
     else:
         known[:] = False
     if not known.all():

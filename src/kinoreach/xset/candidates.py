@@ -32,12 +32,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cache
 from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .._rows import row_any, row_max, row_min
 from ..dynamics import DynamicsSlope, PathSample
 from ..limits import ConstantTorqueLimit, JointAccelerationLimit, StateLimit, TorqueLimit
 from ..tolerances import (
@@ -140,8 +142,8 @@ def inertia_scale(absM: Array, groups: tuple[tuple[int, int], ...] | None) -> Ar
     """max |M_j| over each row's group (:attr:`AffineRows.groups`), the scale of the
     zero-inertia test: ``(n, 1)`` for one group, else ``(n, K)``."""
     if groups is None:
-        return absM.max(axis=1, keepdims=True)
-    return np.concatenate([np.repeat(absM[:, a:b].max(axis=1, keepdims=True), b - a, axis=1)
+        return row_max(absM)[:, None]
+    return np.concatenate([np.repeat(row_max(absM[:, a:b])[:, None], b - a, axis=1)
                            for a, b in groups], axis=1)
 
 def _signed_terms(sample: PathSample, tau_min: Array, tau_max: Array):
@@ -160,14 +162,59 @@ def _upper_lower(sample: PathSample, sd: Array, torque: TorqueLimit
     return sigma * (tau_hi - rest), sigma * (tau_lo - rest), np.abs(sample.M)
 
 
+def affine_coefficients(M: Array, C: Array, g: Array, tau_min: Array | float,
+                        tau_max: Array | float, active: NDArray[np.bool_] | None = None
+                        ) -> tuple[Array, Array, Array, Array]:
+    """``(aD, bD, aA, bA)``: the per-row candidates of eqs. (2)–(3) as affine functions
+    of y = ṡ², D_i = aD_i + bD_i y and A_i = aA_i + bA_i y.
+
+    Row i, lo_i ≤ M_i s̈ + C_i y + g_i ≤ hi_i, gives s̈ = (τ − g_i − C_i y) / M_i with
+    τ = lo_i for D_i and hi_i for A_i where M_i ≥ 0, swapped where M_i < 0; so
+    aD = (τ_lo − g) / M, aA = (τ_hi − g) / M and bD = bA = −C / M. Rows that are not
+    ``active`` (zero inertia, :data:`~kinoreach.tolerances.ZERO_INERTIA_RTOL`) give
+    D_i = −inf, A_i = inf (aD = −inf, aA = inf, b = 0); without ``active`` every row
+    is divided by its M (the caller handles M = 0). The arrays broadcast together.
+    """
+    pos = M >= 0.0
+    t_lo = np.where(pos, tau_min, tau_max)
+    t_hi = np.where(pos, tau_max, tau_min)
+    if active is None:
+        b = -C / M
+        return (t_lo - g) / M, b, (t_hi - g) / M, b
+    Mi = np.where(active, M, 1.0)
+    b = np.where(active, -C / Mi, 0.0)
+    return (np.where(active, (t_lo - g) / Mi, -np.inf), b,
+            np.where(active, (t_hi - g) / Mi, np.inf), b)
+
+
+def _coefficients_at(sample: PathSample, sd: Array, torque: TorqueLimit
+                     ) -> tuple[Array, Array, Array, Array, Array]:
+    """:func:`affine_coefficients` of the rows at the states ``(sample.s, sd)`` (the
+    bounds of a state-dependent limit taken there), and y = ṡ² as a column."""
+    if torque.is_constant and isinstance(torque, (AffineRows, ConstantTorqueLimit)):
+        tau_min, tau_max = torque.tau_min, torque.tau_max  # per row, broadcast below
+    else:
+        tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
+    absM = np.abs(sample.M)
+    groups = torque.groups if isinstance(torque, AffineRows) else None
+    active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
+    return (*affine_coefficients(sample.M, sample.C, sample.g, tau_min, tau_max, active),
+            (sd * sd)[:, None])
+
+
 def accel_candidates(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
     """Per-joint ``(D_i, A_i)``, each ``(n, nv)``, at the states ``(sample.s, sd)``;
     ``(-inf, inf)`` for zero-inertia joints (:data:`~kinoreach.tolerances.ZERO_INERTIA_RTOL`)."""
-    U, L, absM = _upper_lower(sample, np.asarray(sd, dtype=float), torque)
-    groups = torque.groups if isinstance(torque, AffineRows) else None
-    active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, groups)
-    denom = np.where(active, absM, 1.0)
-    return np.where(active, L / denom, -np.inf), np.where(active, U / denom, np.inf)
+    aD, bD, aA, bA, y = _coefficients_at(sample, np.asarray(sd, dtype=float), torque)
+    return aD + bD * y, aA + bA * y
+
+
+def accel_bound(sample: PathSample, sd: Array, torque: TorqueLimit, which: Literal["D", "A"]
+                ) -> Array:
+    """D = max_i D_i (``which="D"``) or A = min_i A_i (``"A"``) alone at the states
+    ``(sample.s, sd)``: :func:`accel_bounds` without the other bound (the same values)."""
+    aD, bD, aA, bA, y = _coefficients_at(sample, np.asarray(sd, dtype=float), torque)
+    return row_max(aD + bD * y) if which == "D" else row_min(aA + bA * y)
 
 
 def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Array, Array]:
@@ -176,7 +223,7 @@ def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Ar
     Outside X' the result has ``D > A`` (no admissible acceleration).
     """
     D_i, A_i = accel_candidates(sample, sd, torque)
-    return D_i.max(axis=1), A_i.min(axis=1)  # eqs. (3), (2)
+    return row_max(D_i), row_min(A_i)  # eqs. (3), (2)
 
 
 def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
@@ -188,8 +235,8 @@ def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
 def _pair_form(a: Array, absM: Array, b: Array) -> Array:
     """``a_i |M_j| − |M_i| b_j`` for all pairs, ``(n, nv*nv)`` with column i*nv + j."""
     n = a.shape[0]
-    out = np.einsum("ni,nj->nij", a, absM).reshape(n, -1)
-    out -= np.einsum("ni,nj->nij", absM, b).reshape(n, -1)
+    out = (a[:, :, None] * absM[:, None, :]).reshape(n, -1)
+    out -= (absM[:, :, None] * b[:, None, :]).reshape(n, -1)
     return out
 
 
@@ -204,8 +251,8 @@ def _pair_coefficients(sample: PathSample, tau_min: Array, tau_max: Array,
     u0 = sigma * (tau_hi - sample.g)
     l0 = sigma * (tau_lo - sample.g)
     u1 = -sigma * sample.C
-    tiny = np.maximum(BETA_SAMPLE_RTOL * (np.abs(u1).max(axis=1, keepdims=True)
-                               * absM.max(axis=1, keepdims=True) + 1e-300), beta_floor)
+    tiny = np.maximum(BETA_SAMPLE_RTOL * (row_max(np.abs(u1))[:, None]
+                                          * row_max(absM)[:, None] + 1e-300), beta_floor)
     return _pair_form(u0, absM, l0), _pair_form(u1, absM, u1), tiny, u0, absM
 
 
@@ -228,11 +275,55 @@ def torque_sq_bounds(sample: PathSample, tau_min: Array, tau_max: Array,
         root = np.divide(alpha, beta)
     np.negative(root, out=root)
     upper = np.where(neg, root, np.inf)
-    lower = np.maximum(np.where(pos, root, 0.0).max(axis=1), 0.0)
-    alpha_tol = ALPHA_RTOL * (np.abs(u0).max(axis=1, keepdims=True) * absM.max(axis=1, keepdims=True))
+    lower = np.maximum(row_max(np.where(pos, root, 0.0)), 0.0)
+    alpha_tol = ALPHA_RTOL * (row_max(np.abs(u0))[:, None] * row_max(absM)[:, None])
     flat_bad = (alpha < -alpha_tol) & ~(neg | pos)
-    lower = np.where(flat_bad.any(axis=1), np.inf, lower)
+    lower = np.where(row_any(flat_bad), np.inf, lower)
     return upper, lower
+
+
+@cache
+def _unordered_pairs(k: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """The pairs i < j of k rows."""
+    i, j = np.triu_indices(k, 1)
+    return i.astype(np.intp), j.astype(np.intp)
+
+
+def torque_sq_envelope(sample: PathSample, tau_min: Array, tau_max: Array,
+                       beta_floor: float = 0.0) -> tuple[Array, Array]:
+    """``(y_lo, y_hi)`` of :func:`torque_sq_bounds` (its ``lower`` and
+    ``upper.min(axis=1)``), bit for bit, without the candidate of every ordered pair:
+    β_ji = −β_ij exactly (the same two products) and α / (−β) = −(α / β), so the
+    unordered pair i < j gives both of its candidates, −α_ij / β_ij and α_ji / β_ij,
+    one an upper and one a lower bound by the sign of β_ij."""
+    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    absM = np.abs(sample.M)
+    u0 = sigma * (tau_hi - sample.g)
+    l0 = sigma * (tau_lo - sample.g)
+    u1 = -sigma * sample.C
+    m_max = row_max(absM)[:, None]
+    tiny = np.maximum(BETA_SAMPLE_RTOL * (row_max(np.abs(u1))[:, None] * m_max + 1e-300),
+                      beta_floor)
+    alpha_tol = ALPHA_RTOL * (row_max(np.abs(u0))[:, None] * m_max)
+    # the diagonal pairs (β_ii = 0): τ_max,i < τ_min,i beyond rounding
+    flat_bad = row_any(u0 * absM - absM * l0 < -alpha_tol)
+    i, j = _unordered_pairs(absM.shape[1])
+    if not i.size:
+        return np.where(flat_bad, np.inf, 0.0), np.full(absM.shape[0], np.inf)
+    Mi, Mj = absM[:, i], absM[:, j]
+    beta = u1[:, i] * Mj - Mi * u1[:, j]
+    a_ij = u0[:, i] * Mj - Mi * l0[:, j]
+    a_ji = u0[:, j] * Mi - Mj * l0[:, i]
+    neg = beta < -tiny
+    pos = beta > tiny
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_ij = a_ij / beta
+        r_ji = a_ji / beta
+    upper = row_min(np.where(neg, -r_ij, np.where(pos, r_ji, np.inf)))
+    lower = np.maximum(row_max(np.where(pos, -r_ij, np.where(neg, r_ji, 0.0))), 0.0)
+    flat = ~(neg | pos)
+    flat_bad |= row_any(flat & ((a_ij < -alpha_tol) | (a_ji < -alpha_tol)))
+    return np.where(flat_bad, np.inf, lower), upper
 
 
 def torque_pair_candidates(sample: PathSample, d_sample: DynamicsSlope | None,
@@ -243,28 +334,37 @@ def torque_pair_candidates(sample: PathSample, d_sample: DynamicsSlope | None,
     s-derivatives of M, C, g in ``d_sample`` (None: values only). The sign pattern σ
     is held fixed, as it is on either side of a zero-inertia point; ``nan`` where
     β_ij = 0."""
-    M = sample.M
-    mi, mj = M[rows, i], M[rows, j]
-    si, sj = np.where(mi >= 0.0, 1.0, -1.0), np.where(mj >= 0.0, 1.0, -1.0)
-    ami, amj = si * mi, sj * mj  # |M_i|, |M_j|
-    u0 = si * (np.where(si > 0, tau_max[i], tau_min[i]) - sample.g[rows, i])
-    l0 = sj * (np.where(sj > 0, tau_min[j], tau_max[j]) - sample.g[rows, j])
-    ui, uj = -si * sample.C[rows, i], -sj * sample.C[rows, j]
+    # rows i and j side by side (column 0: i, column 1: j), the same arithmetic per entry
+    ij = np.stack([i, j], axis=1)
+    r2 = rows[:, None]
+    m = sample.M[r2, ij]
+    sg = np.where(m >= 0.0, 1.0, -1.0)
+    am = sg * m  # |M_i|, |M_j|
+    # u0 = σ_i (τ_i^{σ_i} − g_i) and l0 = σ_j (τ_j^{−σ_j} − g_j)
+    tau = np.where((sg > 0) == _FIRST_OF_PAIR, tau_max[ij], tau_min[ij])
+    ul = sg * (tau - sample.g[r2, ij])
+    nsg = -sg
+    uu = nsg * sample.C[r2, ij]
+    u0, l0, ui, uj, ami, amj = ul[:, 0], ul[:, 1], uu[:, 0], uu[:, 1], am[:, 0], am[:, 1]
     alpha = u0 * amj - l0 * ami
     beta = ui * amj - uj * ami
     flat = beta == 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         value = np.where(flat, np.nan, -alpha / beta)
-    if d_sample is None:
-        return value, None
-    dM = d_sample.M
-    dami, damj = si * dM[rows, i], sj * dM[rows, j]
-    du0, dl0 = -si * d_sample.g[rows, i], -sj * d_sample.g[rows, j]
-    dui, duj = -si * d_sample.C[rows, i], -sj * d_sample.C[rows, j]
-    d_alpha = du0 * amj + u0 * damj - dl0 * ami - l0 * dami
-    d_beta = dui * amj + ui * damj - duj * ami - uj * dami
-    with np.errstate(divide="ignore", invalid="ignore"):
+        if d_sample is None:
+            return value, None
+        dam = sg * d_sample.M[r2, ij]
+        dul = nsg * d_sample.g[r2, ij]
+        duu = nsg * d_sample.C[r2, ij]
+        dami, damj, du0, dl0, dui, duj = dam[:, 0], dam[:, 1], dul[:, 0], dul[:, 1], \
+            duu[:, 0], duu[:, 1]
+        d_alpha = du0 * amj + u0 * damj - dl0 * ami - l0 * dami
+        d_beta = dui * amj + ui * damj - duj * ami - uj * dami
         return value, np.where(flat, np.nan, (alpha * d_beta - d_alpha * beta) / (beta * beta))
+
+
+#: which side of a pair each column of :func:`torque_pair_candidates` is (i, then j)
+_FIRST_OF_PAIR = np.array([True, False])
 
 
 def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Array,
@@ -408,22 +508,32 @@ def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
     pairs; β_ji = −β_ij, so each unordered pair is visited once, and β_ii = 0 with
     α_ii = |M_i| (τ_max,i − τ_min,i) ≥ 0 never bounds y)."""
     n = len(M)
-    sig = [1.0 if m >= 0 else -1.0 for m in M]
-    absm = [abs(m) for m in M]
-    u0 = [s_ * ((hi if s_ > 0 else lo) - gg) for s_, hi, lo, gg in zip(sig, tau_max, tau_min, g)]
-    l0 = [s_ * ((lo if s_ > 0 else hi) - gg) for s_, hi, lo, gg in zip(sig, tau_max, tau_min, g)]
-    u1 = [-s_ * c for s_, c in zip(sig, C)]
-    scale = max(abs(x) for x in u1) * max(absm) + 1e-300
+    # σ_i (τ − g_i) and −σ_i C_i with σ_i = ±1: the products by ±1 are exact negations
+    absm, u0, l0, u1 = [], [], [], []
+    for m, c, gg, lo, hi in zip(M, C, g, tau_min, tau_max):
+        absm.append(abs(m))
+        if m >= 0:
+            u0.append(hi - gg)
+            l0.append(lo - gg)
+            u1.append(-c)
+        else:
+            u0.append(-(lo - gg))
+            l0.append(-(hi - gg))
+            u1.append(c)
+    m_max = max(absm)
+    scale = max(map(abs, u1)) * m_max + 1e-300
     tiny = max(BETA_SAMPLE_RTOL * scale, beta_floor)
-    alpha_tol = ALPHA_RTOL * max(abs(x) for x in u0) * max(absm)
+    alpha_tol = ALPHA_RTOL * max(map(abs, u0)) * m_max
     y_hi, y_lo = math.inf, 0.0
     for i in range(n):
-        if absm[i] * (u0[i] - l0[i]) < -alpha_tol:  # the diagonal pair (τ_max < τ_min)
+        mi, u0i, l0i, u1i = absm[i], u0[i], l0[i], u1[i]
+        if mi * (u0i - l0i) < -alpha_tol:  # the diagonal pair (τ_max < τ_min)
             y_lo = math.inf
         for j in range(i + 1, n):
-            beta = u1[i] * absm[j] - u1[j] * absm[i]
-            a_ij = u0[i] * absm[j] - l0[j] * absm[i]
-            a_ji = u0[j] * absm[i] - l0[i] * absm[j]
+            mj = absm[j]
+            beta = u1i * mj - u1[j] * mi
+            a_ij = u0i * mj - l0[j] * mi
+            a_ji = u0[j] * mi - l0i * mj
             if beta < -tiny:  # (i, j) bounds y from above, (j, i) from below
                 r_hi, r_lo = -a_ij / beta, a_ji / beta
             elif beta > tiny:
@@ -448,7 +558,7 @@ def one_sided_difference(f0: Array, f1: Array, f2: Array, h: float) -> Array:
 
 def envelope(cols: Array, side: Side) -> Array:
     """C_u² = min of the candidates (``upper``) or C_l² = max (``lower``), per row."""
-    return cols.min(axis=1) if side == "upper" else cols.max(axis=1)
+    return row_min(cols) if side == "upper" else row_max(cols)
 
 
 def active(cols: Array, side: Side) -> NDArray[np.intp]:
@@ -479,9 +589,9 @@ def envelope_slope(tied_: NDArray[np.bool_], slopes: Array, side: Side, directio
     """
     usable = tied_ & np.isfinite(slopes)
     if (side == "upper") == (direction == "right"):
-        out = np.where(usable, slopes, np.inf).min(axis=1)
+        out = row_min(np.where(usable, slopes, np.inf))
     else:
-        out = np.where(usable, slopes, -np.inf).max(axis=1)
+        out = row_max(np.where(usable, slopes, -np.inf))
     return usable, out
 
 
@@ -640,6 +750,26 @@ class Candidates:
     def side(self, side: Side, smp: PathSample) -> Array:
         """The candidate columns of one side at a sample."""
         return self.columns(smp).side(side)
+
+    def bounds_sq(self, smp: PathSample) -> tuple[Array, Array]:
+        """``(C_l², C_u²)`` at a sample: the max of :attr:`BoundaryColumns.lower` and the
+        min of :attr:`BoundaryColumns.upper` of :meth:`columns` (the same values; for
+        constant limits from :func:`torque_sq_envelope`, without every pair's column)."""
+        rows = self.rows
+        if not rows.is_constant:
+            cols = self.columns(smp)
+            return row_max(cols.lower), row_min(cols.upper)
+        lo, up = torque_sq_envelope(rows.sample(smp), rows.tau_min, rows.tau_max,
+                                    self._beta_floor())
+        lo = np.maximum(lo, 0.0)  # the column "rest"
+        for side in ("upper", "lower"):
+            extra = self.limit_columns(side, smp)
+            if extra.shape[1]:
+                if side == "upper":
+                    up = np.minimum(up, row_min(extra))
+                else:
+                    lo = np.maximum(lo, row_max(extra))
+        return lo, up
 
     def envelope(self, side: Side, smp: PathSample) -> Array:
         """C_u (or C_l) itself, not squared, at a sample."""
