@@ -48,6 +48,7 @@ from .dynamics import _horner
 from .errors import IntegrationError
 from .tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
 from .tolerances import ZERO_INERTIA_RTOL
+from .xset.candidates import affine_coefficients, inertia_scale
 from .xset.closed_form import ClosedForm
 
 Array = NDArray[np.float64]
@@ -140,37 +141,20 @@ class _Field:
         p = self.problem
         cache = p.dynamics_cache
         if self._mcg is not None and cache.covers(s):
-            # the torque rows from the cache's M, C, g alone (eqs. (2)–(3)):
-            # D_i = (τ_lo,i − g_i − C_i y) / M_i with τ_lo the limit on M_i's side
+            # the torque rows from the cache's M, C, g alone (eqs. (2)–(3))
             y = _panel_horner(self._mcg, cache, s)
             nv = y.shape[0] // 3
             M, C, g = y[:nv], y[nv:2 * nv], y[2 * nv:]
             absM = np.abs(M)
             active = absM > ZERO_INERTIA_RTOL * absM.max(axis=0, keepdims=True)
             lo, hi = self._tau
-            if active.all():
-                inv = 1.0 / M
-                pos = M >= 0.0
-                lo_m, hi_m, g_m = lo * inv, hi * inv, g * inv
-                aD = np.where(pos, lo_m, hi_m) - g_m
-                aA = np.where(pos, hi_m, lo_m) - g_m
-                b = -C * inv
-                return aD, b, aA, b
-            pos = M >= 0.0
-            t_lo, t_hi = np.where(pos, lo, hi), np.where(pos, hi, lo)
-            Mi = np.where(active, M, 1.0)
-            b = np.where(active, -C / Mi, 0.0)
-            aD = np.where(active, (t_lo - g) / Mi, -np.inf)
-            aA = np.where(active, (t_hi - g) / Mi, np.inf)
-            return aD, b, aA, b
-        smp = p.sample(s)
-        zero = np.zeros(s.size)
-        D0, A0 = p.accel_candidates_at(smp, zero)
-        D1, A1 = p.accel_candidates_at(smp, zero + 1.0)
-        with np.errstate(invalid="ignore"):
-            bD = np.where(np.isfinite(D0), D1 - D0, 0.0)
-            bA = np.where(np.isfinite(A0), A1 - A0, 0.0)
-        return tuple(np.ascontiguousarray(x.T) for x in (D0, bD, A0, bA))  # type: ignore[return-value]
+            return affine_coefficients(M, C, g, lo, hi, None if active.all() else active)
+        rows = p.rows
+        smp = rows.sample(p.sample(s))
+        absM = np.abs(smp.M)
+        active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, rows.groups)
+        return tuple(np.ascontiguousarray(x.T) for x in affine_coefficients(  # type: ignore[return-value]
+            smp.M, smp.C, smp.g, rows.tau_min, rows.tau_max, active))
 
     def rows(self, s: Array) -> _Rows:
         """Evaluate the rows' coefficients and λ's boundaries at the points ``s``
