@@ -30,6 +30,14 @@ def test_plain_document_with_odd_floats_takes_the_fast_path_and_matches():
     assert export._yaml(doc) == yaml.safe_dump(doc, sort_keys=False)
 
 
+def test_finite_float_lists_are_written_at_once_and_match():
+    """A list of finite floats is joined in one go (bare exponents get ".0")."""
+    doc = {"points": [{"positions": [1e-05, -1e16, 1.5e-07, 0.1, 2.0, -0.0, 5e-324, 1e22],
+                       "effort": [-3e-300]}], "top": [1e-05, 7.0]}
+    assert _fast(doc)
+    assert export._yaml(doc) == yaml.safe_dump(doc, sort_keys=False)
+
+
 @pytest.mark.parametrize("doc", [
     {"joint_names": ["yes", "1", "~", "null"]},  # strings PyYAML quotes
     {"note": "two words"}, {"list": [[1, 2]]}, {3: "int key"},

@@ -1,12 +1,16 @@
-"""Writing files atomically: the one helper every layer that writes files uses
-(:mod:`kinoreach.trajectory` for its ROS exports, :mod:`kinoreach.io.export` for a
-run's outputs)."""
+"""Writing files atomically and the indented JSON text of a document: the helpers
+every layer that writes files uses (:mod:`kinoreach.trajectory` for its ROS exports,
+:mod:`kinoreach.io.export` for a run's outputs)."""
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import tempfile
+from json.encoder import encode_basestring_ascii
 from pathlib import Path as FsPath
+from typing import Any
 
 
 def atomic_write(path: str | FsPath, data: bytes | str) -> None:
@@ -31,3 +35,86 @@ def atomic_write(path: str | FsPath, data: bytes | str) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+class _NotPlain(Exception):
+    """A value :func:`json_text` leaves to :func:`json.dumps`."""
+
+
+#: containers nested deeper than this go to json.dumps (which also finds cycles)
+_JSON_DEPTH = 200
+
+
+def json_text(obj: Any) -> str:
+    """``json.dumps(obj, indent=1)``, the same text: written here directly for
+    documents of dicts with ``str`` keys, lists, tuples, ``str``, ``int``, ``float``,
+    ``bool`` and ``None`` (exact types), where lists of numbers are joined in one go
+    (the standard library's indented encoder is pure Python: a 1.2 MB
+    JointTrajectory took 0.13 s), else by :func:`json.dumps` itself."""
+    parts: list[str] = []
+    try:
+        _json_into(obj, "\n", parts, 0)
+    except _NotPlain:
+        return json.dumps(obj, indent=1)
+    return "".join(parts)
+
+
+def _json_number(x: float) -> str:
+    """json's text of a float: its repr, or NaN / Infinity / -Infinity."""
+    if x != x:
+        return "NaN"
+    if x in (math.inf, -math.inf):
+        return "Infinity" if x > 0 else "-Infinity"
+    return float.__repr__(x)
+
+
+def _json_into(x: Any, nl: str, out: list[str], depth: int) -> None:
+    """Append the text of ``x`` at the indentation ``nl`` ("\\n" and one space per
+    level), as json.dumps(indent=1) writes it."""
+    t = type(x)
+    if t is str:
+        out.append(encode_basestring_ascii(x))
+    elif t is float:
+        out.append(_json_number(x))
+    elif t is int:
+        out.append(int.__repr__(x))
+    elif x is None:
+        out.append("null")
+    elif t is bool:
+        out.append("true" if x else "false")
+    elif depth > _JSON_DEPTH:
+        raise _NotPlain
+    elif t is dict:
+        if not x:
+            out.append("{}")
+            return
+        inner = nl + " "
+        lead = "{" + inner
+        for key, value in x.items():
+            if type(key) is not str:
+                raise _NotPlain
+            out.append(lead + encode_basestring_ascii(key) + ": ")
+            _json_into(value, inner, out, depth + 1)
+            lead = "," + inner
+        out.append(nl + "}")
+    elif t is list or t is tuple:
+        if not x:
+            out.append("[]")
+            return
+        inner = nl + " "
+        kinds = set(map(type, x))
+        if kinds <= {float, int}:  # repr is json's text of a finite float and an int
+            text = ("," + inner).join(map(repr, x))
+            if "n" in text:  # nan or inf
+                text = ("," + inner).join(_json_number(v) if type(v) is float else repr(v)
+                                          for v in x)
+            out.append("[" + inner + text + nl + "]")
+            return
+        lead = "[" + inner
+        for value in x:
+            out.append(lead)
+            _json_into(value, inner, out, depth + 1)
+            lead = "," + inner
+        out.append(nl + "]")
+    else:
+        raise _NotPlain

@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from ._files import atomic_write
+from ._files import atomic_write, json_text
 from ._validation import as_scalar, as_vector
 from .errors import InfeasibleError, IntegrationError, InvalidInputError
 from .flow import IntegrationOptions, Trajectory
@@ -286,7 +286,7 @@ class PathTrajectory:
     def write_json(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
         """Write :meth:`to_joint_trajectory` as JSON (atomically)."""
         path = FsPath(path)
-        atomic_write(path, json.dumps(self.to_joint_trajectory(dt), indent=1))
+        atomic_write(path, json_text(self.to_joint_trajectory(dt)))
         return path
 
     def write_yaml(self, path: str | FsPath, dt: float = 0.01) -> FsPath:

@@ -16,6 +16,7 @@ import hashlib
 import io
 import json
 import math
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path as FsPath
@@ -23,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._files import atomic_write
+from .._files import atomic_write, json_text
 from ..errors import InvalidInputError
 
 if TYPE_CHECKING:
@@ -139,6 +140,8 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [json_safe(v) for v in obj]
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and np.isfinite(obj).all()):
+            return obj.tolist()  # what the element-wise copy below gives, at once
         return json_safe(obj.tolist())
     if isinstance(obj, (np.floating, float)):
         x = float(obj)
@@ -241,9 +244,10 @@ def trajectory_csv(trajectory: ClosedLoopTrajectory | PathTrajectory,
         header += [f"{prefix}_{n}" for n in names]
     data = np.column_stack(columns)
     buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows([[f"{v:.12g}" for v in row] for row in data])
+    csv.writer(buf, lineterminator="\n").writerow(header)  # names may need quoting
+    # numbers never do: every row in one %-format (the text f"{v:.12g}" gives)
+    row = ",".join(["%.12g"] * data.shape[1]) + "\n"
+    buf.write((row * data.shape[0]) % tuple(data.ravel().tolist()))
     return buf.getvalue()
 
 
@@ -278,18 +282,18 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         (["phase_plane.png", "triptych.png"] + ["time_histories.png"] * (shown is not None)
          if figures else [])
     folder.check(names)  # before writing anything
-    paths = [folder.write("result.json", json.dumps(
-        result_document(ras, trajectory, inputs, timings, info), indent=1))]
+    paths = [folder.write("result.json", json_text(
+        result_document(ras, trajectory, inputs, timings, info)))]
     if shown is not None:
         paths.append(folder.write("trajectory.csv", trajectory_csv(shown, dt)))
     if chosen is not None:
         doc = chosen.to_joint_trajectory(dt)
-        paths.append(folder.write("joint_trajectory.json", json.dumps(doc, indent=1)))
+        paths.append(folder.write("joint_trajectory.json", json_text(doc)))
         paths.append(folder.write("joint_trajectory.yaml", _yaml(doc)))
     if fastest is not None:
         paths.append(folder.write("fastest.csv", trajectory_csv(fastest, dt)))
         paths.append(folder.write("fastest_joint_trajectory.json",
-                                  json.dumps(fastest.to_joint_trajectory(dt), indent=1)))
+                                  json_text(fastest.to_joint_trajectory(dt))))
     if figures:
         from .. import plot  # matplotlib only when figures are written
 
@@ -321,6 +325,11 @@ def _yaml(doc: dict[str, Any]) -> str:
         return "\n".join(lines) + "\n"
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
     return yaml.dump(doc, Dumper=dumper, sort_keys=False)
+
+
+#: a float's repr with an exponent and no point ("1e-05"), one per line: PyYAML
+#: writes "1.0e-05"
+_BARE_EXPONENT = re.compile(r"^(-?\d)e", re.MULTILINE)
 
 
 def _yaml_scalar(x: Any, strings: dict[str, str | None], yaml: Any) -> str | None:
@@ -376,6 +385,12 @@ def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str
             lead = pad
         return True
     if isinstance(node, list):
+        if node and set(map(type, node)) == {float}:  # a JointTrajectory's vectors
+            text = "\n".join(map(float.__repr__, node))
+            if "n" not in text:  # no nan, no inf: _yaml_scalar's text, all at once
+                text = _BARE_EXPONENT.sub(r"\1.0e", text) if "e" in text else text
+                lines.append(lead + "- " + text.replace("\n", "\n" + pad + "- "))
+                return True
         for item in node:
             if isinstance(item, dict) and item:
                 if not _yaml_block(item, indent + 2, lines, strings, yaml, first=lead + "- "):
