@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from .robot import configuration
@@ -36,13 +38,16 @@ EXTRA_COLORS = ["#ff7f0e", "#e377c2", "#8c564b", "#17becf"]
 
 def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
                 ax=None, n: int = 1500, label: str | None = None,
-                others: dict[str, AnyTrajectory] | None = None) -> Figure:
+                others: dict[str, AnyTrajectory] | None = None,
+                dpi: float | None = None) -> Figure:
     """Phase plane (s, ṡ): boundary of X, R_ε filled, X_T, I_in / I_out stretches
     and, if given, the trajectory (legend ``label``; default "closed loop" for a
     closed-loop run, else "trajectory") and its start x0; ``others`` are more
-    trajectories drawn dashed, by legend label (e.g. the demo's fastest)."""
+    trajectories drawn dashed, by legend label (e.g. the demo's fastest). ``dpi``:
+    the figure's (see :func:`lay_out_row`), when it makes its own."""
+    own = ax is None
     if ax is None:
-        fig = Figure(figsize=(9.5, 5), layout="constrained")
+        fig = _figure((9.5, 5), dpi)
         ax = fig.add_subplot()
     else:
         fig = ax.figure
@@ -75,11 +80,11 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
                     lw=0, label=r"$\mathcal{R}_\varepsilon(\mathcal{X}_T)$")
     ax.plot(poly["s"], poly["upper"], color="#b8860b", lw=1.0)
     ax.plot(poly["s"], poly["lower"], color="#b8860b", lw=1.0)
-    for side, ivs in ras.intervals.items():
-        for iv in ivs:
-            ss = np.linspace(iv.s_lo, iv.s_hi, max(int((iv.s_hi - iv.s_lo) * n), 2))
-            yy = np.sqrt(np.maximum(problem.boundary_sq(side, ss), 0.0))  # type: ignore[arg-type]
-            ax.plot(ss, yy, color=COLORS[iv.kind], lw=3.5, alpha=0.45, solid_capstyle="butt")
+    segments, kinds = _interval_segments(ras, n)
+    if segments:  # one artist: each stretch a path of its own, blended as separate lines
+        ax.add_collection(LineCollection(segments, colors=[COLORS[k] for k in kinds],
+                                         linewidths=3.5, alpha=0.45, capstyle="butt",
+                                         joinstyle="round"))
     ax.plot([], [], color=COLORS["in"], lw=3.5, alpha=0.45, label=r"$\mathcal{I}_{in}$")
     ax.plot([], [], color=COLORS["out"], lw=3.5, alpha=0.45, label=r"$\mathcal{I}_{out}$")
     ax.plot([target.s, target.s], [target.sd_min, target.sd_max], color=COLORS["target"],
@@ -105,7 +110,28 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
     ax.set_title(f"{problem.robot.name}: reach-avoid set, ε = {ras.eps:g}")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     ax.grid(alpha=0.25)
+    if own:
+        lay_out_row(fig, [ax])
     return fig
+
+
+def _interval_segments(ras: ReachAvoidSet, n: int) -> tuple[list[np.ndarray], list[str]]:
+    """The I_in and I_out stretches of bd X in order, as (m, 2) polylines of (s, C(s))
+    at about ``n`` points per unit s (at least 2 per stretch), and their kinds
+    (``"in"``, ``"out"``): one boundary evaluation per side."""
+    segments: list[np.ndarray] = []
+    kinds: list[str] = []
+    for side, ivs in ras.intervals.items():
+        if not ivs:
+            continue
+        grids = [np.linspace(iv.s_lo, iv.s_hi, max(int((iv.s_hi - iv.s_lo) * n), 2))
+                 for iv in ivs]
+        sq = ras.problem.boundary_sq(side, np.concatenate(grids))  # type: ignore[arg-type]
+        ends = np.cumsum([g.size for g in grids])[:-1]
+        for iv, ss, yy in zip(ivs, grids, np.split(np.sqrt(np.maximum(sq, 0.0)), ends)):
+            segments.append(np.column_stack([ss, yy]))
+            kinds.append(iv.kind)
+    return segments, kinds
 
 
 #: where C_u is infinite the phase plane draws it at this multiple of the largest
@@ -135,31 +161,34 @@ def _upper_cap(c_u: np.ndarray, poly: dict[str, np.ndarray], target,
     return UNBOUNDED_CAP * top if top > 0 else 1.0
 
 
-def _frame_positions(model: pin.Model, q: np.ndarray) -> np.ndarray:
-    """World positions of the joint origins and the last frame for one configuration."""
-    data = model.createData()
+def _frame_positions(model: pin.Model, q: np.ndarray, data: pin.Data) -> np.ndarray:
+    """World positions of the joint origins and the last frame for one configuration
+    (``data``: the model's, overwritten)."""
     pin.framesForwardKinematics(model, data, configuration(model, q))
     pts = [np.zeros(3)] + [data.oMi[j].translation.copy() for j in range(1, model.njoints)]
     pts.append(data.oMf[model.nframes - 1].translation.copy())
     return np.array(pts)
 
 
-def workspace(ras: ReachAvoidSet, ax=None, n_poses: int = 7) -> Figure:
+def workspace(ras: ReachAvoidSet, ax=None, n_poses: int = 7, dpi: float | None = None
+              ) -> Figure:
     """The arm along the path: stick figures from Pinocchio's joint placements and
     the end-effector trace (planar for a 2-joint arm, 3-D otherwise)."""
     problem = ras.problem
     model = problem.robot.model
     planar = model.nv == 2
+    own = ax is None
     if ax is None:
-        fig = Figure(figsize=(5, 5), layout="constrained")
+        fig = _figure((5, 5), dpi)
         ax = fig.add_subplot(projection=None if planar else "3d")
     else:
         fig = ax.figure
     s = np.linspace(0, 1, 200)
     q = problem.path.q(s)
-    trace = np.array([_frame_positions(model, qk)[-1] for qk in q])
+    data = model.createData()
+    trace = np.array([_frame_positions(model, qk, data)[-1] for qk in q])
     for k, sk in enumerate(np.linspace(0, 1, n_poses)):
-        pts = _frame_positions(model, problem.path.q([sk])[0])
+        pts = _frame_positions(model, problem.path.q([sk])[0], data)
         shade = 0.25 + 0.6 * k / max(n_poses - 1, 1)
         if planar:
             ax.plot(pts[:, 0], pts[:, 1], "-o", color=str(1 - shade), lw=2.5, ms=3)
@@ -178,14 +207,17 @@ def workspace(ras: ReachAvoidSet, ax=None, n_poses: int = 7) -> Figure:
         ax.set_zlabel("z (m)")
     ax.set_title("(a) workspace")
     ax.legend(loc="best", fontsize=8)
+    if own:
+        lay_out_row(fig, [ax])
     return fig
 
 
-def joint_path(ras: ReachAvoidSet, ax=None) -> Figure:
+def joint_path(ras: ReachAvoidSet, ax=None, dpi: float | None = None) -> Figure:
     """The joint-space path q(s) (for 2 joints: q2 against q1, as in Fig. 1b)."""
     problem = ras.problem
+    own = ax is None
     if ax is None:
-        fig = Figure(figsize=(5, 4), layout="constrained")
+        fig = _figure((5, 4), dpi)
         ax = fig.add_subplot()
     else:
         fig = ax.figure
@@ -204,21 +236,71 @@ def joint_path(ras: ReachAvoidSet, ax=None) -> Figure:
         ax.legend(fontsize=7)
     ax.set_title("(b) joint-space path")
     ax.grid(alpha=0.25)
+    if own:
+        lay_out_row(fig, [ax])
     return fig
 
 
 def triptych(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
-             label: str | None = None, others: dict[str, AnyTrajectory] | None = None
-             ) -> Figure:
+             label: str | None = None, others: dict[str, AnyTrajectory] | None = None,
+             dpi: float | None = None) -> Figure:
     """The paper's Fig. 1: (a) workspace, (b) joint path, (c) phase plane."""
-    fig = Figure(figsize=(18, 5), layout="constrained")
+    fig = _figure((18, 5), dpi)
     planar = ras.problem.robot.nv == 2
-    workspace(ras, ax=fig.add_subplot(1, 3, 1, projection=None if planar else "3d"))
-    joint_path(ras, ax=fig.add_subplot(1, 3, 2))
-    ax = fig.add_subplot(1, 3, 3)
-    phase_plane(ras, trajectory, ax=ax, label=label, others=others)
-    ax.set_title("(c) phase plane")
+    panels = [fig.add_subplot(1, 3, 1, projection=None if planar else "3d"),
+              fig.add_subplot(1, 3, 2), fig.add_subplot(1, 3, 3)]
+    workspace(ras, ax=panels[0])
+    joint_path(ras, ax=panels[1])
+    phase_plane(ras, trajectory, ax=panels[2], label=label, others=others)
+    panels[2].set_title("(c) phase plane")
+    lay_out_row(fig, panels)
     return fig
+
+
+#: space (inches) kept around each Axes' tight bounding box by :func:`lay_out_row`
+#: (constrained layout's default w_pad / h_pad: 3 pt)
+LAYOUT_PAD = 3 / 72
+
+
+def _figure(size: tuple[float, float], dpi: float | None) -> Figure:
+    """A Figure with an Agg canvas of its own (for :func:`lay_out_row`'s measuring)."""
+    fig = Figure(figsize=size, dpi=dpi)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def lay_out_row(fig: Figure, axes: list) -> None:
+    """Place ``axes`` side by side, equally wide, so that their tight bounding boxes
+    (tick labels, axis labels, titles, legends outside the Axes) fill ``fig`` with
+    :data:`LAYOUT_PAD` around each.
+
+    One measuring pass with the figure's own Agg renderer at the figure's dpi: the
+    text extents and math layouts it caches are the ones the PNG's draw then uses.
+    A layout engine instead makes every ``savefig`` draw the whole figure twice
+    (once to lay it out, with rendering off) and constrained layout measures twice
+    more; that cost half of writing the figures. The layout is fixed here: text
+    added afterwards is not accounted for, and a PNG saved at another dpi keeps the
+    same proportions.
+    """
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    width_in, height_in = fig.get_size_inches()
+    dpi = fig.dpi
+    margins = []
+    for ax in axes:
+        box = ax.get_window_extent(renderer)
+        tight = ax.get_tightbbox(renderer, for_layout_only=True)
+        margins.append([max(v / dpi, 0.0) for v in (box.x0 - tight.x0, tight.x1 - box.x1,
+                                                      box.y0 - tight.y0, tight.y1 - box.y1)])
+    bottom = max(m[2] for m in margins) + LAYOUT_PAD
+    top = max(m[3] for m in margins) + LAYOUT_PAD
+    free = width_in - sum(m[0] + m[1] for m in margins) - 2 * LAYOUT_PAD * len(axes)
+    w = max(free / len(axes), 0.1 * width_in / len(axes))
+    h = max(height_in - bottom - top, 0.1 * height_in)
+    x = 0.0
+    for ax, (left, right, _, _) in zip(axes, margins):
+        x += LAYOUT_PAD + left
+        ax.set_position([x / width_in, bottom / height_in, w / width_in, h / height_in])
+        x += w + right + LAYOUT_PAD
 
 
 def time_histories(trajectory: AnyTrajectory, title: str | None = None) -> Figure:

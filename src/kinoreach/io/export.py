@@ -301,9 +301,9 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         others: dict[str, PathTrajectory | ClosedLoopTrajectory] | None = (
             None if fastest is None else {"fastest": fastest})
         paths.append(folder.figure("phase_plane.png", plot.phase_plane(
-            ras, shown, label=label, others=others)))
+            ras, shown, label=label, others=others, dpi=130), dpi=130))
         paths.append(folder.figure("triptych.png", plot.triptych(
-            ras, shown, label=label, others=others), dpi=100))
+            ras, shown, label=label, others=others, dpi=100), dpi=100))
         if shown is not None:
             title = None if trajectory is not None else \
                 f"{label} trajectory: {shown.duration:.3f} s"  # type: ignore[union-attr]
