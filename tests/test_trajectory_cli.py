@@ -244,6 +244,27 @@ def test_figures_show_the_chosen_trajectory(tmp_path, fastest, ras):
     pp.savefig(tmp_path / "p.png", dpi=30)
 
 
+def test_limit_curves_do_not_rename_the_trajectory():
+    """With extra limit curves (a kinetic-energy cap) the trajectory keeps its own
+    legend label: the curves' labels once reused the name of the ``label`` argument."""
+    from importlib import resources
+
+    from kinoreach import plot
+    from kinoreach.io.problem_file import load_problem_file
+
+    with resources.as_file(resources.files("kinoreach") / "data" / "planar2r.toml") as f:
+        built = build(load_problem_file(f))
+    ras = kr.reach_avoid_set(built.problem, built.target, built.eps)
+    assert len(built.problem.limit_curves(np.linspace(0, 1, 5))) > 1
+    run = kr.simulate(built.problem, ras.controller(), [0.1, 0.5], built.target)
+    for fig in (plot.phase_plane(ras, run), plot.triptych(ras, run)):
+        labels = [line.get_label() for line in fig.axes[-1].lines]
+        assert labels.count("kinetic energy") == 1 and "closed loop" in labels
+    labels = [line.get_label() for line in plot.phase_plane(ras, run.path_trajectory(),
+                                                            label="fastest").axes[0].lines]
+    assert labels.count("kinetic energy") == 1 and "fastest" in labels
+
+
 # ------------------------------------------------------ the closed loop as a PathTrajectory
 def test_closed_loop_is_a_path_trajectory(ras):
     problem, target = ras.problem, ras.target

@@ -66,9 +66,8 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
         for k, (name, curve) in enumerate(curves.items()):
             color = COLORS["natural"] if name == "torque" else \
                 EXTRA_COLORS[(k - 1) % len(EXTRA_COLORS)]
-            label = "torque limit" if name == "torque" else name.replace("_", " ")
             ax.plot(s, np.where(curve < top, curve, np.nan), color=color, lw=1.0, ls=":",
-                    label=label)
+                    label="torque limit" if name == "torque" else name.replace("_", " "))
     ax.plot(s, c_u_plot, color=COLORS["X"], lw=1.4, label=r"bd $\mathcal{X}$: $C_u(s)$")
     ax.plot(s, c_l, color=COLORS["X"], lw=1.0, ls="--", label=r"$C_l(s)$")
     if not np.all(np.isfinite(c_u)):
