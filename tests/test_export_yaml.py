@@ -17,7 +17,7 @@ ODD = [0.1, -1e-17, 3.0, math.inf, -math.inf, math.nan, 1e17, -0.0, 0.0, 5e-324,
 
 
 def _fast(doc) -> bool:
-    return export._yaml_block(doc, 0, [], {}, yaml)
+    return export._yaml_block(doc, 0, [], {})
 
 
 def test_plain_document_with_odd_floats_takes_the_fast_path_and_matches():
@@ -36,6 +36,25 @@ def test_finite_float_lists_are_written_at_once_and_match():
                        "effort": [-3e-300]}], "top": [1e-05, 7.0]}
     assert _fast(doc)
     assert export._yaml(doc) == yaml.safe_dump(doc, sort_keys=False)
+
+
+def test_plain_words_are_what_pyyaml_writes_plain():
+    """Words taken as plain without asking PyYAML (joint names, keys) are plain to it;
+    the YAML 1.1 booleans and nulls among them are not."""
+    import random
+    import string
+
+    rng = random.Random(5)
+    first, rest = string.ascii_letters + "_", string.ascii_letters + string.digits + "_"
+    words = ["".join([rng.choice(first)] + [rng.choice(rest) for _ in range(rng.randrange(8))])
+             for _ in range(3000)]
+    words += sorted(export._YAML_WORDS) + ["y", "n", "Y", "N", "nan", "inf", "NaN", "_", "x" * 60,
+                                           "x" * 61, "wrist_3_joint", "E", "e1", "True_"]
+    for w in words:
+        doc = {w: [w]}
+        assert export._yaml(doc) == yaml.safe_dump(doc, sort_keys=False), w
+        assert (_fast(doc) and bool(export._PLAIN_WORD.match(w))) == (
+            yaml.safe_dump(w) in (w + "\n", w + "\n...\n") and len(w) <= 60), w
 
 
 @pytest.mark.parametrize("doc", [

@@ -49,12 +49,15 @@ def test_cli_help_and_robots_load_no_scipy_or_matplotlib():
 def test_solve_without_figures_loads_no_matplotlib(tmp_path):
     problem = tmp_path / "p.toml"
     problem.write_text('[robot]\nname = "planar2r"\n[path]\nkind = "line"\nstart = [0.0, 0.0]\n'
-                       'end = [1.0, 0.5]\n[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 0.5\n')
+                       'end = [1.0, 0.5]\n[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 0.5\n'
+                       '[simulate]\nx0 = [0.0, 0.0]\n')
     loaded = _loaded_after("from kinoreach.cli import main\n"
                            f"assert main(['solve', {str(problem)!r}, '--out', "
                            f"{str(tmp_path / 'o')!r}, '--quiet', '--no-figures']) == 0")
     assert "matplotlib" not in loaded and "dask" not in loaded
+    assert "yaml" not in loaded  # joint_trajectory.yaml of plain words is written directly
     assert (tmp_path / "o" / "result.json").exists()
+    assert (tmp_path / "o" / "joint_trajectory.yaml").exists()
 
 
 def test_check_loads_no_integrator_or_matplotlib(tmp_path):

@@ -317,12 +317,14 @@ def _yaml(doc: dict[str, Any]) -> str:
     """``yaml.safe_dump(doc, sort_keys=False)``: the block-style text written here
     directly for documents of plain keys, short plain strings, numbers, booleans,
     None, lists and mappings (a JointTrajectory: 50x faster than libyaml's emitter),
-    else by PyYAML (libyaml's emitter when it has it). Tests compare the two."""
+    else by PyYAML (libyaml's emitter when it has it). Tests compare the two.
+    PyYAML is imported only for a string that is not a plain word and for the
+    documents it writes itself."""
+    lines: list[str] = []
+    if _yaml_block(doc, 0, lines, {}):
+        return "\n".join(lines) + "\n"
     import yaml
 
-    lines: list[str] = []
-    if _yaml_block(doc, 0, lines, {}, yaml):
-        return "\n".join(lines) + "\n"
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
     return yaml.dump(doc, Dumper=dumper, sort_keys=False)
 
@@ -332,7 +334,16 @@ def _yaml(doc: dict[str, Any]) -> str:
 _BARE_EXPONENT = re.compile(r"^(-?\d)e", re.MULTILINE)
 
 
-def _yaml_scalar(x: Any, strings: dict[str, str | None], yaml: Any) -> str | None:
+#: a word PyYAML writes plain (unquoted) unless it is one of :data:`_YAML_WORDS`
+_PLAIN_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+#: the words PyYAML's resolver reads as booleans or null (YAML 1.1): quoted
+_YAML_WORDS = frozenset(
+    w for base in ("yes", "no", "true", "false", "on", "off", "null")
+    for w in (base, base.capitalize(), base.upper()))
+
+
+def _yaml_scalar(x: Any, strings: dict[str, str | None]) -> str | None:
     """PyYAML's text of a scalar (SafeRepresenter rules), None if not one handled here."""
     if x is None:
         return "null"
@@ -349,15 +360,24 @@ def _yaml_scalar(x: Any, strings: dict[str, str | None], yaml: Any) -> str | Non
         return text.replace("e", ".0e", 1) if "." not in text and "e" in text else text
     if type(x) is str:
         if x not in strings:  # plain (no quotes, no folding) when PyYAML writes it so
-            ok = 0 < len(x) <= 60 and " " not in x and "\n" not in x
-            out = yaml.safe_dump(x) if ok else ""
-            strings[x] = x if out in (x + "\n", x + "\n...\n") else None
+            if 0 < len(x) <= 60 and _PLAIN_WORD.match(x) and x not in _YAML_WORDS:
+                strings[x] = x  # a joint name or a key: no need to ask PyYAML
+            else:
+                ok = 0 < len(x) <= 60 and " " not in x and "\n" not in x
+                out = _yaml_safe_dump(x) if ok else ""
+                strings[x] = x if out in (x + "\n", x + "\n...\n") else None
         return strings[x]
     return None
 
 
+def _yaml_safe_dump(x: str) -> str:
+    import yaml
+
+    return yaml.safe_dump(x)
+
+
 def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str | None],
-                yaml: Any, first: str | None = None) -> bool:
+                first: str | None = None) -> bool:
     """Append the block-style lines of a mapping or list ``node`` at ``indent``
     (``first``: the prefix of its first line, "- " of an enclosing list item)."""
     pad = " " * indent
@@ -366,7 +386,7 @@ def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str
         if not node:
             return False
         for key, value in node.items():
-            k = _yaml_scalar(key, strings, yaml) if type(key) is str else None
+            k = _yaml_scalar(key, strings) if type(key) is str else None
             if k is None:
                 return False
             if isinstance(value, (dict, list)):
@@ -375,10 +395,10 @@ def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str
                 else:  # a nested mapping is indented, a list in a mapping is not
                     lines.append(f"{lead}{k}:")
                     inner = indent + 2 if isinstance(value, dict) else indent
-                    if not _yaml_block(value, inner, lines, strings, yaml):
+                    if not _yaml_block(value, inner, lines, strings):
                         return False
             else:
-                v = _yaml_scalar(value, strings, yaml)
+                v = _yaml_scalar(value, strings)
                 if v is None:
                     return False
                 lines.append(f"{lead}{k}: {v}")
@@ -393,12 +413,12 @@ def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str
                 return True
         for item in node:
             if isinstance(item, dict) and item:
-                if not _yaml_block(item, indent + 2, lines, strings, yaml, first=lead + "- "):
+                if not _yaml_block(item, indent + 2, lines, strings, first=lead + "- "):
                     return False
             elif isinstance(item, (dict, list)):
                 return False  # lists of lists and empty containers: PyYAML's own layout
             else:
-                v = _yaml_scalar(item, strings, yaml)
+                v = _yaml_scalar(item, strings)
                 if v is None:
                     return False
                 lines.append(f"{lead}- {v}")
