@@ -11,6 +11,7 @@ controller applied).
 
 from __future__ import annotations
 
+import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -52,15 +53,12 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
     else:
         fig = ax.figure
     problem, target = ras.problem, ras.target
-    s = np.linspace(0.0, 1.0, n)
-    c_l, c_u = problem.constraint_bounds(s)
-    poly = ras.polylines()
+    s, c_l, c_u, poly, curves, (segments, kinds) = _set_curves(ras, n)
     cap = _upper_cap(c_u, poly, target, trajectory)
     c_u_plot = np.where(np.isfinite(c_u), c_u, cap)
     poly = {"s": poly["s"], "upper": np.minimum(poly["upper"], cap),
             "lower": np.minimum(poly["lower"], cap)}
     ax.fill_between(s, c_l, c_u_plot, color=COLORS["X"], alpha=0.08, lw=0)
-    curves = problem.limit_curves(s)
     if len(curves) > 1:
         top = 1.15 * float(np.nanmax(c_u_plot))
         for k, (name, curve) in enumerate(curves.items()):
@@ -79,7 +77,6 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
                     lw=0, label=r"$\mathcal{R}_\varepsilon(\mathcal{X}_T)$")
     ax.plot(poly["s"], poly["upper"], color="#b8860b", lw=1.0)
     ax.plot(poly["s"], poly["lower"], color="#b8860b", lw=1.0)
-    segments, kinds = _interval_segments(ras, n)
     if segments:  # one artist: each stretch a path of its own, blended as separate lines
         ax.add_collection(LineCollection(segments, colors=[COLORS[k] for k in kinds],
                                          linewidths=3.5, alpha=0.45, capstyle="butt",
@@ -112,6 +109,26 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
     if own:
         lay_out_row(fig, [ax])
     return fig
+
+
+#: the curves of the last set drawn (a weak reference to it, n, the curves): the
+#: triptych draws the phase plane's set again
+_LAST_CURVES: list[tuple[weakref.ref, int, tuple]] = []
+
+
+def _set_curves(ras: ReachAvoidSet, n: int) -> tuple:
+    """What the phase plane draws of a set, computed once per set: s (n points),
+    C_l(s), C_u(s), the set's polylines, the limit curves and the interval stretches
+    (:func:`_interval_segments`)."""
+    if _LAST_CURVES and _LAST_CURVES[0][0]() is ras and _LAST_CURVES[0][1] == n:
+        return _LAST_CURVES[0][2]
+    problem = ras.problem
+    s = np.linspace(0.0, 1.0, n)
+    c_l, c_u = problem.constraint_bounds(s)
+    curves = (s, c_l, c_u, ras.polylines(), problem.limit_curves(s),
+              _interval_segments(ras, n))
+    _LAST_CURVES[:] = [(weakref.ref(ras), n, curves)]
+    return curves
 
 
 def _interval_segments(ras: ReachAvoidSet, n: int) -> tuple[list[np.ndarray], list[str]]:

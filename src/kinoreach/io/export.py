@@ -99,7 +99,9 @@ class OutputDir:
 
     def figure(self, name: str, fig: Figure, dpi: int = 130) -> FsPath:
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
+        # zlib level 1, not 6: the same pixels, ~10-15 % larger files, a third of the
+        # encoding time (~25 ms a figure)
+        fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
         return self.write(name, buf.getvalue())
 
 
