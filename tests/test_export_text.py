@@ -105,3 +105,53 @@ def test_percent_g_is_format_g():
     values += [math.inf, -math.inf, math.nan, -0.0, 0.0, 5e-324, 1e16, 999999999999.5]
     assert (("%.12g," * len(values)) % tuple(values)).split(",")[:-1] == \
         [f"{v:.12g}" for v in values]
+
+
+def _point(rng: random.Random, m: int, t: int) -> dict:
+    def number() -> float:
+        return rng.choice([rng.gauss(0.0, 1.0) * 10.0 ** rng.randint(-12, 12), 1e-05, -3e-07,
+                           2e20, -1e16, 0.0, -0.0, 5e-324])
+    return {"positions": [number() for _ in range(m)], "velocities": [number() for _ in range(m)],
+            "accelerations": [number() for _ in range(m)], "effort": [number() for _ in range(m)],
+            "time_from_start": {"sec": t // 10**9, "nanosec": t % 10**9}}
+
+
+def _both(doc) -> tuple[str, str]:
+    yaml = pytest.importorskip("yaml")
+    return json.dumps(doc, indent=1), yaml.safe_dump(doc, sort_keys=False)
+
+
+def test_joint_trajectory_texts_are_json_dumps_and_safe_dump(ur5_problem):
+    ras = kr.reach_avoid_set(ur5_problem, kr.Target(0.9, 2.0, 4.0), 0.01)
+    doc = ras.fastest([0.1, 2.0]).to_joint_trajectory(1e-3)
+    assert export._joint_trajectory_texts(doc) is not None  # the template path
+    assert export.joint_trajectory_texts(doc) == _both(doc)
+    rng = random.Random(7)
+    for m in (1, 2, 6, 7):
+        doc = {"joint_names": [f"j{k}" for k in range(m)],
+               "points": [_point(rng, m, 10**7 * k + k) for k in range(rng.randint(1, 40))]}
+        assert export._joint_trajectory_texts(doc) is not None
+        assert export.joint_trajectory_texts(doc) == _both(doc)
+
+
+@pytest.mark.parametrize("change", [
+    lambda d: d["joint_names"].__setitem__(0, "yes"),       # a name PyYAML quotes
+    lambda d: d["joint_names"].__setitem__(1, "two words"),
+    lambda d: d["points"][1]["effort"].__setitem__(0, math.nan),
+    lambda d: d["points"][0]["positions"].__setitem__(1, math.inf),
+    lambda d: d["points"][2]["velocities"].append(1.0),     # lists of other lengths
+    lambda d: d["points"][0]["positions"].__setitem__(0, 1),  # an int among the floats
+    lambda d: d["points"][1]["time_from_start"].__setitem__("sec", True),
+    lambda d: d["points"][1]["time_from_start"].__setitem__("sec", 1.0),
+    lambda d: d["points"][0].pop("effort"),
+    lambda d: d["points"][0].__setitem__("extra", 1),
+    lambda d: d.__setitem__("header", {"frame_id": "base"}),
+    lambda d: d.__setitem__("points", []),
+    lambda d: [p[k].clear() for p in d["points"] for k in export._POINT_KEYS[:4]],
+])
+def test_other_joint_trajectory_documents_take_the_general_writers(change):
+    rng = random.Random(11)
+    doc = {"joint_names": ["a", "b"], "points": [_point(rng, 2, k) for k in range(3)]}
+    change(doc)
+    assert export._joint_trajectory_texts(doc) is None
+    assert export.joint_trajectory_texts(doc) == _both(doc)

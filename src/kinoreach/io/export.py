@@ -289,13 +289,13 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
     if shown is not None:
         paths.append(folder.write("trajectory.csv", trajectory_csv(shown, dt)))
     if chosen is not None:
-        doc = chosen.to_joint_trajectory(dt)
-        paths.append(folder.write("joint_trajectory.json", json_text(doc)))
-        paths.append(folder.write("joint_trajectory.yaml", _yaml(doc)))
+        json_doc, yaml_doc = joint_trajectory_texts(chosen.to_joint_trajectory(dt))
+        paths.append(folder.write("joint_trajectory.json", json_doc))
+        paths.append(folder.write("joint_trajectory.yaml", yaml_doc))
     if fastest is not None:
         paths.append(folder.write("fastest.csv", trajectory_csv(fastest, dt)))
         paths.append(folder.write("fastest_joint_trajectory.json",
-                                  json_text(fastest.to_joint_trajectory(dt))))
+                                  joint_trajectory_texts(fastest.to_joint_trajectory(dt))[0]))
     if figures:
         from .. import plot  # matplotlib only when figures are written
 
@@ -313,6 +313,76 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
                                        dpi=100))
     folder.remove_stale(OUTPUT_FILES)
     return paths
+
+
+#: a float list item of a JointTrajectory point with a bare exponent ("  - 1e-05")
+_BARE_ITEM_EXPONENT = re.compile(r"^(  - -?\d)e", re.MULTILINE)
+
+#: the keys of a JointTrajectory point as PathTrajectory.to_joint_trajectory writes them
+_POINT_KEYS = ["positions", "velocities", "accelerations", "effort", "time_from_start"]
+
+
+def joint_trajectory_texts(doc: dict[str, Any]) -> tuple[str, str]:
+    """The JSON (``json.dumps(doc, indent=1)``) and YAML (``yaml.safe_dump(doc,
+    sort_keys=False)``) text of a JointTrajectory document.
+
+    A document as :meth:`~kinoreach.PathTrajectory.to_joint_trajectory` makes it
+    (joint names, points of four equally long lists of finite floats and a
+    ``time_from_start`` of two ints) is written from one template per file filled
+    with one repr per number, shared by both; any other document by
+    :func:`~kinoreach._files.json_text` and :func:`_yaml`.
+    """
+    texts = _joint_trajectory_texts(doc)
+    return texts if texts is not None else (json_text(doc), _yaml(doc))
+
+
+def _joint_trajectory_texts(doc: Any) -> tuple[str, str] | None:
+    if type(doc) is not dict or list(doc) != ["joint_names", "points"]:
+        return None
+    points = doc["points"]
+    if type(points) is not list or not points or type(points[0]) is not dict:
+        return None
+    m = len(points[0].get("positions", ()))
+    floats: list[float] = []
+    ints: list[int] = []
+    for p in points:
+        if type(p) is not dict or list(p) != _POINT_KEYS:
+            return None
+        for key in _POINT_KEYS[:4]:
+            v = p[key]
+            if type(v) is not list or len(v) != m:
+                return None
+            floats += v
+        tfs = p["time_from_start"]
+        if type(tfs) is not dict or list(tfs) != ["sec", "nanosec"] or \
+                type(tfs["sec"]) is not int or type(tfs["nanosec"]) is not int:
+            return None
+        ints += (tfs["sec"], tfs["nanosec"])
+    if m == 0 or set(map(type, floats)) != {float} or not all(map(math.isfinite, floats)):
+        return None
+    head_lines: list[str] = []
+    if not _yaml_block({"joint_names": doc["joint_names"]}, 0, head_lines, {}):
+        return None  # names PyYAML writes in its own way (also not a list of strings)
+    reprs = list(map(float.__repr__, floats))
+    n, k = len(points), 4 * m
+    merged: list[Any] = []
+    for i in range(n):  # a point's 4 m numbers, then its sec and nanosec
+        merged += reprs[i * k:(i + 1) * k]
+        merged += ints[2 * i:2 * i + 2]
+    values = tuple(merged)
+    json_point = "  {\n" + ",\n".join(
+        f'   "{key}": [\n' + ",\n".join(["    %s"] * m) + "\n   ]"
+        for key in _POINT_KEYS[:4]) + \
+        ',\n   "time_from_start": {\n    "sec": %d,\n    "nanosec": %d\n   }\n  }'
+    yaml_point = "- " + "\n  ".join(
+        f"{key}:\n" + "\n".join(["  - %s"] * m) for key in _POINT_KEYS[:4]) + \
+        "\n  time_from_start:\n    sec: %d\n    nanosec: %d"
+    head = json_text({"joint_names": doc["joint_names"]})[:-2]  # without "\n}"
+    json_doc = head + ',\n "points": [\n' + ",\n".join([json_point] * n) % values + "\n ]\n}"
+    # PyYAML writes a float's repr with ".0" before a bare exponent ("1.0e-05")
+    body = _BARE_ITEM_EXPONENT.sub(r"\1.0e", "\n".join([yaml_point] * n) % values)
+    yaml_doc = "\n".join(head_lines) + "\npoints:\n" + body + "\n"
+    return json_doc, yaml_doc
 
 
 def _yaml(doc: dict[str, Any]) -> str:
