@@ -155,3 +155,45 @@ def test_other_joint_trajectory_documents_take_the_general_writers(change):
     change(doc)
     assert export._joint_trajectory_texts(doc) is None
     assert export.joint_trajectory_texts(doc) == _both(doc)
+
+
+def _small_figure(k: int):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2, 1.5))
+    fig.add_subplot().plot([0, 1, 2], [0, k, 1])
+    return fig
+
+
+def test_figures_drawn_in_a_child_are_the_same_files():
+    jobs = [(f"f{k}.png", lambda k=k: _small_figure(k), 50) for k in range(3)]
+    alone = export.render_figures(jobs, processes=1)
+    assert list(alone) == ["f0.png", "f1.png", "f2.png"]
+    assert export.render_figures(jobs, processes=2) == alone
+
+
+def test_a_failing_child_is_redone_here_and_a_failure_here_reaps_the_child(monkeypatch):
+    import os
+
+    here = os.getpid()
+
+    def only_here():
+        if os.getpid() != here:
+            raise RuntimeError("the child fails")
+        return _small_figure(5)
+
+    jobs = [("a.png", lambda: _small_figure(1), 50), ("b.png", only_here, 50)]
+    assert export.render_figures(jobs, processes=2) == export.render_figures(jobs, processes=1)
+
+    def fails():
+        raise RuntimeError("drawing failed")
+
+    forked = []
+    fork_png = export._fork_png
+    monkeypatch.setattr(export, "_fork_png", lambda job: forked.append(fork_png(job)) or forked[-1])
+    with pytest.raises(RuntimeError, match="drawing failed"):
+        export.render_figures([("a.png", fails, 50), ("b.png", lambda: _small_figure(2), 50)],
+                              processes=2)
+    assert forked and forked[0] is not None
+    with pytest.raises(ChildProcessError):  # the child was stopped and reaped
+        os.waitpid(forked[0][0], os.WNOHANG)

@@ -276,7 +276,8 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
     write_outputs(out, ras, closed_loop, {**spec.echo(), "file_sha256": spec.file_hashes()},
                   timings,
                   figures=not getattr(args, "no_figures", False), chosen=chosen,
-                  dt=plan.dt if plan is not None else 1e-3, info=info, fastest=fastest)
+                  dt=plan.dt if plan is not None else 1e-3, info=info, fastest=fastest,
+                  figure_processes=min(os.cpu_count() or 1, 2))
     progress.done()
     summary = _summary(ras, closed_loop, timings, out, info)
     if args.json:

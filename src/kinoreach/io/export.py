@@ -16,8 +16,11 @@ import hashlib
 import io
 import json
 import math
+import os
 import re
-from collections.abc import Iterator
+import signal
+import sys
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Any
@@ -98,11 +101,87 @@ class OutputDir:
         atomic_write(self._manifest, json.dumps({"files": sorted(self.owned)}, indent=1))
 
     def figure(self, name: str, fig: Figure, dpi: int = 130) -> FsPath:
-        buf = io.BytesIO()
-        # zlib level 1, not 6: the same pixels, ~10-15 % larger files, a third of the
-        # encoding time (~25 ms a figure)
-        fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
-        return self.write(name, buf.getvalue())
+        return self.write(name, png(fig, dpi))
+
+
+def png(fig: Figure, dpi: int) -> bytes:
+    """The PNG of ``fig`` at ``dpi``: zlib level 1, not 6 (the same pixels, files
+    ~10-15 % larger, a third of the encoding time: ~25 ms a figure)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
+    return buf.getvalue()
+
+
+#: a figure to draw: file name, a function making the Figure, dpi
+FigureJob = tuple[str, Callable[[], "Figure"], int]
+
+
+def render_figures(jobs: list[FigureJob], processes: int = 1) -> dict[str, bytes]:
+    """The PNG of each job's figure, by file name.
+
+    With ``processes`` > 1 on Linux the last job is drawn in a forked child process
+    while this one draws the others (drawing is CPU-bound Python: on two cores the
+    CLI's figures take ~0.6 of the time). The child only sends its PNG back through
+    a pipe; a child that fails or is stopped is redone here, so the files do not
+    depend on it. Forking is left to the command line (``kinoreach solve``): a
+    library caller keeps ``processes=1``.
+    """
+    child = None
+    if processes > 1 and len(jobs) > 1 and sys.platform.startswith("linux"):
+        child = _fork_png(jobs[-1])
+    try:
+        out = {name: png(make(), dpi) for name, make, dpi in
+               (jobs if child is None else jobs[:-1])}
+        if child is not None:
+            data, child = _collect(*child), None
+            name, make, dpi = jobs[-1]
+            out[name] = data if data is not None else png(make(), dpi)
+    finally:
+        if child is not None:  # this process failed or was interrupted first
+            _stop(*child)
+    return out
+
+
+def _fork_png(job: FigureJob) -> tuple[int, int] | None:
+    """Fork a child that draws ``job`` and writes its PNG to a pipe: (pid, read end),
+    None if the fork failed."""
+    read, write = os.pipe()
+    try:
+        pid = os.fork()
+    except OSError:
+        os.close(read)
+        os.close(write)
+        return None
+    if pid == 0:  # the child: draw, send, leave without atexit handlers or flushing
+        code = 1
+        try:
+            os.close(read)
+            _, make, dpi = job
+            data = png(make(), dpi)
+            with os.fdopen(write, "wb") as pipe:
+                pipe.write(data)
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(write)
+    return pid, read
+
+
+def _collect(pid: int, read: int) -> bytes | None:
+    """The child's PNG, None if it did not exit cleanly."""
+    with os.fdopen(read, "rb") as pipe:
+        data = pipe.read()
+    _, status = os.waitpid(pid, 0)
+    return data if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0 and data else None
+
+
+def _stop(pid: int, read: int) -> None:
+    os.close(read)
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    os.waitpid(pid, 0)
 
 
 def check_output_folder(path: str | FsPath) -> None:
@@ -265,7 +344,8 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
                   timings: dict[str, float], figures: bool = True, *,
                   chosen: PathTrajectory | None = None, dt: float = 1e-3,
                   info: dict[str, Any] | None = None,
-                  fastest: PathTrajectory | None = None) -> list[FsPath]:
+                  fastest: PathTrajectory | None = None,
+                  figure_processes: int = 1) -> list[FsPath]:
     """Write result.json, trajectory.csv, the JointTrajectory files and the figures
     into ``out``.
 
@@ -275,6 +355,7 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
     histories and the phase plane show the closed loop when there is one, else
     ``chosen``. ``info`` is result.json's ``trajectory`` entry. ``fastest`` (the demo's
     fastest trajectory from its x0) adds fastest.csv and fastest_joint_trajectory.json.
+    ``figure_processes``: see :func:`render_figures`.
     """
     folder = OutputDir(out)
     shown = trajectory if trajectory is not None else chosen
@@ -302,15 +383,17 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         label = None if info is None or trajectory is not None else str(info.get("kind"))
         others: dict[str, PathTrajectory | ClosedLoopTrajectory] | None = (
             None if fastest is None else {"fastest": fastest})
-        paths.append(folder.figure("phase_plane.png", plot.phase_plane(
-            ras, shown, label=label, others=others, dpi=130), dpi=130))
-        paths.append(folder.figure("triptych.png", plot.triptych(
-            ras, shown, label=label, others=others, dpi=100), dpi=100))
+        jobs: list[FigureJob] = [
+            ("phase_plane.png", lambda: plot.phase_plane(ras, shown, label=label, others=others,
+                                                         dpi=130), 130),
+            ("triptych.png", lambda: plot.triptych(ras, shown, label=label, others=others,
+                                                   dpi=100), 100)]
         if shown is not None:
             title = None if trajectory is not None else \
                 f"{label} trajectory: {shown.duration:.3f} s"  # type: ignore[union-attr]
-            paths.append(folder.figure("time_histories.png", plot.time_histories(shown, title),
-                                       dpi=100))
+            jobs.append(("time_histories.png", lambda: plot.time_histories(shown, title), 100))
+        for name, data in render_figures(jobs, figure_processes).items():
+            paths.append(folder.write(name, data))
     folder.remove_stale(OUTPUT_FILES)
     return paths
 
