@@ -45,7 +45,8 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
     and, if given, the trajectory (legend ``label``; default "closed loop" for a
     closed-loop run, else "trajectory") and its start x0; ``others`` are more
     trajectories drawn dashed, by legend label (e.g. the demo's fastest). ``dpi``:
-    the figure's (see :func:`lay_out_row`), when it makes its own."""
+    the figure's, when it makes its own (its layout is measured at that dpi, so a PNG
+    saved at the same dpi reuses the measured text)."""
     own = ax is None
     if ax is None:
         fig = _figure((9.5, 5), dpi)
@@ -107,7 +108,7 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     ax.grid(alpha=0.25)
     if own:
-        lay_out_row(fig, [ax])
+        _lay_out_row(fig, [ax])
     return fig
 
 
@@ -177,9 +178,11 @@ def _upper_cap(c_u: np.ndarray, poly: dict[str, np.ndarray], target,
     return UNBOUNDED_CAP * top if top > 0 else 1.0
 
 
-def _frame_positions(model: pin.Model, q: np.ndarray, data: pin.Data) -> np.ndarray:
+def _frame_positions(model: pin.Model, q: np.ndarray, data: pin.Data | None = None
+                     ) -> np.ndarray:
     """World positions of the joint origins and the last frame for one configuration
-    (``data``: the model's, overwritten)."""
+    (``data``: the model's, overwritten; a new one if None)."""
+    data = model.createData() if data is None else data
     pin.framesForwardKinematics(model, data, configuration(model, q))
     pts = [np.zeros(3)] + [data.oMi[j].translation.copy() for j in range(1, model.njoints)]
     pts.append(data.oMf[model.nframes - 1].translation.copy())
@@ -224,7 +227,7 @@ def workspace(ras: ReachAvoidSet, ax=None, n_poses: int = 7, dpi: float | None =
     ax.set_title("(a) workspace")
     ax.legend(loc="best", fontsize=8)
     if own:
-        lay_out_row(fig, [ax])
+        _lay_out_row(fig, [ax])
     return fig
 
 
@@ -253,7 +256,7 @@ def joint_path(ras: ReachAvoidSet, ax=None, dpi: float | None = None) -> Figure:
     ax.set_title("(b) joint-space path")
     ax.grid(alpha=0.25)
     if own:
-        lay_out_row(fig, [ax])
+        _lay_out_row(fig, [ax])
     return fig
 
 
@@ -269,23 +272,23 @@ def triptych(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
     joint_path(ras, ax=panels[1])
     phase_plane(ras, trajectory, ax=panels[2], label=label, others=others)
     panels[2].set_title("(c) phase plane")
-    lay_out_row(fig, panels)
+    _lay_out_row(fig, panels)
     return fig
 
 
-#: space (inches) kept around each Axes' tight bounding box by :func:`lay_out_row`
+#: space (inches) kept around each Axes' tight bounding box by :func:`_lay_out_row`
 #: (constrained layout's default w_pad / h_pad: 3 pt)
 LAYOUT_PAD = 3 / 72
 
 
 def _figure(size: tuple[float, float], dpi: float | None) -> Figure:
-    """A Figure with an Agg canvas of its own (for :func:`lay_out_row`'s measuring)."""
+    """A Figure with an Agg canvas of its own (for :func:`_lay_out_row`'s measuring)."""
     fig = Figure(figsize=size, dpi=dpi)
     FigureCanvasAgg(fig)
     return fig
 
 
-def lay_out_row(fig: Figure, axes: list) -> None:
+def _lay_out_row(fig: Figure, axes: list) -> None:
     """Place ``axes`` side by side, equally wide, so that their tight bounding boxes
     (tick labels, axis labels, titles, legends outside the Axes) fill ``fig`` with
     :data:`LAYOUT_PAD` around each.
