@@ -16,14 +16,18 @@ import hashlib
 import io
 import json
 import math
-from collections.abc import Iterator
+import os
+import re
+import signal
+import sys
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._files import atomic_write
+from .._files import atomic_write, json_text
 from ..errors import InvalidInputError
 
 if TYPE_CHECKING:
@@ -97,9 +101,87 @@ class OutputDir:
         atomic_write(self._manifest, json.dumps({"files": sorted(self.owned)}, indent=1))
 
     def figure(self, name: str, fig: Figure, dpi: int = 130) -> FsPath:
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
-        return self.write(name, buf.getvalue())
+        return self.write(name, png(fig, dpi))
+
+
+def png(fig: Figure, dpi: int) -> bytes:
+    """The PNG of ``fig`` at ``dpi``: zlib level 1, not 6 (the same pixels, files
+    ~10-15 % larger, a third of the encoding time: ~25 ms a figure)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
+    return buf.getvalue()
+
+
+#: a figure to draw: file name, a function making the Figure, dpi
+FigureJob = tuple[str, Callable[[], "Figure"], int]
+
+
+def render_figures(jobs: list[FigureJob], processes: int = 1) -> dict[str, bytes]:
+    """The PNG of each job's figure, by file name.
+
+    With ``processes`` > 1 on Linux the last job is drawn in a forked child process
+    while this one draws the others (drawing is CPU-bound Python: on two cores the
+    CLI's figures take ~0.6 of the time). The child only sends its PNG back through
+    a pipe; a child that fails or is stopped is redone here, so the files do not
+    depend on it. Forking is left to the command line (``kinoreach solve``): a
+    library caller keeps ``processes=1``.
+    """
+    child = None
+    if processes > 1 and len(jobs) > 1 and sys.platform.startswith("linux"):
+        child = _fork_png(jobs[-1])
+    try:
+        out = {name: png(make(), dpi) for name, make, dpi in
+               (jobs if child is None else jobs[:-1])}
+        if child is not None:
+            data, child = _collect(*child), None
+            name, make, dpi = jobs[-1]
+            out[name] = data if data is not None else png(make(), dpi)
+    finally:
+        if child is not None:  # this process failed or was interrupted first
+            _stop(*child)
+    return out
+
+
+def _fork_png(job: FigureJob) -> tuple[int, int] | None:
+    """Fork a child that draws ``job`` and writes its PNG to a pipe: (pid, read end),
+    None if the fork failed."""
+    read, write = os.pipe()
+    try:
+        pid = os.fork()
+    except OSError:
+        os.close(read)
+        os.close(write)
+        return None
+    if pid == 0:  # the child: draw, send, leave without atexit handlers or flushing
+        code = 1
+        try:
+            os.close(read)
+            _, make, dpi = job
+            data = png(make(), dpi)
+            with os.fdopen(write, "wb") as pipe:
+                pipe.write(data)
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(write)
+    return pid, read
+
+
+def _collect(pid: int, read: int) -> bytes | None:
+    """The child's PNG, None if it did not exit cleanly."""
+    with os.fdopen(read, "rb") as pipe:
+        data = pipe.read()
+    _, status = os.waitpid(pid, 0)
+    return data if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0 and data else None
+
+
+def _stop(pid: int, read: int) -> None:
+    os.close(read)
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    os.waitpid(pid, 0)
 
 
 def check_output_folder(path: str | FsPath) -> None:
@@ -139,6 +221,8 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [json_safe(v) for v in obj]
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "biu" or (obj.dtype.kind == "f" and np.isfinite(obj).all()):
+            return obj.tolist()  # what the element-wise copy below gives, at once
         return json_safe(obj.tolist())
     if isinstance(obj, (np.floating, float)):
         x = float(obj)
@@ -241,9 +325,10 @@ def trajectory_csv(trajectory: ClosedLoopTrajectory | PathTrajectory,
         header += [f"{prefix}_{n}" for n in names]
     data = np.column_stack(columns)
     buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows([[f"{v:.12g}" for v in row] for row in data])
+    csv.writer(buf, lineterminator="\n").writerow(header)  # names may need quoting
+    # numbers never do: every row in one %-format (the text f"{v:.12g}" gives)
+    row = ",".join(["%.12g"] * data.shape[1]) + "\n"
+    buf.write((row * data.shape[0]) % tuple(data.ravel().tolist()))
     return buf.getvalue()
 
 
@@ -259,7 +344,8 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
                   timings: dict[str, float], figures: bool = True, *,
                   chosen: PathTrajectory | None = None, dt: float = 1e-3,
                   info: dict[str, Any] | None = None,
-                  fastest: PathTrajectory | None = None) -> list[FsPath]:
+                  fastest: PathTrajectory | None = None,
+                  figure_processes: int = 1) -> list[FsPath]:
     """Write result.json, trajectory.csv, the JointTrajectory files and the figures
     into ``out``.
 
@@ -269,6 +355,7 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
     histories and the phase plane show the closed loop when there is one, else
     ``chosen``. ``info`` is result.json's ``trajectory`` entry. ``fastest`` (the demo's
     fastest trajectory from its x0) adds fastest.csv and fastest_joint_trajectory.json.
+    ``figure_processes``: see :func:`render_figures`.
     """
     folder = OutputDir(out)
     shown = trajectory if trajectory is not None else chosen
@@ -278,52 +365,140 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         (["phase_plane.png", "triptych.png"] + ["time_histories.png"] * (shown is not None)
          if figures else [])
     folder.check(names)  # before writing anything
-    paths = [folder.write("result.json", json.dumps(
-        result_document(ras, trajectory, inputs, timings, info), indent=1))]
+    paths = [folder.write("result.json", json_text(
+        result_document(ras, trajectory, inputs, timings, info)))]
     if shown is not None:
         paths.append(folder.write("trajectory.csv", trajectory_csv(shown, dt)))
     if chosen is not None:
-        doc = chosen.to_joint_trajectory(dt)
-        paths.append(folder.write("joint_trajectory.json", json.dumps(doc, indent=1)))
-        paths.append(folder.write("joint_trajectory.yaml", _yaml(doc)))
+        json_doc, yaml_doc = joint_trajectory_texts(chosen.to_joint_trajectory(dt))
+        paths.append(folder.write("joint_trajectory.json", json_doc))
+        paths.append(folder.write("joint_trajectory.yaml", yaml_doc))
     if fastest is not None:
         paths.append(folder.write("fastest.csv", trajectory_csv(fastest, dt)))
         paths.append(folder.write("fastest_joint_trajectory.json",
-                                  json.dumps(fastest.to_joint_trajectory(dt), indent=1)))
+                                  joint_trajectory_texts(fastest.to_joint_trajectory(dt))[0]))
     if figures:
         from .. import plot  # matplotlib only when figures are written
 
         label = None if info is None or trajectory is not None else str(info.get("kind"))
         others: dict[str, PathTrajectory | ClosedLoopTrajectory] | None = (
             None if fastest is None else {"fastest": fastest})
-        paths.append(folder.figure("phase_plane.png", plot.phase_plane(
-            ras, shown, label=label, others=others)))
-        paths.append(folder.figure("triptych.png", plot.triptych(
-            ras, shown, label=label, others=others), dpi=100))
+        jobs: list[FigureJob] = [
+            ("phase_plane.png", lambda: plot.phase_plane(ras, shown, label=label, others=others,
+                                                         dpi=130), 130),
+            ("triptych.png", lambda: plot.triptych(ras, shown, label=label, others=others,
+                                                   dpi=100), 100)]
         if shown is not None:
             title = None if trajectory is not None else \
                 f"{label} trajectory: {shown.duration:.3f} s"  # type: ignore[union-attr]
-            paths.append(folder.figure("time_histories.png", plot.time_histories(shown, title),
-                                       dpi=100))
+            jobs.append(("time_histories.png", lambda: plot.time_histories(shown, title), 100))
+        for name, data in render_figures(jobs, figure_processes).items():
+            paths.append(folder.write(name, data))
     folder.remove_stale(OUTPUT_FILES)
     return paths
+
+
+#: a float list item of a JointTrajectory point with a bare exponent ("  - 1e-05")
+_BARE_ITEM_EXPONENT = re.compile(r"^(  - -?\d)e", re.MULTILINE)
+
+#: the keys of a JointTrajectory point as PathTrajectory.to_joint_trajectory writes them
+_POINT_KEYS = ["positions", "velocities", "accelerations", "effort", "time_from_start"]
+
+
+def joint_trajectory_texts(doc: dict[str, Any]) -> tuple[str, str]:
+    """The JSON (``json.dumps(doc, indent=1)``) and YAML (``yaml.safe_dump(doc,
+    sort_keys=False)``) text of a JointTrajectory document.
+
+    A document as :meth:`~kinoreach.PathTrajectory.to_joint_trajectory` makes it
+    (joint names, points of four equally long lists of finite floats and a
+    ``time_from_start`` of two ints) is written from one template per file filled
+    with one repr per number, shared by both; any other document by
+    :func:`~kinoreach._files.json_text` and :func:`_yaml`.
+    """
+    texts = _joint_trajectory_texts(doc)
+    return texts if texts is not None else (json_text(doc), _yaml(doc))
+
+
+def _joint_trajectory_texts(doc: Any) -> tuple[str, str] | None:
+    if type(doc) is not dict or list(doc) != ["joint_names", "points"]:
+        return None
+    points = doc["points"]
+    if type(points) is not list or not points or type(points[0]) is not dict:
+        return None
+    m = len(points[0].get("positions", ()))
+    floats: list[float] = []
+    ints: list[int] = []
+    for p in points:
+        if type(p) is not dict or list(p) != _POINT_KEYS:
+            return None
+        for key in _POINT_KEYS[:4]:
+            v = p[key]
+            if type(v) is not list or len(v) != m:
+                return None
+            floats += v
+        tfs = p["time_from_start"]
+        if type(tfs) is not dict or list(tfs) != ["sec", "nanosec"] or \
+                type(tfs["sec"]) is not int or type(tfs["nanosec"]) is not int:
+            return None
+        ints += (tfs["sec"], tfs["nanosec"])
+    if m == 0 or set(map(type, floats)) != {float} or not all(map(math.isfinite, floats)):
+        return None
+    head_lines: list[str] = []
+    if not _yaml_block({"joint_names": doc["joint_names"]}, 0, head_lines, {}):
+        return None  # names PyYAML writes in its own way (also not a list of strings)
+    reprs = list(map(float.__repr__, floats))
+    n, k = len(points), 4 * m
+    merged: list[Any] = []
+    for i in range(n):  # a point's 4 m numbers, then its sec and nanosec
+        merged += reprs[i * k:(i + 1) * k]
+        merged += ints[2 * i:2 * i + 2]
+    values = tuple(merged)
+    json_point = "  {\n" + ",\n".join(
+        f'   "{key}": [\n' + ",\n".join(["    %s"] * m) + "\n   ]"
+        for key in _POINT_KEYS[:4]) + \
+        ',\n   "time_from_start": {\n    "sec": %d,\n    "nanosec": %d\n   }\n  }'
+    yaml_point = "- " + "\n  ".join(
+        f"{key}:\n" + "\n".join(["  - %s"] * m) for key in _POINT_KEYS[:4]) + \
+        "\n  time_from_start:\n    sec: %d\n    nanosec: %d"
+    head = json_text({"joint_names": doc["joint_names"]})[:-2]  # without "\n}"
+    json_doc = head + ',\n "points": [\n' + ",\n".join([json_point] * n) % values + "\n ]\n}"
+    # PyYAML writes a float's repr with ".0" before a bare exponent ("1.0e-05")
+    body = _BARE_ITEM_EXPONENT.sub(r"\1.0e", "\n".join([yaml_point] * n) % values)
+    yaml_doc = "\n".join(head_lines) + "\npoints:\n" + body + "\n"
+    return json_doc, yaml_doc
 
 
 def _yaml(doc: dict[str, Any]) -> str:
     """``yaml.safe_dump(doc, sort_keys=False)``: the block-style text written here
     directly for documents of plain keys, short plain strings, numbers, booleans,
     None, lists and mappings (a JointTrajectory: 50x faster than libyaml's emitter),
-    else by PyYAML (libyaml's emitter when it has it). Tests compare the two."""
+    else by PyYAML (libyaml's emitter when it has it). Tests compare the two.
+    PyYAML is imported only for a string that is not a plain word and for the
+    documents it writes itself."""
+    lines: list[str] = []
+    if _yaml_block(doc, 0, lines, {}):
+        return "\n".join(lines) + "\n"
     import yaml
 
-    lines: list[str] = []
-    if _yaml_block(doc, 0, lines, {}, yaml):
-        return "\n".join(lines) + "\n"
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
     return yaml.dump(doc, Dumper=dumper, sort_keys=False)
 
 
-def _yaml_scalar(x: Any, strings: dict[str, str | None], yaml: Any) -> str | None:
+#: a float's repr with an exponent and no point ("1e-05"), one per line: PyYAML
+#: writes "1.0e-05"
+_BARE_EXPONENT = re.compile(r"^(-?\d)e", re.MULTILINE)
+
+
+#: a word PyYAML writes plain (unquoted) unless it is one of :data:`_YAML_WORDS`
+_PLAIN_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+#: the words PyYAML's resolver reads as booleans or null (YAML 1.1): quoted
+_YAML_WORDS = frozenset(
+    w for base in ("yes", "no", "true", "false", "on", "off", "null")
+    for w in (base, base.capitalize(), base.upper()))
+
+
+def _yaml_scalar(x: Any, strings: dict[str, str | None]) -> str | None:
     """PyYAML's text of a scalar (SafeRepresenter rules), None if not one handled here."""
     if x is None:
         return "null"
@@ -340,15 +515,24 @@ def _yaml_scalar(x: Any, strings: dict[str, str | None], yaml: Any) -> str | Non
         return text.replace("e", ".0e", 1) if "." not in text and "e" in text else text
     if type(x) is str:
         if x not in strings:  # plain (no quotes, no folding) when PyYAML writes it so
-            ok = 0 < len(x) <= 60 and " " not in x and "\n" not in x
-            out = yaml.safe_dump(x) if ok else ""
-            strings[x] = x if out in (x + "\n", x + "\n...\n") else None
+            if 0 < len(x) <= 60 and _PLAIN_WORD.match(x) and x not in _YAML_WORDS:
+                strings[x] = x  # a joint name or a key: no need to ask PyYAML
+            else:
+                ok = 0 < len(x) <= 60 and " " not in x and "\n" not in x
+                out = _yaml_safe_dump(x) if ok else ""
+                strings[x] = x if out in (x + "\n", x + "\n...\n") else None
         return strings[x]
     return None
 
 
+def _yaml_safe_dump(x: str) -> str:
+    import yaml
+
+    return yaml.safe_dump(x)
+
+
 def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str | None],
-                yaml: Any, first: str | None = None) -> bool:
+                first: str | None = None) -> bool:
     """Append the block-style lines of a mapping or list ``node`` at ``indent``
     (``first``: the prefix of its first line, "- " of an enclosing list item)."""
     pad = " " * indent
@@ -357,7 +541,7 @@ def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str
         if not node:
             return False
         for key, value in node.items():
-            k = _yaml_scalar(key, strings, yaml) if type(key) is str else None
+            k = _yaml_scalar(key, strings) if type(key) is str else None
             if k is None:
                 return False
             if isinstance(value, (dict, list)):
@@ -366,24 +550,30 @@ def _yaml_block(node: Any, indent: int, lines: list[str], strings: dict[str, str
                 else:  # a nested mapping is indented, a list in a mapping is not
                     lines.append(f"{lead}{k}:")
                     inner = indent + 2 if isinstance(value, dict) else indent
-                    if not _yaml_block(value, inner, lines, strings, yaml):
+                    if not _yaml_block(value, inner, lines, strings):
                         return False
             else:
-                v = _yaml_scalar(value, strings, yaml)
+                v = _yaml_scalar(value, strings)
                 if v is None:
                     return False
                 lines.append(f"{lead}{k}: {v}")
             lead = pad
         return True
     if isinstance(node, list):
+        if node and set(map(type, node)) == {float}:  # a JointTrajectory's vectors
+            text = "\n".join(map(float.__repr__, node))
+            if "n" not in text:  # no nan, no inf: _yaml_scalar's text, all at once
+                text = _BARE_EXPONENT.sub(r"\1.0e", text) if "e" in text else text
+                lines.append(lead + "- " + text.replace("\n", "\n" + pad + "- "))
+                return True
         for item in node:
             if isinstance(item, dict) and item:
-                if not _yaml_block(item, indent + 2, lines, strings, yaml, first=lead + "- "):
+                if not _yaml_block(item, indent + 2, lines, strings, first=lead + "- "):
                     return False
             elif isinstance(item, (dict, list)):
                 return False  # lists of lists and empty containers: PyYAML's own layout
             else:
-                v = _yaml_scalar(item, strings, yaml)
+                v = _yaml_scalar(item, strings)
                 if v is None:
                     return False
                 lines.append(f"{lead}- {v}")
