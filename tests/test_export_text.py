@@ -197,3 +197,29 @@ def test_a_failing_child_is_redone_here_and_a_failure_here_reaps_the_child(monke
     assert forked and forked[0] is not None
     with pytest.raises(ChildProcessError):  # the child was stopped and reaped
         os.waitpid(forked[0][0], os.WNOHANG)
+
+
+def test_a_child_that_hangs_is_stopped_and_its_figure_drawn_here(monkeypatch):
+    """The CLI must never hang on its figure child: past FIGURE_CHILD_TIMEOUT the child
+    is killed and reaped, and the figure is drawn in this process."""
+    import os
+    import time
+
+    here = os.getpid()
+
+    def hangs_in_child():
+        if os.getpid() != here:
+            time.sleep(60)
+        return _small_figure(3)
+
+    forked = []
+    fork_png = export._fork_png
+    monkeypatch.setattr(export, "_fork_png", lambda job: forked.append(fork_png(job)) or forked[-1])
+    monkeypatch.setattr(export, "FIGURE_CHILD_TIMEOUT", 0.5)
+    jobs = [("a.png", lambda: _small_figure(1), 50), ("b.png", hangs_in_child, 50)]
+    t0 = time.monotonic()
+    got = export.render_figures(jobs, processes=2)
+    assert time.monotonic() - t0 < 10.0
+    assert got == export.render_figures(jobs, processes=1)
+    with pytest.raises(ChildProcessError):  # stopped and reaped
+        os.waitpid(forked[0][0], os.WNOHANG)

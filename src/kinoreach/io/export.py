@@ -18,8 +18,10 @@ import json
 import math
 import os
 import re
+import select
 import signal
 import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path as FsPath
@@ -167,21 +169,46 @@ def _fork_png(job: FigureJob) -> tuple[int, int] | None:
     return pid, read
 
 
+#: seconds the CLI waits for the figure drawn in a child before it stops the child
+#: and draws the figure itself (a child that hangs must not hang the command)
+FIGURE_CHILD_TIMEOUT = 120.0
+
+
 def _collect(pid: int, read: int) -> bytes | None:
-    """The child's PNG, None if it did not exit cleanly."""
-    with os.fdopen(read, "rb") as pipe:
-        data = pipe.read()
+    """The child's PNG, None if it did not exit cleanly or took longer than
+    :data:`FIGURE_CHILD_TIMEOUT` (then it is stopped and reaped)."""
+    chunks = []
+    deadline = time.monotonic() + FIGURE_CHILD_TIMEOUT
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0.0 or not select.select([read], [], [], left)[0]:
+            _stop(pid, read)
+            return None
+        chunk = os.read(read, 1 << 20)
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(read)
     _, status = os.waitpid(pid, 0)
+    data = b"".join(chunks)
     return data if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0 and data else None
 
 
 def _stop(pid: int, read: int) -> None:
-    os.close(read)
+    """Close the pipe, kill the child and reap it (each step tolerates having been
+    done already)."""
+    try:
+        os.close(read)
+    except OSError:
+        pass
     try:
         os.kill(pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
-    os.waitpid(pid, 0)
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:
+        pass
 
 
 def check_output_folder(path: str | FsPath) -> None:
