@@ -108,3 +108,29 @@ def test_slope_sq_is_the_derivative_of_z_squared(ur5_set, side):
         assert np.nanmedian(np.abs(fd - sl) / scale) < 1e-7
         assert np.quantile(np.abs(fd - sl) / scale, 0.98) < 1e-5  # kinks excepted
     assert np.isnan(ras.slope_sq(side, [ras.target.s + 0.01])[0])
+
+
+def test_every_kind_of_scalar_gives_a_float():
+    """0-d arrays, NumPy scalars, NaN and ±inf (found by review: 0-d input raised
+    TypeError); NaN gives NaN, as np.interp did, and s outside the knots holds the
+    end values."""
+    ctrl = kr.ActuationController([0.0, 1.0], [4.0, 4.0], [1.0, 1.0], [0.0, 0.0])
+    for s, sd in [(0.5, 1.5), (np.float32(0.5), 1.5), (np.array(0.5), 1.5),
+                  (0.5, np.float32(1.5)), (np.inf, 1.5), (-np.inf, 1.5), (2, 1)]:
+        got = ctrl(s, sd)
+        assert isinstance(got, float) and got == ctrl(0.5, float(sd)), (s, sd)
+    assert np.isnan(ctrl(np.nan, 1.5)) and np.isnan(ctrl(0.5, np.nan))
+    assert ctrl([[0.5], [0.2]], [1.5, 1.0]).shape == (2, 2)
+
+
+def test_slopes_are_copied_checked_and_subnormal_widths_are_zero_widths():
+    slope = np.zeros((1, 2))
+    ctrl = kr.ActuationController([0.0, 1.0], [4.0, 4.0], [1.0, 1.0], [0.0, 0.0],
+                                  upper_slope=slope)
+    slope[:] = 100.0
+    assert np.all(ctrl.upper_slope == 0.0)
+    with pytest.raises(kr.InvalidInputError, match="^controller.lower_slope: expected numbers"):
+        kr.ActuationController([0.0, 1.0], [4.0, 4.0], [1.0, 1.0], [0.0, 0.0],
+                               lower_slope=[["a", "b"]])
+    tiny = kr.ActuationController([0.0, 1e-320, 1.0], [4.0] * 3, [1.0] * 3, [0.0] * 3)
+    assert tiny(0.0, 1.5) == tiny(1e-321, 1.5) == tiny(0.5, 1.5) == 0.5

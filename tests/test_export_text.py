@@ -223,3 +223,15 @@ def test_a_child_that_hangs_is_stopped_and_its_figure_drawn_here(monkeypatch):
     assert got == export.render_figures(jobs, processes=1)
     with pytest.raises(ChildProcessError):  # stopped and reaped
         os.waitpid(forked[0][0], os.WNOHANG)
+
+
+def test_a_child_whose_status_cannot_be_read_is_redrawn_here(monkeypatch):
+    """E.g. SIGCHLD ignored: waitpid raises ChildProcessError; the figure is drawn in
+    this process instead of the command failing."""
+    def no_status(pid, read):
+        export._stop(pid, read)
+        raise ChildProcessError("no child processes")
+
+    monkeypatch.setattr(export, "_collect", no_status)
+    jobs = [("a.png", lambda: _small_figure(1), 50), ("b.png", lambda: _small_figure(2), 50)]
+    assert export.render_figures(jobs, processes=2) == export.render_figures(jobs, processes=1)

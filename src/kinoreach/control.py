@@ -63,6 +63,10 @@ class ConstantController:
             raise _bad_state(s, sd) from exc
 
 
+#: intervals narrower than this are zero-width for the table (1 / h would overflow)
+_TINY = float(np.finfo(float).tiny)
+
+
 def _hermite(s: Array, y: Array, slopes: Array | None) -> Array:
     """Per-interval cubic coefficients (n − 1, 4) of the Hermite interpolant of y at the
     knots s, in t = (x − s_k) / h_k ∈ [0, 1]: y = c0 + t (c1 + t (c2 + t c3)).
@@ -70,12 +74,13 @@ def _hermite(s: Array, y: Array, slopes: Array | None) -> Array:
     non-finite slope, or a zero-width interval) gives the secant: linear interpolation."""
     h = np.diff(s)
     ya, yb = y[:-1], y[1:]
+    wide = h > _TINY  # narrower: a zero-width interval (its t is always 0)
     secant = np.zeros_like(h)
-    np.divide(yb - ya, h, out=secant, where=h > 0)
+    np.divide(yb - ya, h, out=secant, where=wide)
     if slopes is None:
         ma = mb = secant
     else:
-        ok = np.isfinite(slopes).all(axis=1) & (h > 0)
+        ok = np.isfinite(slopes).all(axis=1) & wide
         ma = np.where(ok, slopes[:, 0], secant)
         mb = np.where(ok, slopes[:, 1], secant)
     ha, hb = h * ma, h * mb
@@ -137,7 +142,11 @@ class ActuationController:
             value = getattr(self, name)
             if value is None:
                 continue
-            arr = np.asarray(value, dtype=float)
+            try:  # a copy: the table's cubics are built from it once
+                arr = np.array(value, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise InvalidInputError(f"controller.{name}: expected numbers, got "
+                                        f"{value!r:.60}", field=f"controller.{name}") from exc
             if arr.shape != (s.size - 1, 2):
                 raise InvalidInputError(f"controller.{name}: expected shape ({s.size - 1}, 2), "
                                         f"got {arr.shape}", field=f"controller.{name}")
@@ -149,7 +158,7 @@ class ActuationController:
                                np.stack([band[:-1], np.diff(band)], axis=1)], axis=1)
         h = np.diff(s)
         inv_h = np.zeros_like(h)
-        np.divide(1.0, h, out=inv_h, where=h > 0)
+        np.divide(1.0, h, out=inv_h, where=h > _TINY)
         for name, value in (("coefficients", coef), ("_columns", np.ascontiguousarray(coef.T)),
                             ("_inv_h", inv_h), ("_knots", s.tolist()),
                             ("_inv_h_list", inv_h.tolist()), ("_rows", coef.tolist())):
@@ -269,6 +278,7 @@ class ActuationController:
     def inner_boundaries(self, s: ArrayLike) -> tuple[Array, Array]:
         """(Z_u − band, Z_l + band) at ``s`` (arrays): the boundaries the law of
         Theorem 1 uses, from the table's cubics and the band interpolated linearly."""
+        shape = np.shape(s)
         x = np.atleast_1d(np.asarray(s, dtype=float))
         k, t = self._locate(x.ravel())
         c = self._columns
@@ -277,7 +287,7 @@ class ActuationController:
         band = c[8][k] + t * c[9][k]
         zu = np.maximum(np.sqrt(np.maximum(zu_sq, 0.0)) - band, 0.0)
         zl = np.sqrt(np.maximum(zl_sq, 0.0)) + band
-        return zu.reshape(x.shape), zl.reshape(x.shape)
+        return zu.reshape(shape), zl.reshape(shape)
 
     def _scalar(self, s: float, sd: float) -> float:
         """λ at one state, in Python floats (a NumPy call costs more than the cubics)."""

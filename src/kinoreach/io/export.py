@@ -135,7 +135,12 @@ def render_figures(jobs: list[FigureJob], processes: int = 1) -> dict[str, bytes
         out = {name: png(make(), dpi) for name, make, dpi in
                (jobs if child is None else jobs[:-1])}
         if child is not None:
-            data, child = _collect(*child), None
+            try:
+                data = _collect(*child)
+            except (OSError, ValueError):  # e.g. SIGCHLD ignored: no exit status to read
+                _stop(*child)
+                data = None
+            child = None
             name, make, dpi = jobs[-1]
             out[name] = data if data is not None else png(make(), dpi)
     finally:
@@ -179,9 +184,11 @@ def _collect(pid: int, read: int) -> bytes | None:
     :data:`FIGURE_CHILD_TIMEOUT` (then it is stopped and reaped)."""
     chunks = []
     deadline = time.monotonic() + FIGURE_CHILD_TIMEOUT
+    poller = select.poll()  # not select.select: that refuses descriptors >= 1024
+    poller.register(read, select.POLLIN | select.POLLHUP)
     while True:
         left = deadline - time.monotonic()
-        if left <= 0.0 or not select.select([read], [], [], left)[0]:
+        if left <= 0.0 or not poller.poll(max(int(left * 1000), 1)):
             _stop(pid, read)
             return None
         chunk = os.read(read, 1 << 20)
