@@ -392,12 +392,13 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         dynamics cache, the stretches with ṡ ≥ 0.02 are integrated in s by Gauss
         collocation on the controller's own knots, vectorised
         (:mod:`kinoreach._collocation`): its cost does not depend on the controller's
-        kinks meeting a step-size control (a 1.5 s UR10 run: ~2 s against ~30 s).
+        kinks meeting a step-size control (a 1.5 s UR10 run: 0.29 s against 3.6 s).
         The rest of the run (slow stretches, the last ``APPROACH_WIDTH``, other
         controllers and problems) is integrated as with ``"time"``; the statuses, the
         events (checked at every stage) and the checks of every sample are the same.
-        It agrees with a converged DOP853 run (rtol 1e-14) to ~4e-11 in t_final on
-        the README's UR5 run, where ``"time"`` at its default rtol is ~2e-9 off.
+        It agrees with DOP853 at rtol 1e-13 to ~6e-13 in t_final on the README's UR5
+        run (and to ~1e-10 relative on the corpus's planner splines), where ``"time"``
+        at its default rtol is ~5e-9 off.
 
     Returns
     -------
