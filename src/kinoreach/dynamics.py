@@ -219,15 +219,12 @@ class DynamicsCache:
         """One column of :meth:`values` at one s as a plain float, bit for bit the
         value :meth:`values` gives (the same panel and Horner's scheme on floats): the
         scalar root finders' function, without the array set-up."""
-        st = self._starts_list
-        if not st:
-            st = self._starts_list = self.starts.tolist()
         if not self._centres_list:
             self._centres_list, self._half_list = self.centres.tolist(), self.half.tolist()
         coef = self._column_lists.get(column)
         if coef is None:
             coef = self._column_lists[column] = self.coef[:, :, column].T.tolist()
-        k = min(max(bisect_right(st, s) - 1, 0), len(st) - 1)
+        k = self._panel(s)
         u = (s - self._centres_list[k]) / self._half_list[k]
         c = coef[k]
         out = c[0]
