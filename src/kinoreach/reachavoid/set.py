@@ -130,13 +130,18 @@ class ReachAvoidSet:
         return tuple(p for p in sweep.pieces if p.s_hi > self.s_min)
 
     # --- evaluation
-    def _boundary(self, side: Side, s: ArrayLike) -> Array:
+    def _boundary(self, side: Side, s: ArrayLike, direction: str | None = None) -> Array:
+        """Z (``direction`` None) or its one-sided d(Z²)/ds at s; nan outside
+        [s_min, c]."""
         s_arr, _ = as_s_array(s)
         out = np.full(s_arr.shape, np.nan)
         inside = (s_arr >= self.s_min) & (s_arr <= self.target.s)
         if inside.any():
             sweep = self.upper_sweep if side == "upper" else self.lower_sweep
-            out[inside] = eval_pieces(self.problem, sweep.pieces, side, s_arr[inside])
+            out[inside] = (eval_pieces(self.problem, sweep.pieces, side, s_arr[inside])
+                           if direction is None else
+                           slope_pieces_sq(self.problem, sweep.pieces, side, s_arr[inside],
+                                           direction))
         return out
 
     def upper(self, s: ArrayLike) -> Array:
@@ -153,14 +158,7 @@ class ReachAvoidSet:
         unlike dZ/ds: along a trajectory it is 2 s̈ of the flow."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
         direction = as_choice(direction, "direction", ("left", "right"))
-        s_arr, _ = as_s_array(s)
-        out = np.full(s_arr.shape, np.nan)
-        inside = (s_arr >= self.s_min) & (s_arr <= self.target.s)
-        if inside.any():
-            sweep = self.upper_sweep if side == "upper" else self.lower_sweep
-            out[inside] = slope_pieces_sq(self.problem, sweep.pieces, side, s_arr[inside],
-                                          direction)
-        return out
+        return self._boundary(side, s, direction)
 
     def contains(self, s: ArrayLike, sd: ArrayLike) -> NDArray[np.bool_]:
         """Whether each state (s, sd) lies in R_ε (boundaries included)."""
