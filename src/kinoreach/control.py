@@ -74,18 +74,22 @@ def _hermite(s: Array, y: Array, slopes: Array | None) -> Array:
     non-finite slope, or a zero-width interval) gives the secant: linear interpolation."""
     h = np.diff(s)
     ya, yb = y[:-1], y[1:]
-    wide = h > _TINY  # narrower: a zero-width interval (its t is always 0)
-    secant = np.zeros_like(h)
-    np.divide(yb - ya, h, out=secant, where=wide)
     if slopes is None:
-        ma = mb = secant
-    else:
-        ok = np.isfinite(slopes).all(axis=1) & wide
-        ma = np.where(ok, slopes[:, 0], secant)
-        mb = np.where(ok, slopes[:, 1], secant)
+        slopes = np.full((h.size, 2), np.nan)
+    ma, mb = _end_slopes(h, ya, yb, slopes[:, 0], slopes[:, 1])
     ha, hb = h * ma, h * mb
     d = yb - ya
     return np.stack([ya, ha, 3.0 * d - 2.0 * ha - hb, -2.0 * d + ha + hb], axis=1)
+
+
+def _end_slopes(h: Array, ya: Array, yb: Array, ma: Array, mb: Array) -> tuple[Array, Array]:
+    """The end slopes the cubic of each interval uses: ``ma``, ``mb``, or the secant
+    where either is not finite or the interval has zero width (0 there)."""
+    wide = h > _TINY  # narrower: a zero-width interval (its t is always 0)
+    secant = np.zeros_like(h)
+    np.divide(yb - ya, h, out=secant, where=wide)
+    ok = np.isfinite(ma) & np.isfinite(mb) & wide
+    return np.where(ok, ma, secant), np.where(ok, mb, secant)
 
 
 @dataclass(frozen=True)
@@ -216,9 +220,7 @@ class ActuationController:
             exact = values(mid)
             e = np.zeros(a.size)
             for j in range(2):
-                ok = np.isfinite(ma[j]) & np.isfinite(mb[j])
-                sa = np.where(ok, ma[j], (yb[j] - ya[j]) / h)
-                sb = np.where(ok, mb[j], (yb[j] - ya[j]) / h)
+                sa, sb = _end_slopes(h, ya[j], yb[j], ma[j], mb[j])
                 guess = 0.5 * (ya[j] + yb[j]) + 0.125 * h * (sa - sb)  # the cubic at t = 1/2
                 with np.errstate(invalid="ignore"):
                     e = np.maximum(e, np.abs(np.sqrt(exact[j]) - np.sqrt(np.maximum(guess, 0.0))))
