@@ -343,9 +343,10 @@ def _newton(field: _Field, s: Array, rows: _Rows, y0: float, guess: Array
                      A_all[:k])
 
 
-def _stages(s: Array) -> Array:
-    h = np.diff(s)
-    return (s[:-1, None] + h[:, None] * _C[None, :]).ravel()
+def _stages(s: Array, k: NDArray[np.intp] | None = None) -> Array:
+    """The Gauss points of the grid's intervals (of the intervals ``k`` only), flat."""
+    a, b = (s[:-1], s[1:]) if k is None else (s[k], s[k + 1])
+    return (a[:, None] + (b - a)[:, None] * _C[None, :]).ravel()
 
 
 def _collocation_y(sol: _Solution, k: NDArray[np.intp], theta: Array) -> Array:
@@ -382,9 +383,7 @@ def _insert(s: Array, rows: _Rows, cuts: Array, field: _Field
     parent = np.repeat(np.arange(n), counts + 1)
     changed = np.repeat(counts > 0, counts + 1)
     fresh = np.flatnonzero(changed)
-    h = new_s[fresh + 1] - new_s[fresh]
-    fresh_st = (new_s[fresh][:, None] + h[:, None] * _C[None, :]).ravel()
-    new_rows = field.rows(fresh_st)
+    new_rows = field.rows(_stages(new_s, fresh))
     # each new stage's source: its old stage (kept intervals) or its fresh evaluation
     keep = np.repeat(~changed, 2)
     index = np.empty(keep.size, dtype=np.intp)
