@@ -168,3 +168,63 @@ def test_planner_splines_match_a_tight_time_integration(name):
     assert ref.status == run.status == "reached"
     assert abs(run.t_final - ref.t_final) <= 2e-10 * ref.t_final
     assert abs(run.sd[-1] - ref.sd[-1]) <= 1e-10
+
+
+def _corpus_controller(name):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import corpus
+
+    built = corpus.build(corpus.case_by_name(name))
+    problem = built.problem()
+    ras = kr.reach_avoid_set(problem, built.target, eps=1e-3)
+    return problem, ras.controller(), built.target
+
+
+def test_from_rest_the_time_phase_hands_over_to_s(monkeypatch):
+    """From rest on the UR10 chord-knot spline the run is one time phase up to
+    ṡ = 2 SD_FLOOR, then s: DOP853's event puts that crossing a rounding below
+    2 SD_FLOOR (0.019999999999994), which once sent every following time phase back
+    at once, 63 times, and the whole motion was integrated in time."""
+    import importlib
+
+    sim = importlib.import_module("kinoreach.simulate")
+    problem, ctrl, target = _corpus_controller("ur10_chord")
+    calls = {"time": 0, "s": 0}
+    real_time, real_s = sim._time_phase, _collocation.run
+
+    def time_spy(*args, **kwargs):
+        calls["time"] += 1
+        return real_time(*args, **kwargs)
+
+    def s_spy(*args, **kwargs):
+        calls["s"] += 1
+        return real_s(*args, **kwargs)
+
+    monkeypatch.setattr(sim, "_time_phase", time_spy)
+    monkeypatch.setattr(_collocation, "run", s_spy)
+    run = kr.simulate(problem, ctrl, [0.0, 0.0], target)
+    assert run.status == "reached"
+    assert calls == {"time": 1, "s": 1}
+    # as accurate as before: DOP853 at rtol 1e-12 is itself 1.4e-10 from rtol 1e-13
+    # here, which the collocation run is within 2e-11 of
+    ref = kr.simulate(problem, ctrl, [0.0, 0.0], target, method="time", rtol=1e-12,
+                      atol=1e-14, max_evaluations=10**7)
+    assert abs(run.t_final - ref.t_final) <= 5e-10 * ref.t_final
+
+
+def test_an_s_phase_ending_before_its_first_interval_keeps_its_start_time(ur5_problem,
+                                                                            readme):
+    """An s-phase that stops at once (ṡ under SD_FLOOR at its first stages) hands back
+    its own start (t0, s0, ṡ0), not t = 0."""
+    import importlib
+
+    sim = importlib.import_module("kinoreach.simulate")
+    loop = sim._ClosedLoop(ur5_problem, readme, 10**6)
+    sd0 = 0.5 * _collocation.SD_FLOOR
+    phase, out = _collocation.run(ur5_problem, readme, loop, 3.25, 0.5, sd0, 0.9, 60.0,
+                                  1e-9)
+    assert phase is None
+    assert (out.reason, out.t, out.s, out.sd) == ("slow", 3.25, 0.5, sd0)

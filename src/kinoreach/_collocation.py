@@ -682,8 +682,9 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
         y0 = float(sol.y[-1])
         slope = float(sol.F[-1, 1])
         window = min(2 * window, 65536) if full else max(16, window // 2)
-    if not parts:
-        return None, outcome or Outcome("failed", t0, s0, sd0)
+    if not parts:  # ended before its first interval: at (t0, s0, ṡ0)
+        reason = "failed" if outcome is None else outcome.reason
+        return None, Outcome(reason, t0, s0, sd0)
     sol = _join(parts)
     h = np.diff(sol.s)
     t = t0 + np.concatenate([[0.0], np.cumsum(0.5 * h * (1.0 / np.sqrt(sol.Y[:, 0])

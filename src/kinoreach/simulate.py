@@ -440,11 +440,15 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
                                 f"{method!r}", field="method")
     fast = method == "collocation" and _collocation.applies(problem, controller)
     t0, s0, sd0 = 0.0, float(x0[0]), float(x0[1])
+    # a time phase that ended at ṡ = 2 SD_FLOOR hands over to s even where its event
+    # located the crossing a rounding below that (else the next time phase stops at once)
+    handed_over = False
     for _ in range(_MAX_SWITCHES):
         if s0 >= s_arc:
             arc_start = (t0, s0, sd0)
             break
-        if fast and sd0 >= 2.0 * _collocation.SD_FLOOR:
+        if fast and (handed_over or sd0 >= 2.0 * _collocation.SD_FLOOR):
+            handed_over = False
             phase, end = _collocation.run(problem, controller, loop, t0, s0, sd0, s_arc,
                                           t_max, leave_tol)
             if phase is not None:
@@ -468,6 +472,7 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         if status != "fast" or end_state is None:
             break
         t0, s0, sd0 = end_state
+        handed_over = True
     else:  # switched back and forth too often: the rest in time
         phase, end_state, status = _time_phase(loop, t0, (s0, sd0), s_arc, t_max, rtol, atol,
                                                max_step, above_sd, below_sd, None)
