@@ -228,3 +228,26 @@ def test_an_s_phase_ending_before_its_first_interval_keeps_its_start_time(ur5_pr
                                   1e-9)
     assert phase is None
     assert (out.reason, out.t, out.s, out.sd) == ("slow", 3.25, 0.5, sd0)
+
+
+@pytest.mark.parametrize("name", ["panda_20", "ur10_chord"])
+def test_rows_from_the_cache_equal_the_sampled_rows(name):
+    """The closed loop's rows from the cache's polynomials alone (torque rows; and the
+    acceleration rows M = q', C = q'', g = 0 of the Panda case) are the rows of
+    AffineRows.sample bit for bit, zero-inertia masks included."""
+    import importlib
+
+    sim = importlib.import_module("kinoreach.simulate")
+    problem, ctrl, _ = _corpus_controller(name)
+    field = _collocation._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
+    assert field._mcg is not None
+    rng = np.random.default_rng(7)
+    starts = problem.dynamics_cache.starts
+    s = np.sort(np.concatenate([rng.uniform(0.0, 1.0, 3000),
+                                starts[(starts >= 0.0) & (starts <= 1.0)]]))
+    fast = field._coefficients(s)
+    field._mcg = None
+    slow = field._coefficients(s)
+    for a, b in zip(fast, slow):
+        assert a.shape == b.shape
+        assert np.array_equal(a, b)

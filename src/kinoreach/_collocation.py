@@ -128,25 +128,43 @@ class _Field:
         self.controller = controller
         self.loop = loop
         self.constant = isinstance(controller, ConstantController)
-        #: the cache's M, C, g polynomials, for problems whose rows are the torque rows
+        #: the cache's polynomials the rows are made of (M, C, g; and q', q'' for
+        #: acceleration rows), for problems whose limits are constant (closed form)
         self._mcg: Array | None = None
-        if type(problem.xset) is ClosedForm and not getattr(problem.rows, "accel", ()):
+        if isinstance(problem.xset, ClosedForm):  # ClosedFormRows: acceleration rows
             cache = problem.dynamics_cache
             nv = problem.robot.nv
-            self._mcg = np.ascontiguousarray(cache.coef[:, :, 3 * nv:6 * nv])
-            self._tau = (problem.torque.tau_min[:, None], problem.torque.tau_max[:, None])
+            rows = problem.rows
+            self._blocks = len(getattr(rows, "accel", ()))
+            self._groups = getattr(rows, "groups", None)
+            first = nv if self._blocks else 3 * nv
+            self._mcg = np.ascontiguousarray(cache.coef[:, :, first:6 * nv])
+            self._tau = (rows.tau_min[:, None], rows.tau_max[:, None])
 
     def _coefficients(self, s: Array) -> tuple[Array, Array, Array, Array]:
         """``(aD, bD, aA, bA)``: D_i = aD + bD y and A_i = aA + bA y of every row at s."""
         p = self.problem
         cache = p.dynamics_cache
         if self._mcg is not None and cache.covers(s):
-            # the torque rows from the cache's M, C, g alone (eqs. (2)–(3))
+            # the rows from the cache's polynomials alone (eqs. (2)–(3); acceleration
+            # rows: M = q', C = q'', g = 0, as AffineRows.sample stacks them)
             y = _panel_horner(self._mcg, cache, s)
-            nv = y.shape[0] // 3
-            M, C, g = y[:nv], y[nv:2 * nv], y[2 * nv:]
+            nv = p.robot.nv
+            if self._blocks:
+                b = self._blocks
+                dq, ddq, M, C, g = (y[k * nv:(k + 1) * nv] for k in range(5))
+                M = np.concatenate([M] + [dq] * b)
+                C = np.concatenate([C] + [ddq] * b)
+                g = np.concatenate([g, np.zeros((nv * b, s.size))])
+            else:
+                M, C, g = y[:nv], y[nv:2 * nv], y[2 * nv:]
             absM = np.abs(M)
-            active = absM > ZERO_INERTIA_RTOL * absM.max(axis=0, keepdims=True)
+            if self._groups is None:
+                scale = absM.max(axis=0, keepdims=True)
+            else:  # inertia_scale's groups, in this (K, n) layout
+                scale = np.concatenate([np.repeat(absM[a:b_].max(axis=0, keepdims=True),
+                                                  b_ - a, axis=0) for a, b_ in self._groups])
+            active = absM > ZERO_INERTIA_RTOL * scale
             lo, hi = self._tau
             return affine_coefficients(M, C, g, lo, hi, None if active.all() else active)
         rows = p.rows
