@@ -33,3 +33,18 @@ def test_roots_of_monotone_functions_to_xtol(c, p, scale):
     out = illinois(f, np.array([0.0]), np.array([1.0]), f(np.array([0.0]), 0),
                    f(np.array([1.0]), 0), xtol=1e-13)
     assert abs(out[0] - c) <= 2e-13 or abs(f(out, 0)[0]) == 0.0
+
+
+@given(c=st.floats(0.05, 0.95), jump=st.sampled_from(["step", "pole", "uneven pole"]))
+def test_jumps_and_poles_close_at_bisection_speed(c, jump):
+    """A sign change that is no root (a step, or a pole such as S of condition (21) at a
+    zero inertia) is found to xtol in about as many calls as bisection needs (44 from a
+    bracket of 1), not the 70-130 of secant steps crawling towards one end."""
+    f = {"step": lambda x, k: np.where(x < c, 291.4, -18081.5),
+         "pole": lambda x, k: 1.0 / (c - x),
+         "uneven pole": lambda x, k: np.where(x < c, 300.0 / (c - x), -3.0 / (x - c))}[jump]
+    g, calls = counted(f)
+    out = illinois(g, np.array([0.0]), np.array([1.0]), f(np.array([0.0]), 0),
+                   f(np.array([1.0]), 0), xtol=1e-13)
+    assert abs(out[0] - c) <= 1e-13
+    assert len(calls) <= 50

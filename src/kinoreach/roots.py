@@ -19,7 +19,7 @@ from .tolerances import ROOT_XTOL
 
 Array = NDArray[np.float64]
 
-#: iterations after which a bracket that has not halved is bisected
+#: iterations after which a bracket that has not halved is bisected from then on
 SLOW_ITERATIONS = 3
 
 
@@ -31,9 +31,12 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
     the brackets still open, so each bracket may have its own function); it is evaluated
     only strictly inside the brackets, so the end values may be one-sided limits (at a
     kink). Converges superlinearly at simple roots; falls back to bisection where a
-    secant step would leave the bracket, or where the bracket has not halved in
-    ``SLOW_ITERATIONS`` iterations (regula falsi is only linear at a multiple root).
-    Returns points within ``xtol`` of a sign change.
+    secant step would leave the bracket, and for good where the bracket has not halved
+    in ``SLOW_ITERATIONS`` iterations: regula falsi is only linear at a multiple root,
+    and at a jump or a pole of ``f`` (a sign change that is no root: a zero inertia
+    makes S of condition (21) pass through ±inf) its secant steps crawl towards one
+    end; also, for good, where ``f`` is larger at the new point than at both ends (a
+    pole) or infinite at an end. Returns points within ``xtol`` of a sign change.
 
     Raises
     ------
@@ -43,6 +46,7 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
     nudged = np.zeros(a.shape, dtype=bool)
+    bisect = np.zeros(a.shape, dtype=bool)  # brackets that were slow once: bisection
     widths = [np.abs(b - a)]  # bracket widths, newest last
     for _ in range(max_iter):
         todo = (np.abs(b - a) > xtol) & (fb != 0.0)
@@ -57,18 +61,19 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
         # (as in Dekker's method); if it does not, the root is flat: bisect next
         near_b = (np.abs(c - b) < 0.5 * xtol) & ~nudged
         near_a = (np.abs(c - a) < 0.5 * xtol) & ~nudged & ~near_b
-        slow = (np.abs(b - a) > 0.5 * widths[0]) if len(widths) > SLOW_ITERATIONS \
-            else np.zeros(a.shape, dtype=bool)
-        c = np.where(inside & ~slow, c, 0.5 * (a + b))
-        c = np.where(near_b & ~slow, b + 0.9 * xtol * np.sign(a - b), c)
-        c = np.where(near_a & ~slow, a + 0.9 * xtol * np.sign(b - a), c)
-        nudged = (near_a | near_b) & ~slow
-        if slow.any():  # restart the window where it bisected
-            widths = [np.where(slow, np.abs(b - a), w) for w in widths]
+        if len(widths) > SLOW_ITERATIONS:
+            bisect |= np.abs(b - a) > 0.5 * widths[0]
+        bisect |= ~(np.isfinite(fa) & np.isfinite(fb))  # an end at a pole: no secant
+        c = np.where(inside & ~bisect, c, 0.5 * (a + b))
+        c = np.where(near_b & ~bisect, b + 0.9 * xtol * np.sign(a - b), c)
+        c = np.where(near_a & ~bisect, a + 0.9 * xtol * np.sign(b - a), c)
+        nudged = (near_a | near_b) & ~bisect
         c = np.where(todo, c, b)
         fc = fb.copy()
         if todo.any():
             fc[todo] = f(c[todo], np.flatnonzero(todo))
+        # larger than at both ends: no root near, but a pole (or a jump) of f
+        bisect |= np.abs(fc) > np.maximum(np.abs(fa), np.abs(fb))
         same = np.sign(fc) == np.sign(fb)
         a, fa = np.where(same, a, b), np.where(same, 0.5 * fa, fb)
         b, fb = c, fc
