@@ -180,6 +180,17 @@ LEFT_LIMIT_STEP = 1e-12
 #: a start that much closer to V costs nothing, so ordinary paths keep their start
 LEFT_LIMIT_DELTA_FRACTION = 0.01
 
+#: extend: a trajectory of Algorithm 2 (l. 22) that meets V again within this length
+#: of s is a tooth of a sawtooth: where C is so steep that the flow at C − δ points
+#: into X although it leaves X on V (a near-zero inertia), each T_b from C − δ meets V
+#: within 1e-10 … 3e-8 of s (thousands of them on a 2e-3 I_out, stress corpus xarm7
+#: path 4); the offset stretch C − δ is followed instead where it is viable
+#: (docs/paper_map.md, departure 17)
+SAWTOOTH_LENGTH = 1e-6
+#: ... its viability is checked on this many points of the I_out at least (and on the
+#: problem's scan grid), the last sign change refined to ROOT_XTOL by bisection
+OFFSET_SCAN_POINTS = 64
+
 #: simulate(method="collocation"): Newton's sweeps on the Gauss collocation equations
 #: stop when the estimated error left in each stage value of ṡ² is below this (relative):
 #: a few ulps, so the result is the collocation solution, not an iterate of it

@@ -352,6 +352,8 @@ class _Arc:
     knots: Array = field(repr=False, default_factory=lambda: np.empty(0))
     #: λ of a trajectory piece of Z_u / Z_l (None for other arcs)
     lam: float | None = None
+    #: δ of a stretch of V^u / V^l followed δ inside it (C_u − δ, C_l + δ)
+    offset: float = 0.0
 
 
 def _blend_u(lam: float, D: Array, A: Array) -> Array:
@@ -386,16 +388,23 @@ def _piece_arc(problem: Problem, piece: Trajectory, s_lo: float, s_hi: float) ->
     return _Arc(s_lo, s_hi, f"piece(lambda={lam:g})", y, u, k[(k > s_lo) & (k < s_hi)], lam)
 
 
-def _boundary_arc(problem: Problem, side: Side, s_lo: float, s_hi: float) -> _Arc:
-    """A stretch of V^u / V^l followed with u = C dC/ds = d(C²/2)/ds."""
+def _boundary_arc(problem: Problem, side: Side, s_lo: float, s_hi: float,
+                  offset: float = 0.0) -> _Arc:
+    """A stretch of V^u / V^l (or of the curve Γ = C ∓ δ inside it, ``offset`` δ)
+    followed with u = Γ dΓ/ds = d(Γ²/2)/ds."""
+    off = offset if side == "upper" else -offset
+
     def y(s: Array) -> Array:
-        return np.maximum(problem.boundary_sq(side, s), 0.0)
+        if not off:
+            return np.maximum(problem.boundary_sq(side, s), 0.0)
+        return (np.sqrt(np.maximum(problem.boundary_sq(side, s), 0.0)) - off) ** 2
 
     def u(s: Array) -> Array:
         _, c, m = problem.boundary_with_slope(side, s, "right")
-        return c * m
+        return (c - off) * m
 
-    return _Arc(s_lo, s_hi, f"boundary({side})", y, u)
+    kind = f"boundary({side})" if not off else f"boundary({side}, offset={offset:g})"
+    return _Arc(s_lo, s_hi, kind, y, u, offset=offset)
 
 
 @dataclass(frozen=True)
@@ -444,16 +453,20 @@ def _set_arcs(ras: ReachAvoidSet, side: Side) -> list[_Arc]:
         if hi - lo <= 1e-13:
             continue
         out.append(_piece_arc(problem, p, lo, hi) if isinstance(p, Trajectory)
-                   else _boundary_arc(problem, side, lo, hi))
+                   else _boundary_arc(problem, side, lo, hi, p.offset))
     out.sort(key=lambda a: a.s_lo)
     return out
 
 
 def _follow_end(problem: Problem, side: Side, arc: _Arc, s: float) -> float:
-    """How far V^u / V^l can be followed from s along the stretch ``arc``: the first
-    s where u = d(C²/2)/ds leaves [D, A] (eqs. (2)-(3)), refined by Brent's method."""
+    """How far V^u / V^l (or Γ = C ∓ δ, an offset stretch) can be followed from s along
+    the stretch ``arc``: the first s where u = d(Γ²/2)/ds leaves [D, A] (eqs. (2)-(3)),
+    refined by Brent's method."""
+    off = arc.offset if side == "upper" else -arc.offset
+
     def viol(x: Array) -> Array:
         smp, c, m = problem.boundary_with_slope(side, x, "right")
+        c = c - off
         D, A = problem.accel_bounds_at(smp, c)
         u = c * m
         scale = np.maximum(np.maximum(np.abs(D), np.abs(A)), 1.0)
@@ -504,7 +517,7 @@ def _sweep(ras: ReachAvoidSet, side: Side, x0: Array,
 
     def follow(z: _Arc, end: float) -> tuple[float, float]:
         arcs.append(_Arc(s, end, z.kind, z.y, z.u, z.knots[(z.knots > s) & (z.knots < end)],
-                         z.lam))
+                         z.lam, z.offset))
         return end, float(z.y(np.array([end]))[0])
 
     for _ in range(_MAX_ARCS):

@@ -17,7 +17,10 @@ y = Q(Z) after each (line 25). Here consecutive intervals are visited in groups:
   meets V again (lines 12-16: x_int = Q(T_I ∩ V), and Z follows V from there) or
   leaves X through the other boundary or reaches (x_end)_1. Restarting T_b at each
   interval end, as the paper does (lines 11, 18, 25), gives the same curve: the
-  backward flow with constant λ is unique (Lemma 3).
+  backward flow with constant λ is unique (Lemma 3);
+* where that trajectory meets V again within SAWTOOTH_LENGTH of s (a sawtooth of
+  tiny ones: C steeper than the flow just inside it), the curve C ∓ δ is followed
+  while it is viable, and T_b starts from its left end (docs/paper_map.md, departure 17).
 """
 
 from __future__ import annotations
@@ -31,19 +34,28 @@ from numpy.typing import NDArray
 from ..errors import IntegrationError
 from ..flow import IntegrationOptions, Trajectory, integrate_backward
 from ..problem import Problem, Side
-from ..tolerances import LEFT_LIMIT_DELTA_FRACTION, LEFT_LIMIT_STEP
-from .condition import BoundaryInterval, classify_boundary
+from ..tolerances import (
+    LEFT_LIMIT_DELTA_FRACTION,
+    LEFT_LIMIT_STEP,
+    OFFSET_SCAN_POINTS,
+    ROOT_XTOL,
+    SAWTOOTH_LENGTH,
+)
+from .condition import BoundaryInterval, _condition, classify_boundary
 
 Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class BoundaryStretch:
-    """A stretch of V^u or V^l, [s_lo, s_hi], that is part of a boundary of R_ε."""
+    """A stretch of V^u or V^l, [s_lo, s_hi], that is part of a boundary of R_ε; with
+    an ``offset`` δ > 0 the curve δ inside it, C_u − δ or C_l + δ, where that curve is
+    viable (docs/paper_map.md, departure 17)."""
 
     side: Side
     s_lo: float
     s_hi: float
+    offset: float = 0.0
 
 
 Piece = Trajectory | BoundaryStretch
@@ -141,9 +153,18 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
                          intervals=tuple(intervals), end="start" if s_stop <= 0 else "stop",
                          s_end=float(s_stop))
         # Alg. 2, l. 19-21: I(i) in I_out with y on V: step off V by δ = ∓ε (l. 1)
-        sd_start = _start_off_boundary(problem, side, q_eff, eps)  # Alg. 2, l. 21
+        sd_start, delta, plain = _start_off_boundary(problem, side, q_eff, eps)  # l. 21
         # Alg. 2, l. 22 (and l. 11, 18 for the I_in it crosses): T_b(y, λ)
         traj = integrate_backward(problem, q_eff, sd_start, lam, s_stop, options)
+        if plain and traj.end == side and q_eff - traj.s_end < SAWTOOTH_LENGTH:
+            # a tooth of a sawtooth: follow C ∓ δ where it is viable (departure 17)
+            s_off = _offset_extent(problem, side, _out_start(intervals, q_eff), q_eff, delta,
+                                   n_scan)
+            if s_off < traj.s_end:
+                pieces.append(BoundaryStretch(side, s_off, q_eff, delta))
+                c_off = float(np.sqrt(max(float(problem.boundary_sq(side, [s_off])[0]), 0.0)))
+                sd_off = c_off - delta if side == "upper" else c_off + delta
+                traj = integrate_backward(problem, s_off, sd_off, lam, s_stop, options)
         pieces.append(traj)  # Alg. 2, l. 23 (l. 16: T_int, l. 18)
         if traj.end != side:  # left X through the other boundary, or reached s_stop
             return Sweep(side=side, pieces=tuple(pieces), first=first,
@@ -154,13 +175,15 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
     raise IntegrationError(f"extend on V^{side[0]}: more than {max_pieces} pieces")
 
 
-def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float) -> float:
+def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
+                        ) -> tuple[float, float, bool]:
     """ṡ of y − δ (Alg. 2, l. 21) at s = q, the right end of an I_out: C_u(q) − δ on
     V^u, C_l(q) + δ on V^l, with |δ| = ε, at most half the slice width (docs/paper_map.md,
-    departure 5). The trajectory runs left from q, so where C has a step at q (a knot
-    of a chord-knot spline) its left limit, taken :data:`LEFT_LIMIT_STEP` to the
-    left, is used when it is inside by more than :data:`LEFT_LIMIT_DELTA_FRACTION` δ:
-    otherwise the start would lie outside X just left of q and T_b make no progress."""
+    departure 5); and |δ|, and whether the start is C(q) ∓ δ itself. The trajectory
+    runs left from q, so where C has a step at q (a knot of a chord-knot spline) its
+    left limit, taken :data:`LEFT_LIMIT_STEP` to the left, is used when it is inside by
+    more than :data:`LEFT_LIMIT_DELTA_FRACTION` δ: otherwise the start would lie
+    outside X just left of q and T_b make no progress."""
     at = np.array([q, q - LEFT_LIMIT_STEP]) if q - LEFT_LIMIT_STEP >= 0.0 else np.array([q])
     lo_sq, up_sq = problem.bounds_sq_at(problem.sample(at))
     c_lo, c_up = np.sqrt(lo_sq), np.sqrt(up_sq)
@@ -169,10 +192,55 @@ def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float) -> f
         left_lo, left_up = float(c_lo[1]), float(c_up[1])
         tol = LEFT_LIMIT_DELTA_FRACTION * delta
         if side == "upper" and left_up < c_up[0] - tol:
-            return min(left_up - delta, float(c_up[0]) - delta)
+            return min(left_up - delta, float(c_up[0]) - delta), delta, False
         if side == "lower" and left_lo > c_lo[0] + tol:
-            return max(left_lo + delta, float(c_lo[0]) + delta)
-    return float(c_up[0]) - delta if side == "upper" else float(c_lo[0]) + delta
+            return max(left_lo + delta, float(c_lo[0]) + delta), delta, False
+    return (float(c_up[0]) - delta if side == "upper" else float(c_lo[0]) + delta), delta, True
+
+
+def _out_start(intervals: Sequence[BoundaryInterval], q: float) -> float:
+    """The left end of the I_out whose right end (or inside) is ``q``."""
+    return min((iv.s_lo for iv in intervals
+                if iv.kind == "out" and iv.s_lo < q <= iv.s_hi + 1e-12), default=q)
+
+
+def _offset_viable(problem: Problem, side: Side, s: Array, delta: float) -> NDArray[np.bool_]:
+    """Where the curve Γ = C_u − δ (C_l + δ) is viable: condition (21) for Γ, S ≤ 0 with
+    Γ in place of C (on Z_u the full deceleration D then stays below Γ forward, D ≤
+    Γ Γ'; on Z_l the full acceleration above it), and Γ inside the slice of X."""
+    smp, c, m = problem.boundary_with_slope(side, s, "right")
+    gamma = c - delta if side == "upper" else c + delta
+    other = np.sqrt(np.maximum(problem.boundary_sq("lower" if side == "upper" else "upper",
+                                                   s), 0.0))
+    with np.errstate(invalid="ignore"):
+        inside = gamma >= other if side == "upper" else gamma <= other
+        return np.isfinite(c) & inside & (_condition(problem, side, smp, gamma, m) <= 0.0)
+
+
+def _offset_extent(problem: Problem, side: Side, lo: float, hi: float, delta: float,
+                   n_scan: int) -> float:
+    """The left end s_off ≥ ``lo`` of the longest stretch [s_off, hi) of the I_out
+    [lo, hi] on which Γ = C ∓ δ is viable (:func:`_offset_viable`), checked on a grid
+    of at least OFFSET_SCAN_POINTS points and the scan grid's density, the last
+    failure refined by bisection to ROOT_XTOL; ``hi`` if Γ is not viable next to hi."""
+    n = max(OFFSET_SCAN_POINTS, int(np.ceil((hi - lo) * n_scan)))
+    # Γ's slope from the right: up to hi, and next to it
+    grid = np.append(np.linspace(lo, hi, n + 1)[:-1], hi - min(1e-9, 0.5 * (hi - lo) / n))
+    n += 1
+    ok = _offset_viable(problem, side, grid, delta)
+    if ok.all():
+        return lo
+    j = int(np.flatnonzero(~ok)[-1])
+    if j == n - 1:
+        return hi
+    a, b = float(grid[j]), float(grid[j + 1])  # a fails, b holds
+    while b - a > ROOT_XTOL:
+        mid = 0.5 * (a + b)
+        if _offset_viable(problem, side, np.array([mid]), delta)[0]:
+            b = mid
+        else:
+            a = mid
+    return b
 
 
 def _cover(pieces: Sequence[Piece], s: Array, direction: str | None
@@ -211,6 +279,7 @@ def _on_pieces(problem: Problem, pieces: Sequence[Piece], side: Side, s: Array,
     vals = np.empty(idx.size)
     slope = np.empty(idx.size) if direction is not None else None
     lam = np.zeros(idx.size)
+    offset = np.zeros(idx.size)  # δ of offset stretches: Z = C ∓ δ there
     on_traj = np.zeros(idx.size, dtype=bool)
     for i in np.unique(pid).tolist():
         piece = pieces[i]
@@ -219,6 +288,8 @@ def _on_pieces(problem: Problem, pieces: Sequence[Piece], side: Side, s: Array,
             vals[sel] = piece.sd(np.clip(x[sel], piece.s_lo, piece.s_hi))
             lam[sel] = piece.lam
             on_traj |= sel
+        elif piece.offset:
+            offset[pid == i] = piece.offset if side == "upper" else -piece.offset
     if slope is not None and on_traj.any():
         D, A = problem.accel_bounds(x[on_traj], vals[on_traj])
         lt = lam[on_traj]
@@ -227,9 +298,11 @@ def _on_pieces(problem: Problem, pieces: Sequence[Piece], side: Side, s: Array,
     if rest.any():
         if slope is not None:
             _, c, dc = problem.boundary_with_slope(side, x[rest], direction or "right")
-            vals[rest], slope[rest] = c, 2.0 * c * dc
+            vals[rest] = c - offset[rest]
+            slope[rest] = 2.0 * vals[rest] * dc
         else:
-            vals[rest] = np.sqrt(np.maximum(problem.boundary_sq(side, x[rest]), 0.0))
+            vals[rest] = np.sqrt(np.maximum(problem.boundary_sq(side, x[rest]), 0.0)) \
+                - offset[rest]
     pick = _inner(side, idx, vals)
     return idx[pick], vals[pick], None if slope is None else slope[pick]
 

@@ -1,0 +1,86 @@
+"""Offset stretches of Algorithm 2 (docs/paper_map.md, departure 17).
+
+On the stress corpus's xArm7 chord-knot path 4 (30 planner waypoints, stubs included)
+C_u is so steep on two I_out that the flow at C_u − δ points into X although it leaves
+X on V^u: every trajectory of Algorithm 2 from C_u − δ met V^u again within 1e-10 to
+3e-8 of s, and the set took 3919 pieces (3875 of them such teeth) and 8-12 s at
+ε = 1e-4. Where the curve Γ = C_u − δ is viable (condition (21) with Γ for C) it is now
+a piece of Z_u itself. Checked here: the set has few pieces; Γ is forward-invariant under
+full deceleration (an independent DOP853 integration from states on it); and the
+closed loop from states on and next to it reaches the target.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import kinoreach as kr
+from kinoreach.reachavoid import BoundaryStretch
+from kinoreach.reachavoid.extend import _offset_viable
+
+WAYPOINTS = Path(__file__).resolve().parent / "data" / "xarm7_sawtooth_30_waypoints.csv"
+TARGET = kr.Target(s=1.0, sd_min=0.0, sd_max=0.042347471959082554)
+EPS = 1e-4
+
+
+@pytest.fixture(scope="module")
+def sawtooth():
+    wp = np.loadtxt(WAYPOINTS, delimiter=",", skiprows=1)
+    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"))
+    ras = kr.reach_avoid_set(problem, TARGET, EPS)
+    offsets = [p for p in ras.upper_sweep.pieces
+               if isinstance(p, BoundaryStretch) and p.offset > 0.0]
+    return problem, ras, offsets
+
+
+def test_the_sawtooth_is_one_offset_stretch(sawtooth):
+    problem, ras, offsets = sawtooth
+    assert len(ras.upper_sweep.pieces) < 100
+    assert len(offsets) == 2
+    for p in offsets:
+        assert p.offset == EPS and p.s_hi - p.s_lo > 1e-7
+        # Z_u is Γ = C_u − δ there: within δ of V^u, δ below it
+        s = np.linspace(p.s_lo, p.s_hi, 101)[1:-1]
+        c_u = np.sqrt(problem.boundary_sq("upper", s))
+        np.testing.assert_allclose(ras.upper(s), c_u - EPS, rtol=0, atol=1e-12)
+        assert _offset_viable(problem, "upper", s, EPS).all()
+
+
+def test_offset_stretches_are_forward_invariant_under_full_deceleration(sawtooth):
+    """From states on Γ, ṡ² with u = D (λ = 0, the controller on Z_u) never rises above
+    Γ up to the stretch's end: integrated by DOP853 at rtol 1e-12 on D from the
+    dynamics (not on the viability test that chose the stretch)."""
+    problem, _, offsets = sawtooth
+    worst = -np.inf
+    for p in offsets:
+        for s0 in np.linspace(p.s_lo, p.s_hi, 31)[:-1]:
+            y0 = (np.sqrt(problem.boundary_sq("upper", [s0])[0]) - p.offset) ** 2
+
+            def rhs(x, y):
+                D, _ = problem.accel_bounds(np.array([x]), np.sqrt(np.maximum(y, 0.0)))
+                return [2.0 * D[0]]
+
+            sol = solve_ivp(rhs, (s0, p.s_hi), [y0], method="DOP853", rtol=1e-12,
+                            atol=1e-15, dense_output=True)
+            x = np.linspace(s0, sol.t[-1], 400)
+            gamma = np.sqrt(problem.boundary_sq("upper", x)) - p.offset
+            worst = max(worst, float(np.max(np.sqrt(np.maximum(sol.sol(x)[0], 0.0)) - gamma)))
+    assert worst <= 1e-12
+
+
+def test_closed_loop_from_the_offset_stretch_reaches_the_target(sawtooth):
+    problem, ras, offsets = sawtooth
+    ctrl = ras.controller()
+    for p in offsets:
+        s0 = 0.5 * (p.s_lo + p.s_hi)
+        up, lo = float(ras.upper([s0])[0]), float(ras.lower([s0])[0])
+        for sd0 in (up * (1 - 1e-9), 0.5 * (up + lo)):
+            run = kr.simulate(problem, ctrl, [s0, sd0], TARGET)
+            assert run.reached, (s0, sd0, run.status)
+            c_l, c_u = problem.constraint_bounds(run.s)
+            assert np.all(run.sd <= c_u * (1 + 1e-6))
+            assert run.max_torque_violation() <= 1e-6 * np.abs(run.tau_max).max()
