@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,17 +18,26 @@ Array = NDArray[np.float64]
 
 #: sub-grid of one round of :func:`bisect_switch` (each round shrinks a bracket 64-fold)
 _SWITCH_FRACTIONS = np.linspace(0.0, 1.0, 65)[1:-1]
+#: every grid cell where the active candidate changes is checked on this sub-grid for
+#: more changes (a third candidate active inside the cell: the stress corpus's panda
+#: path 6 has 41 → 46 → 13 within one cell of 5e-4, and the I_out of candidate 46,
+#: 1.2e-4 wide, was labelled I_in), and a cell with several is handled on its sub-grid
+#: as the grid is, at most _CELL_DEPTH times
+_CELL_FRACTIONS = np.arange(1, 17) / 17
+_CELL_DEPTH = 2
 
 
 def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit], side: Side,
                lo: float, hi: float) -> Array:
     """s-values in (lo, hi) where the active candidate of C_u (or C_l) changes.
 
-    The active candidate is found on the grid of ``table`` and at ``lo`` and ``hi``;
-    each change is located by root finding (to :data:`KINK_XTOL`) on the difference of
-    the two candidates, or at a zero of the inertia of a joint both share, or by
-    bisection where the switch went through a third candidate; breakpoints of the
-    state limits' table curves that are active are added.
+    The active candidate is found on the grid of ``table`` and at ``lo`` and ``hi``,
+    and on a sub-grid of every cell where it changes (:data:`_CELL_FRACTIONS`: a cell
+    with several changes is searched on its sub-grid); each change is located by root
+    finding (to :data:`KINK_XTOL`) on the difference of the two candidates, or at a zero
+    of the inertia of a joint both share, or by bisection where the switch went through
+    a third candidate; breakpoints of the state limits' table curves that are active
+    are added.
     """
     if not hi > lo:
         return np.empty(0)
@@ -56,8 +65,42 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
 
         def cols(i: NDArray[np.intp]) -> Array:
             return cols_all[i]
+    out = _switch_kinks(xset, side, grid, act, cols)
+    out += hidden_zero_inertia(xset, side, grid, act, M_grid).tolist()
+    for index, lim in enumerate(limits):
+        bps = lim.breakpoints()
+        if bps.size == 0:
+            continue
+        col = xset.layout.single_column(side, index)
+        if col is None:
+            continue
+        for b in bps[(bps > lo) & (bps < hi)]:
+            if active(xset.candidates.side(side, xset.sample(np.array([b]))), side)[0] == col:
+                out.append(float(b))
+    return np.unique(np.asarray(out, dtype=float))
+
+
+def _switch_kinks(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
+                  cols: Callable[[NDArray[np.intp]], Array], depth: int = 0) -> list[float]:
+    """The changes of the active candidate ``act`` between the points of ``grid``
+    (``cols(i)``: the candidates at grid points ``i``), each cell with a change checked
+    on its sub-grid first (see :func:`find_kinks`)."""
     out: list[float] = []
     switch = np.flatnonzero(act[1:] != act[:-1])
+    if switch.size and depth < _CELL_DEPTH:
+        a, b = grid[switch], grid[switch + 1]
+        sub = a[:, None] + (b - a)[:, None] * _CELL_FRACTIONS[None, :]
+        sub_cols = xset.candidates.side(side, xset.sample(sub.ravel()))
+        m = _CELL_FRACTIONS.size
+        seq = np.column_stack([act[switch], active(sub_cols, side).reshape(-1, m),
+                               act[switch + 1]])
+        multi = np.count_nonzero(seq[:, 1:] != seq[:, :-1], axis=1) > 1
+        for c in np.flatnonzero(multi).tolist():
+            k = switch[c:c + 1]
+            cell = np.concatenate([cols(k), sub_cols[c * m:(c + 1) * m], cols(k + 1)])
+            out += _switch_kinks(xset, side, np.concatenate([a[c:c + 1], sub[c], b[c:c + 1]]),
+                                 seq[c], cell.__getitem__, depth + 1)
+        switch = switch[~multi]
     if switch.size:
         ka, kb = act[switch], act[switch + 1]
         r = np.arange(switch.size)
@@ -82,18 +125,7 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
             # the switch went through a third candidate: bisect on "still ka active"
             if rest.any():
                 out += bisect_switch(xset, side, a_o[rest], b_o[rest], ka[other][rest]).tolist()
-    out += hidden_zero_inertia(xset, side, grid, act, M_grid).tolist()
-    for index, lim in enumerate(limits):
-        bps = lim.breakpoints()
-        if bps.size == 0:
-            continue
-        col = xset.layout.single_column(side, index)
-        if col is None:
-            continue
-        for b in bps[(bps > lo) & (bps < hi)]:
-            if active(xset.candidates.side(side, xset.sample(np.array([b]))), side)[0] == col:
-                out.append(float(b))
-    return np.unique(np.asarray(out, dtype=float))
+    return out
 
 
 def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
