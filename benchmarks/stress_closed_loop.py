@@ -8,11 +8,14 @@ starts in R_ε:
 * ``rest``: (0, 0), when it is in R_ε;
 * ``mid``: s = ras.s_min, ṡ halfway between Z_l and Z_u;
 * ``up@f`` / ``low@f``: at s = s_min + f (c − s_min) for each fraction f, just below
-  Z_u (Z_u (1 − 1e-6)) and just above Z_l (Z_l (1 + 1e-6), or 1e-6 Z_u where Z_l = 0).
+  Z_u (Z_u (1 − 1e-4)) and just above Z_l (Z_l (1 + 1e-4), or 1e-4 Z_u where Z_l = 0):
+  inside the controller's band (1e-6 Z_u), where λ is not clipped at the start (on the
+  clip line DOP853 itself misses 1e-8, see below).
 
 Each start runs twice: ``method="collocation"`` (default options; the run under
 test, wall time measured) and ``method="time"`` with rtol 1e-12, atol 1e-14,
-max_evaluations 1e7 (the reference). The phases of each run are counted by wrapping
+max_evaluations 1e7 (the reference; where the two disagree, a second reference at
+rtol 1e-13, atol 1e-15 decides). The phases of each run are counted by wrapping
 ``kinoreach._collocation.run`` (S, with how it ended), ``simulate._time_phase`` (T)
 and ``simulate._arc`` (A, the last stretch in s).
 
@@ -29,30 +32,31 @@ when the collocation run took longer than 0.5 s or longer than the reference.
 Cases whose set cannot be computed are counted, not failed (stress_planner_paths.py
 tests the sets). Exit status 1 on any failure.
 
-Results 2026-12-14 (main at be8a416; default subset: 12 cases, 72 runs, 71 s on
-2 cores): 49 ok, 23 failed, 0 flagged. Paths 0, 2-6, 8, 9 (run with --verbose,
-path 1 alone): every collocation run entered an s-phase, none ended "failed" or
-"slow"-then-stuck, the low@ starts all ran T → S → A, the collocation runs took
-0.01-0.45 s (0.53 and 0.76 s under load) against 0.01-15 s for the reference, and
-no sample left X or the torque limits before a "left_*" end. The failures:
+Results 2026-12-18, before the fixes (main at be8a416, starts 1e-6 inside Z_u / Z_l,
+one reference; default subset: 12 cases, 72 runs, 71 s on 2 cores): 49 ok, 23 failed.
+Every collocation run entered an s-phase, none ended "failed", the collocation runs
+took 0.01-0.45 s against 0.01-15 s for the reference, and no sample left X or the
+torque limits before a "left_*" end. The failures:
 
 * Theorem 1 violated, both methods agree (to ~1e-9 in t and s): every start on
-  panda path 6 target 0 and ur10 path 1 target 0, and rest/mid on ur10 path 5, end
-  "left_upper" where Z_u = C_u runs through an I_out stretch narrower than the scan
-  grid (5e-4): path 6 s ≈ 0.8267346, candidate 46 active only on
-  [0.8267284, 0.8268443] (S ≈ +4e4 there, I_out) between two scan points; path 5
-  s ≈ 0.0077063 (I_out continues to 0.0078739 past the kink 0.0076421); path 1
-  (chord knots, no dynamics cache: collocation n/a) s ≈ 0.8564015, C_u falls from
-  1.07 to 0.07 within 1e-6 of s at a knot stub and the I_out runs are ~4e-6 wide.
-  classify_boundary(..., n_scan=100_000) labels them "out". The set is not sound
-  there; the simulator is right.
-* t_final differs by 1.1e-8 - 7.5e-8 on up@ starts (path 4; path 0 and 2 at
-  eps 1e-3 too). There x0 = Z_u (1 - 1e-6) is on the controller's inner boundary
-  Z_u - band (band = 1e-6 Z_u) and the run rides λ's clip; DOP853 itself does not
-  converge there: on path 4 target 1 eps 1e-3 up@0.3 its t_final at rtol 1e-12,
-  1e-13, 3e-14, 2.2e-14 is 0.1084964014, ...4092, ...4097, ...4109, and collocation's
-  0.1084964095 lies within that spread (with x0 1e-4 below Z_u they agree to 1e-11).
-  The reference, not collocation, misses 1e-8 on these.
+  panda path 6 target 0 and ur10 path 1 target 0, and rest/mid on ur10 path 5, ended
+  "left_upper" where Z_u = C_u runs through an I_out narrower than the scan grid
+  (5e-4): on path 6 candidate 46 is active only on [0.8267284, 0.8268443] (S ≈ +4e4,
+  I_out) between two scan points and the piece was labelled I_in. Fixed in
+  ``kinks.find_kinks`` (cells with a switch are searched on a sub-grid;
+  tests/test_hidden_switch.py).
+* t_final differed by 1.1e-8 - 7.5e-8 on up@ starts: x0 = Z_u (1 - 1e-6) is on the
+  controller's inner boundary Z_u - band (band = 1e-6 Z_u), the run rides λ's clip, and
+  DOP853 itself does not converge there (on path 4 target 1 eps 1e-3 up@0.3 its
+  t_final at rtol 1e-12, 1e-13, 3e-14, 2.2e-14 is 0.1084964014, ...4092, ...4097,
+  ...4109; collocation's 0.1084964095 lies within that spread). The starts are now
+  1e-4 inside, and a second, tighter reference decides a disagreement (at rtol 1e-12
+  DOP853 was 1.3e-7 off in ṡ(c) on ur5 path 4 target 1, where rtol 1e-13 and 3e-14
+  agree with collocation to 3e-11).
+
+After the fixes (main, 2026-12-18, default subset): 72 runs, 72 ok, 0 failed,
+0 flagged, 124 s; collocation median 0.09 s, max 0.43 s per run (total 8 s),
+reference median 0.75 s, max 6.25 s.
 
 Usage::
 
@@ -87,8 +91,11 @@ sim = importlib.import_module("kinoreach.simulate")  # kr.simulate is the functi
 
 EPS = (1e-2, 1e-3)
 FRACTIONS = (0.3, 0.7)
-INSET = 1e-6
+INSET = 1e-4
 REFERENCE = {"method": "time", "rtol": 1e-12, "atol": 1e-14, "max_evaluations": 10**7}
+#: a start whose runs disagree is run again with this tighter reference, which decides
+#: (DOP853 at rtol 1e-12 itself misses 1e-8 in ṡ(c) on some of these runs)
+TIGHT_REFERENCE = {"method": "time", "rtol": 1e-13, "atol": 1e-15, "max_evaluations": 10**8}
 T_RTOL = 1e-8
 SD_RTOL = 1e-8
 X_RTOL, X_SLACK = 1e-6, 1e-9  # simulate's leave_tol, TRAJECTORY_CHECK_RTOL
@@ -327,6 +334,10 @@ def run(cases: list[spp.Case], timeout: float, fractions: tuple[float, ...],
                 col = simulate(rec, case.problem, ctrl, x0, case.target, timeout)
                 ref = simulate(rec, case.problem, ctrl, x0, case.target, timeout, **REFERENCE)
                 fail, flag = check(col, ref, case.target, applies)
+                if fail and not (col.error or ref.error):
+                    ref = simulate(rec, case.problem, ctrl, x0, case.target, timeout,
+                                   **TIGHT_REFERENCE)
+                    fail, flag = check(col, ref, case.target, applies)
                 for cnt in (counts, row):
                     cnt["runs"] += 1
                     cnt["failed" if fail else "ok"] += 1
