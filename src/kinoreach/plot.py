@@ -2,6 +2,12 @@
 histories of a trajectory. Every function returns a :class:`matplotlib.figure.Figure`
 and never calls ``show``; the caller saves or displays it.
 
+Each figure is made in two steps: what it shows is computed from the set and the
+trajectories (``*_data``: NumPy arrays, numbers and strings, no matplotlib), then
+drawn from that alone (``draw_figure``). matplotlib is imported by the drawing
+only, so the command line can draw its figures in a process of its own
+(:mod:`kinoreach.io.export`), one that imported matplotlib while this one computed.
+
 A trajectory to draw is a :class:`~kinoreach.PathTrajectory` (the fastest, one of a
 given duration, or a closed-loop run through
 :meth:`~kinoreach.ClosedLoopTrajectory.path_trajectory`) or a
@@ -12,18 +18,18 @@ controller applied).
 from __future__ import annotations
 
 import weakref
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection
-from matplotlib.figure import Figure
 
 from .robot import configuration
 from .trajectory import PathTrajectory
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from .reachavoid import ReachAvoidSet
     from .simulate import ClosedLoopTrajectory
 
@@ -47,18 +53,43 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
     trajectories drawn dashed, by legend label (e.g. the demo's fastest). ``dpi``:
     the figure's, when it makes its own (its layout is measured at that dpi, so a PNG
     saved at the same dpi reuses the measured text)."""
-    own = ax is None
+    data = phase_plane_data(ras, trajectory, n=n, label=label, others=others)
     if ax is None:
-        fig = _figure((9.5, 5), dpi)
-        ax = fig.add_subplot()
-    else:
-        fig = ax.figure
-    problem, target = ras.problem, ras.target
-    s, c_l, c_u, poly, curves, (segments, kinds) = _set_curves(ras, n)
+        return draw_figure("phase_plane", data, dpi)
+    _draw_phase_plane(ax, data)
+    return ax.figure
+
+
+def phase_plane_data(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
+                     n: int = 1500, label: str | None = None,
+                     others: dict[str, AnyTrajectory] | None = None,
+                     polylines: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
+    """What :func:`phase_plane` draws (``polylines``: ``ras.polylines()`` when the
+    caller has it already)."""
+    target = ras.target
+    s, c_l, c_u, poly, curves, (segments, kinds) = _set_curves(ras, n, polylines)
     cap = _upper_cap(c_u, poly, target, trajectory)
     c_u_plot = np.where(np.isfinite(c_u), c_u, cap)
     poly = {"s": poly["s"], "upper": np.minimum(poly["upper"], cap),
             "lower": np.minimum(poly["lower"], cap)}
+    if trajectory is not None and label is None:
+        label = "trajectory" if isinstance(trajectory, PathTrajectory) else "closed loop"
+    return {"s": s, "c_l": c_l, "c_u": c_u, "c_u_plot": c_u_plot, "cap": cap, "poly": poly,
+            "curves": curves, "segments": segments, "kinds": kinds,
+            "target": (target.s, target.sd_min, target.sd_max),
+            "x_a": ras.x_a, "x_d": ras.x_d,
+            "trajectory": None if trajectory is None else _states(trajectory), "label": label,
+            "others": [(name, _states(other)) for name, other in (others or {}).items()],
+            "title": f"{ras.problem.robot.name}: reach-avoid set, ε = {ras.eps:g}"}
+
+
+def _draw_phase_plane(ax, d: dict[str, Any]) -> None:
+    from matplotlib.collections import LineCollection
+
+    s, c_l, c_u, c_u_plot, cap, poly = d["s"], d["c_l"], d["c_u"], d["c_u_plot"], d["cap"], \
+        d["poly"]
+    curves, segments, kinds = d["curves"], d["segments"], d["kinds"]
+    target_s, target_lo, target_hi = d["target"]
     ax.fill_between(s, c_l, c_u_plot, color=COLORS["X"], alpha=0.08, lw=0)
     if len(curves) > 1:
         top = 1.15 * float(np.nanmax(c_u_plot))
@@ -84,32 +115,27 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
                                          joinstyle="round"))
     ax.plot([], [], color=COLORS["in"], lw=3.5, alpha=0.45, label=r"$\mathcal{I}_{in}$")
     ax.plot([], [], color=COLORS["out"], lw=3.5, alpha=0.45, label=r"$\mathcal{I}_{out}$")
-    ax.plot([target.s, target.s], [target.sd_min, target.sd_max], color=COLORS["target"],
+    ax.plot([target_s, target_s], [target_lo, target_hi], color=COLORS["target"],
             lw=3.5, label=r"$\mathcal{X}_T$")
-    ax.plot(*ras.x_a, "v", color="k", ms=6)
-    ax.annotate(r"$x_a$", ras.x_a, textcoords="offset points", xytext=(4, 6))
-    ax.plot(*ras.x_d, "^", color="k", ms=6)
-    ax.annotate(r"$x_d$", ras.x_d, textcoords="offset points", xytext=(4, 6))
-    if trajectory is not None:
-        ts, tsd = _states(trajectory)
-        if label is None:
-            label = "trajectory" if isinstance(trajectory, PathTrajectory) else "closed loop"
-        ax.plot(ts, tsd, color=COLORS["traj"], lw=1.8, label=label)
+    ax.plot(*d["x_a"], "v", color="k", ms=6)
+    ax.annotate(r"$x_a$", d["x_a"], textcoords="offset points", xytext=(4, 6))
+    ax.plot(*d["x_d"], "^", color="k", ms=6)
+    ax.annotate(r"$x_d$", d["x_d"], textcoords="offset points", xytext=(4, 6))
+    if d["trajectory"] is not None:
+        ts, tsd = d["trajectory"]
+        ax.plot(ts, tsd, color=COLORS["traj"], lw=1.8, label=d["label"])
         ax.plot(ts[0], tsd[0], "o", color=COLORS["traj"], ms=6)
         ax.annotate(r"$x_0$", (ts[0], tsd[0]), textcoords="offset points", xytext=(-14, 6))
-    for k, (name, other) in enumerate((others or {}).items()):
-        ax.plot(*_states(other), color=EXTRA_COLORS[k % len(EXTRA_COLORS)], lw=1.4, ls="--",
+    for k, (name, states) in enumerate(d["others"]):
+        ax.plot(*states, color=EXTRA_COLORS[k % len(EXTRA_COLORS)], lw=1.4, ls="--",
                 label=name)
     ax.set_xlim(0.0, 1.0)
     ax.set_ylim(0.0, 1.08 * float(np.max(c_u_plot)))
     ax.set_xlabel(r"path coordinate $s$ (–)")
     ax.set_ylabel(r"path velocity $\dot s$ (1/s)")
-    ax.set_title(f"{problem.robot.name}: reach-avoid set, ε = {ras.eps:g}")
+    ax.set_title(d["title"])
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     ax.grid(alpha=0.25)
-    if own:
-        _lay_out_row(fig, [ax])
-    return fig
 
 
 #: the curves of the last set drawn (a weak reference to it, n, the curves): the
@@ -117,17 +143,18 @@ def phase_plane(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
 _LAST_CURVES: list[tuple[weakref.ref, int, tuple]] = []
 
 
-def _set_curves(ras: ReachAvoidSet, n: int) -> tuple:
+def _set_curves(ras: ReachAvoidSet, n: int, polylines: dict[str, np.ndarray] | None = None
+                ) -> tuple:
     """What the phase plane draws of a set, computed once per set: s (n points),
-    C_l(s), C_u(s), the set's polylines, the limit curves and the interval stretches
-    (:func:`_interval_segments`)."""
+    C_l(s), C_u(s), the set's polylines (``polylines`` if given), the limit curves and
+    the interval stretches (:func:`_interval_segments`)."""
     if _LAST_CURVES and _LAST_CURVES[0][0]() is ras and _LAST_CURVES[0][1] == n:
         return _LAST_CURVES[0][2]
     problem = ras.problem
     s = np.linspace(0.0, 1.0, n)
     c_l, c_u = problem.constraint_bounds(s)
-    curves = (s, c_l, c_u, ras.polylines(), problem.limit_curves(s),
-              _interval_segments(ras, n))
+    curves = (s, c_l, c_u, ras.polylines() if polylines is None else polylines,
+              problem.limit_curves(s), _interval_segments(ras, n))
     _LAST_CURVES[:] = [(weakref.ref(ras), n, curves)]
     return curves
 
@@ -193,22 +220,30 @@ def workspace(ras: ReachAvoidSet, ax=None, n_poses: int = 7, dpi: float | None =
               ) -> Figure:
     """The arm along the path: stick figures from Pinocchio's joint placements and
     the end-effector trace (planar for a 2-joint arm, 3-D otherwise)."""
+    data = workspace_data(ras, n_poses)
+    if ax is None:
+        return draw_figure("workspace", data, dpi)
+    _draw_workspace(ax, data)
+    return ax.figure
+
+
+def workspace_data(ras: ReachAvoidSet, n_poses: int = 7) -> dict[str, Any]:
+    """What :func:`workspace` draws: the end-effector trace and ``n_poses`` poses."""
     problem = ras.problem
     model = problem.robot.model
-    planar = model.nv == 2
-    own = ax is None
-    if ax is None:
-        fig = _figure((5, 5), dpi)
-        ax = fig.add_subplot(projection=None if planar else "3d")
-    else:
-        fig = ax.figure
     s = np.linspace(0, 1, 200)
     q = problem.path.q(s)
     data = model.createData()
     trace = np.array([_frame_positions(model, qk, data)[-1] for qk in q])
-    for k, sk in enumerate(np.linspace(0, 1, n_poses)):
-        pts = _frame_positions(model, problem.path.q([sk])[0], data)
-        shade = 0.25 + 0.6 * k / max(n_poses - 1, 1)
+    poses = [(_frame_positions(model, problem.path.q([sk])[0], data),
+              0.25 + 0.6 * k / max(n_poses - 1, 1))
+             for k, sk in enumerate(np.linspace(0, 1, n_poses))]
+    return {"planar": model.nv == 2, "trace": trace, "poses": poses}
+
+
+def _draw_workspace(ax, d: dict[str, Any]) -> None:
+    planar, trace = d["planar"], d["trace"]
+    for pts, shade in d["poses"]:
         if planar:
             ax.plot(pts[:, 0], pts[:, 1], "-o", color=str(1 - shade), lw=2.5, ms=3)
         else:
@@ -226,22 +261,25 @@ def workspace(ras: ReachAvoidSet, ax=None, n_poses: int = 7, dpi: float | None =
         ax.set_zlabel("z (m)")
     ax.set_title("(a) workspace")
     ax.legend(loc="best", fontsize=8)
-    if own:
-        _lay_out_row(fig, [ax])
-    return fig
 
 
 def joint_path(ras: ReachAvoidSet, ax=None, dpi: float | None = None) -> Figure:
     """The joint-space path q(s) (for 2 joints: q2 against q1, as in Fig. 1b)."""
-    problem = ras.problem
-    own = ax is None
+    data = joint_path_data(ras)
     if ax is None:
-        fig = _figure((5, 4), dpi)
-        ax = fig.add_subplot()
-    else:
-        fig = ax.figure
+        return draw_figure("joint_path", data, dpi)
+    _draw_joint_path(ax, data)
+    return ax.figure
+
+
+def joint_path_data(ras: ReachAvoidSet) -> dict[str, Any]:
+    """What :func:`joint_path` draws: q(s) at 300 points and the joint names."""
     s = np.linspace(0, 1, 300)
-    q = problem.path.q(s)
+    return {"s": s, "q": ras.problem.path.q(s), "names": ras.problem.robot.joint_names}
+
+
+def _draw_joint_path(ax, d: dict[str, Any]) -> None:
+    s, q = d["s"], d["q"]
     if q.shape[1] == 2:
         ax.plot(q[:, 0], q[:, 1], color=COLORS["traj"])
         ax.plot(*q[0], "o", color="k")
@@ -249,31 +287,85 @@ def joint_path(ras: ReachAvoidSet, ax=None, dpi: float | None = None) -> Figure:
         ax.set_ylabel(r"$q_2$ (rad)")
     else:
         for j in range(q.shape[1]):
-            ax.plot(s, q[:, j], label=problem.robot.joint_names[j])
+            ax.plot(s, q[:, j], label=d["names"][j])
         ax.set_xlabel(r"$s$ (–)")
         ax.set_ylabel(r"$q_i(s)$ (rad)")
         ax.legend(fontsize=7)
     ax.set_title("(b) joint-space path")
     ax.grid(alpha=0.25)
-    if own:
-        _lay_out_row(fig, [ax])
-    return fig
 
 
 def triptych(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
              label: str | None = None, others: dict[str, AnyTrajectory] | None = None,
              dpi: float | None = None) -> Figure:
     """The paper's Fig. 1: (a) workspace, (b) joint path, (c) phase plane."""
+    return draw_figure("triptych", triptych_data(ras, trajectory, label=label, others=others),
+                       dpi)
+
+
+def triptych_data(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None,
+                  label: str | None = None, others: dict[str, AnyTrajectory] | None = None,
+                  phase: dict[str, Any] | None = None) -> dict[str, Any]:
+    """What :func:`triptych` draws (``phase``: its phase plane's
+    :func:`phase_plane_data`, when the caller has it already)."""
+    return {"workspace": workspace_data(ras), "joint_path": joint_path_data(ras),
+            "phase_plane": phase if phase is not None else
+            phase_plane_data(ras, trajectory, label=label, others=others)}
+
+
+def _triptych_figure(d: dict[str, Any], dpi: float | None) -> Figure:
     fig = _figure((18, 5), dpi)
-    planar = ras.problem.robot.nv == 2
+    planar = d["workspace"]["planar"]
     panels = [fig.add_subplot(1, 3, 1, projection=None if planar else "3d"),
               fig.add_subplot(1, 3, 2), fig.add_subplot(1, 3, 3)]
-    workspace(ras, ax=panels[0])
-    joint_path(ras, ax=panels[1])
-    phase_plane(ras, trajectory, ax=panels[2], label=label, others=others)
+    _draw_workspace(panels[0], d["workspace"])
+    _draw_joint_path(panels[1], d["joint_path"])
+    _draw_phase_plane(panels[2], d["phase_plane"])
     panels[2].set_title("(c) phase plane")
     _lay_out_row(fig, panels)
     return fig
+
+
+def _one_panel(size: tuple[float, float], draw: Callable[[Any, dict[str, Any]], None],
+               projection: Callable[[dict[str, Any]], str | None] = lambda d: None
+               ) -> Callable[[dict[str, Any], float | None], Figure]:
+    """A figure of one Axes drawn by ``draw(ax, data)`` and laid out by
+    :func:`_lay_out_row`."""
+    def make(d: dict[str, Any], dpi: float | None) -> Figure:
+        fig = _figure(size, dpi)
+        ax = fig.add_subplot(projection=projection(d))
+        draw(ax, d)
+        _lay_out_row(fig, [ax])
+        return fig
+    return make
+
+
+#: figure kind -> the function drawing it from its data, with a dpi
+_MAKERS: dict[str, Callable[[dict[str, Any], float | None], Figure]] = {
+    "phase_plane": _one_panel((9.5, 5), _draw_phase_plane),
+    "workspace": _one_panel((5, 5), _draw_workspace,
+                            lambda d: None if d["planar"] else "3d"),
+    "joint_path": _one_panel((5, 4), _draw_joint_path),
+    "triptych": _triptych_figure,
+    "time_histories": lambda d, dpi: _histories(d["h"], d["names"], d["title"]),
+}
+
+
+def draw_figure(kind: str, data: dict[str, Any], dpi: float | None = None) -> Figure:
+    """The Figure of ``kind`` (``"phase_plane"``, ``"workspace"``, ``"joint_path"``,
+    ``"triptych"``, ``"time_histories"``) from its ``*_data``; ``dpi`` the figure's
+    (the time histories keep matplotlib's default)."""
+    return _MAKERS[kind](data, dpi)
+
+
+def load_matplotlib(three_d: bool = True) -> None:
+    """Import what :func:`draw_figure` uses (``three_d``: also the 3-D Axes of a
+    non-planar workspace), ahead of drawing."""
+    import importlib
+
+    for name in ("matplotlib.backends.backend_agg", "matplotlib.collections",
+                 "matplotlib.figure", *(("mpl_toolkits.mplot3d",) if three_d else ())):
+        importlib.import_module(name)
 
 
 #: space (inches) kept around each Axes' tight bounding box by :func:`_lay_out_row`
@@ -283,6 +375,9 @@ LAYOUT_PAD = 3 / 72
 
 def _figure(size: tuple[float, float], dpi: float | None) -> Figure:
     """A Figure with an Agg canvas of its own (for :func:`_lay_out_row`'s measuring)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=size, dpi=dpi)
     FigureCanvasAgg(fig)
     return fig
@@ -330,6 +425,16 @@ def time_histories(trajectory: AnyTrajectory, title: str | None = None) -> Figur
     :class:`~kinoreach.ClosedLoopTrajectory` is drawn from its samples with the λ of
     its controller. ``title`` defaults to the duration (and a run's status).
     """
+    return draw_figure("time_histories", time_histories_data(trajectory, title))
+
+
+#: the series :func:`time_histories` draws
+_HISTORY_KEYS = ("t", "s", "sd", "sdd", "lam", "tau", "tau_min", "tau_max")
+
+
+def time_histories_data(trajectory: AnyTrajectory, title: str | None = None
+                        ) -> dict[str, Any]:
+    """What :func:`time_histories` draws: the series, the joint names, the title."""
     if isinstance(trajectory, PathTrajectory):
         smp = trajectory.sample(trajectory.duration / HISTORY_SAMPLES)
         problem = trajectory.problem
@@ -337,15 +442,14 @@ def time_histories(trajectory: AnyTrajectory, title: str | None = None) -> Figur
         shape = smp["tau"].shape
         h = {**smp, "tau_min": np.broadcast_to(np.asarray(tau_min, float), shape),
              "tau_max": np.broadcast_to(np.asarray(tau_max, float), shape)}
-        names = trajectory.joint_names
         title = title or f"trajectory: {trajectory.duration:.3f} s"
     else:
         h = {"t": trajectory.t, "s": trajectory.s, "sd": trajectory.sd, "sdd": trajectory.sdd,
              "lam": trajectory.lam, "tau": trajectory.tau, "tau_min": trajectory.tau_min,
              "tau_max": trajectory.tau_max}
-        names = trajectory.joint_names
         title = title or f"closed loop: {trajectory.status} after {trajectory.t_final:.3f} s"
-    return _histories(h, names, title)
+    return {"h": {k: h[k] for k in _HISTORY_KEYS}, "names": trajectory.joint_names,
+            "title": title}
 
 
 def decimate(x: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -382,6 +486,8 @@ def _histories(h: dict[str, np.ndarray], names: tuple[str, ...], title: str) -> 
     # a fixed grid, not the constrained layout: with 10 Axes the layout engine's
     # passes cost half the figure's rendering time (margins in inches: y labels and
     # tick labels up to 6 characters, the title, the time labels)
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(10, height))
     fig.subplots_adjust(left=0.09, right=0.985, bottom=0.55 / height, top=1 - 0.45 / height,
                         hspace=0.12, wspace=0.25)
