@@ -18,7 +18,6 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from importlib import resources
 from pathlib import Path as FsPath
 from typing import Any, TextIO
 
@@ -135,6 +134,8 @@ def _run(args: argparse.Namespace) -> int:
     from .io.problem_file import load_problem_file
 
     if args.command == "demo":
+        from importlib import resources
+
         with resources.as_file(resources.files("kinoreach") / "data" / f"{args.name}.toml") as f:
             spec = load_problem_file(f)
         return _solve(spec, FsPath(args.out), args, with_fastest=True)
@@ -217,15 +218,29 @@ def _unenforced_velocity(problem: Any, trajectory: Any) -> list[dict[str, Any]]:
 
 
 def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
-    from .io.export import check_output_folder, json_safe, write_outputs
+    from .io.export import FigureProcess, check_output_folder
     from .io.problem_file import build
-    from .reachavoid import reach_avoid_set
 
     check_output_folder(out)  # before any work: e.g. --out naming the problem file
     progress = Progress(not args.quiet)
     t0 = time.perf_counter()
     progress.step("building the problem")
     built = build(spec)
+    # the figures' child imports matplotlib while this process computes (two cores)
+    drawer = FigureProcess.start(three_d=built.problem.robot.nv != 2) \
+        if not getattr(args, "no_figures", False) and (os.cpu_count() or 1) > 1 else None
+    try:
+        return _solve_built(spec, built, out, args, progress, t0, with_fastest, drawer)
+    finally:
+        if drawer is not None:
+            drawer.stop()
+
+
+def _solve_built(spec, built, out: FsPath, args, progress: Progress, t0: float,
+                 with_fastest: bool, drawer) -> int:
+    from .io.export import json_safe, write_outputs
+    from .reachavoid import reach_avoid_set
+
     t1 = time.perf_counter()
     progress.step("computing the reach-avoid set")
     ras = reach_avoid_set(built.problem, built.target, built.eps, options=built.options,
@@ -277,7 +292,7 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
                   timings,
                   figures=not getattr(args, "no_figures", False), chosen=chosen,
                   dt=plan.dt if plan is not None else 1e-3, info=info, fastest=fastest,
-                  figure_processes=min(os.cpu_count() or 1, 2))
+                  figure_processes=min(os.cpu_count() or 1, 2), figure_process=drawer)
     progress.done()
     summary = _summary(ras, closed_loop, timings, out, info)
     if args.json:

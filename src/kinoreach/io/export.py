@@ -12,15 +12,18 @@ run removes its own files of an earlier run that this run did not write (a
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
 import math
 import os
+import pickle
 import re
 import select
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -178,6 +181,126 @@ def _fork_png(job: FigureJob) -> tuple[int, int] | None:
 #: and draws the figure itself (a child that hangs must not hang the command)
 FIGURE_CHILD_TIMEOUT = 120.0
 
+#: a figure as its data (:mod:`kinoreach.plot`): file name, kind, data, dpi
+FigureSpec = tuple[str, str, dict[str, Any], int]
+
+
+def figure_jobs(specs: list[FigureSpec]) -> list[FigureJob]:
+    """The :data:`FigureJob` drawing each spec (:func:`kinoreach.plot.draw_figure`)."""
+    from .. import plot
+
+    return [(name, functools.partial(plot.draw_figure, kind, data, dpi), dpi)
+            for name, kind, data, dpi in specs]
+
+
+class FigureProcess:
+    """A child process forked before a run computes anything, which imports
+    matplotlib meanwhile (~0.4 s) and then draws the figures it is sent.
+
+    :meth:`send` hands it the figures' data (:data:`FigureSpec`, pickled through a
+    pipe, from a thread, so the caller goes on writing its other files); the child
+    draws them as :func:`render_figures` does with two processes and sends the PNGs
+    back; :meth:`collect` returns them, or None when the child failed, was stopped
+    or took longer than :data:`FIGURE_CHILD_TIMEOUT` (the caller then draws the
+    figures itself: the files never depend on the child). :meth:`stop` ends the child
+    in any state; a child whose parent is gone reads end-of-file and exits.
+    """
+
+    def __init__(self, pid: int, jobs: int, results: int) -> None:
+        self.pid = pid
+        self._jobs: int | None = jobs
+        self._results: int | None = results
+        self._writer: threading.Thread | None = None
+
+    @classmethod
+    def start(cls, three_d: bool = True) -> FigureProcess | None:
+        """Fork the child (Linux only; None where it cannot be forked). ``three_d``:
+        also import the 3-D Axes (a workspace that is not planar)."""
+        if not sys.platform.startswith("linux"):
+            return None
+        jobs_read, jobs_write = os.pipe()
+        results_read, results_write = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:
+            for fd in (jobs_read, jobs_write, results_read, results_write):
+                os.close(fd)
+            return None
+        if pid == 0:  # the child: leave without atexit handlers or flushing
+            code = 1
+            try:
+                os.close(jobs_write)
+                os.close(results_read)
+                _serve_figures(jobs_read, results_write, three_d)
+                code = 0
+            finally:
+                os._exit(code)
+        os.close(jobs_read)
+        os.close(results_write)
+        return cls(pid, jobs_write, results_read)
+
+    def send(self, specs: list[FigureSpec]) -> None:
+        """Hand the child the figures to draw (once)."""
+        assert self._jobs is not None, "FigureProcess.send called twice"
+        payload = pickle.dumps(specs, protocol=pickle.HIGHEST_PROTOCOL)
+        fd, self._jobs = self._jobs, None
+
+        def feed() -> None:
+            try:
+                with os.fdopen(fd, "wb") as pipe:
+                    pipe.write(payload)
+            except OSError:  # the child is gone: collect() sees it
+                pass
+
+        self._writer = threading.Thread(target=feed, name="kinoreach-figures", daemon=True)
+        self._writer.start()
+
+    def collect(self) -> dict[str, bytes] | None:
+        """The PNGs by file name, None if the child did not draw them all; the child
+        is reaped either way."""
+        if self._results is None or self._writer is None:
+            return None
+        results, self._results = self._results, None
+        try:
+            data = _collect(self.pid, results)
+        except (OSError, ValueError):  # e.g. SIGCHLD ignored: no exit status to read
+            _stop(self.pid, results)
+            data = None
+        self._writer.join()
+        if data is None:
+            return None
+        try:
+            pngs = pickle.loads(data)
+        except Exception:  # a truncated message
+            return None
+        return pngs if isinstance(pngs, dict) else None
+
+    def stop(self) -> None:
+        """Stop the child and release the pipes (nothing if collected already)."""
+        if self._jobs is not None:
+            os.close(self._jobs)
+            self._jobs = None
+        if self._results is not None:
+            results, self._results = self._results, None
+            _stop(self.pid, results)
+        if self._writer is not None:
+            self._writer.join()
+
+
+def _serve_figures(jobs: int, results: int, three_d: bool) -> None:
+    """The body of a :class:`FigureProcess` child: import matplotlib, read the specs
+    (end-of-file without any: nothing to draw), draw them, write the PNGs back."""
+    from .. import plot
+
+    plot.load_matplotlib(three_d)
+    with os.fdopen(jobs, "rb") as pipe:
+        payload = pipe.read()
+    if not payload:
+        return
+    pngs = render_figures(figure_jobs(pickle.loads(payload)), processes=2)
+    with os.fdopen(results, "wb") as pipe:
+        pipe.write(pickle.dumps(pngs, protocol=pickle.HIGHEST_PROTOCOL))
+
 
 def _collect(pid: int, read: int) -> bytes | None:
     """The child's PNG, None if it did not exit cleanly or took longer than
@@ -304,12 +427,14 @@ def file_sha256(path: str | FsPath) -> str:
 
 def result_document(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
                     inputs: dict[str, Any], timings: dict[str, float],
-                    info: dict[str, Any] | None = None) -> dict[str, Any]:
+                    info: dict[str, Any] | None = None,
+                    polylines: dict[str, Any] | None = None) -> dict[str, Any]:
     """The content of result.json; ``info`` (the chosen trajectory's kind, x0,
-    duration, ...) becomes its ``trajectory`` entry."""
+    duration, ...) becomes its ``trajectory`` entry; ``polylines``: the set's
+    :meth:`~kinoreach.ReachAvoidSet.polylines` when the caller has them."""
     from .._version import __version__
 
-    poly = ras.polylines()
+    poly = ras.polylines() if polylines is None else polylines
     doc: dict[str, Any] = {
         "schema_version": RESULT_SCHEMA_VERSION,
         "kinoreach_version": __version__,
@@ -379,7 +504,8 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
                   chosen: PathTrajectory | None = None, dt: float = 1e-3,
                   info: dict[str, Any] | None = None,
                   fastest: PathTrajectory | None = None,
-                  figure_processes: int = 1) -> list[FsPath]:
+                  figure_processes: int = 1,
+                  figure_process: FigureProcess | None = None) -> list[FsPath]:
     """Write result.json, trajectory.csv, the JointTrajectory files and the figures
     into ``out``.
 
@@ -389,7 +515,9 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
     histories and the phase plane show the closed loop when there is one, else
     ``chosen``. ``info`` is result.json's ``trajectory`` entry. ``fastest`` (the demo's
     fastest trajectory from its x0) adds fastest.csv and fastest_joint_trajectory.json.
-    ``figure_processes``: see :func:`render_figures`.
+    ``figure_processes``: see :func:`render_figures`. ``figure_process``: a
+    :class:`FigureProcess` started by the caller, which draws the figures while the
+    other files are written (the caller stops it); the files are the same without.
     """
     folder = OutputDir(out)
     shown = trajectory if trajectory is not None else chosen
@@ -399,8 +527,17 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         (["phase_plane.png", "triptych.png"] + ["time_histories.png"] * (shown is not None)
          if figures else [])
     folder.check(names)  # before writing anything
+    poly = ras.polylines()  # result.json's and the phase plane's
+    specs: list[FigureSpec] | None = None
+    if figures and figure_process is not None:
+        try:
+            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly)
+        except Exception:  # raised again below, after the other files, as without the child
+            specs = None
+        if specs is not None:
+            figure_process.send(specs)
     paths = [folder.write("result.json", json_text(
-        result_document(ras, trajectory, inputs, timings, info)))]
+        result_document(ras, trajectory, inputs, timings, info, polylines=poly)))]
     if shown is not None:
         paths.append(folder.write("trajectory.csv", trajectory_csv(shown, dt)))
     if chosen is not None:
@@ -412,24 +549,38 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         paths.append(folder.write("fastest_joint_trajectory.json",
                                   joint_trajectory_texts(fastest.to_joint_trajectory(dt))[0]))
     if figures:
-        from .. import plot  # matplotlib only when figures are written
-
-        label = None if info is None or trajectory is not None else str(info.get("kind"))
-        others: dict[str, PathTrajectory | ClosedLoopTrajectory] | None = (
-            None if fastest is None else {"fastest": fastest})
-        jobs: list[FigureJob] = [
-            ("phase_plane.png", lambda: plot.phase_plane(ras, shown, label=label, others=others,
-                                                         dpi=130), 130),
-            ("triptych.png", lambda: plot.triptych(ras, shown, label=label, others=others,
-                                                   dpi=100), 100)]
-        if shown is not None:
-            title = None if trajectory is not None else \
-                f"{label} trajectory: {shown.duration:.3f} s"  # type: ignore[union-attr]
-            jobs.append(("time_histories.png", lambda: plot.time_histories(shown, title), 100))
-        for name, data in render_figures(jobs, figure_processes).items():
-            paths.append(folder.write(name, data))
+        pngs = figure_process.collect() if specs is not None and figure_process else None
+        if specs is None:
+            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly)
+        if pngs is None:  # no child, or it failed: drawn here, the same files
+            pngs = render_figures(figure_jobs(specs), figure_processes)
+        for name, _, _, _ in specs:
+            paths.append(folder.write(name, pngs[name]))
     folder.remove_stale(OUTPUT_FILES)
     return paths
+
+
+def _figure_specs(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
+                  chosen: PathTrajectory | None, fastest: PathTrajectory | None,
+                  info: dict[str, Any] | None, polylines: dict[str, Any]) -> list[FigureSpec]:
+    """The figures of :func:`write_outputs` as data: the phase plane, the triptych
+    and, with a trajectory to show, its time histories."""
+    from .. import plot  # no matplotlib: that is imported by the drawing
+
+    shown = trajectory if trajectory is not None else chosen
+    label = None if info is None or trajectory is not None else str(info.get("kind"))
+    others: dict[str, PathTrajectory | ClosedLoopTrajectory] | None = (
+        None if fastest is None else {"fastest": fastest})
+    phase = plot.phase_plane_data(ras, shown, label=label, others=others, polylines=polylines)
+    specs: list[FigureSpec] = [
+        ("phase_plane.png", "phase_plane", phase, 130),
+        ("triptych.png", "triptych", plot.triptych_data(ras, shown, phase=phase), 100)]
+    if shown is not None:
+        title = None if trajectory is not None else \
+            f"{label} trajectory: {shown.duration:.3f} s"  # type: ignore[union-attr]
+        specs.append(("time_histories.png", "time_histories",
+                      plot.time_histories_data(shown, title), 100))
+    return specs
 
 
 #: a float list item of a JointTrajectory point with a bare exponent ("  - 1e-05")
