@@ -122,3 +122,18 @@ def test_plot_imports_matplotlib_only_to_draw():
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True, timeout=120, env={**os.environ, "MPLBACKEND": "Agg"})
     assert json.loads(out.stdout.strip().splitlines()[-1]) == [False, True]
+
+
+def test_a_run_writes_the_manifest_once_before_its_files(tmp_path, run, monkeypatch):
+    saved = []
+    save = export.OutputDir._save_manifest
+
+    def counted(self):
+        saved.append(sorted(p.name for p in self.path.iterdir() if not p.name.startswith(".")))
+        save(self)
+
+    monkeypatch.setattr(export.OutputDir, "_save_manifest", counted)
+    files = _write(tmp_path / "o", run, figures=False)
+    assert saved == [[]]  # one manifest write, before any output
+    manifest = json.loads(files[".kinoreach-manifest.json"])["files"]
+    assert manifest == sorted(n for n in files if not n.startswith("."))

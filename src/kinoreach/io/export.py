@@ -74,14 +74,25 @@ class OutputDir:
                     f"out: {str(self.path / name)!r} exists and was not written by kinoreach; "
                     "move it or choose another --out folder", field="out")
 
+    def claim(self, names: list[str]) -> None:
+        """Record ``names`` in the manifest before any of them is written: one manifest
+        write for a run's files instead of one per file (the manifest names a file
+        before it exists, as :meth:`write` does for one file)."""
+        new = set(names) - self.owned
+        if new:
+            self.owned |= new
+            with _out_errors(self._manifest):
+                self._save_manifest()
+
     def write(self, name: str, data: bytes | str) -> FsPath:
         target = self.path / name
         if target.exists() and name not in self.owned:
             raise InvalidInputError(
                 f"out: {str(target)!r} exists and was not written by kinoreach", field="out")
-        self.owned.add(name)
         with _out_errors(target):
-            self._save_manifest()
+            if name not in self.owned:  # the manifest lists it before it is written
+                self.owned.add(name)
+                self._save_manifest()
             atomic_write(target, data)
         self.written.append(name)
         return target
@@ -527,6 +538,7 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         (["phase_plane.png", "triptych.png"] + ["time_histories.png"] * (shown is not None)
          if figures else [])
     folder.check(names)  # before writing anything
+    folder.claim(names)
     poly = ras.polylines()  # result.json's and the phase plane's
     specs: list[FigureSpec] | None = None
     if figures and figure_process is not None:
