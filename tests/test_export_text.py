@@ -134,6 +134,26 @@ def test_joint_trajectory_texts_are_json_dumps_and_safe_dump(ur5_problem):
         assert export.joint_trajectory_texts(doc) == _both(doc)
 
 
+@pytest.mark.parametrize("value", [None, 1e-05, -3e-07, math.nan])
+def test_path_joint_trajectory_texts_are_those_of_its_document(ur5_problem, monkeypatch, value):
+    """The texts filled in from a trajectory's sampled rows are the JSON and YAML of
+    its to_joint_trajectory document: bare exponents (YAML's "1.0e-05") and a
+    non-finite value (the general writers) included."""
+    ras = kr.reach_avoid_set(ur5_problem, kr.Target(0.9, 2.0, 4.0), 0.01)
+    fast = ras.fastest([0.1, 2.0])
+    if value is not None:
+        rows_of = type(fast)._joint_trajectory_rows
+
+        def changed(self, dt):
+            rows, times = rows_of(self, dt)
+            rows[1, 2] = rows[-1, -1] = value
+            return rows, times
+
+        monkeypatch.setattr(type(fast), "_joint_trajectory_rows", changed)
+    doc = fast.to_joint_trajectory(1e-2)
+    assert export.path_joint_trajectory_texts(fast, 1e-2) == _both(doc)
+
+
 @pytest.mark.parametrize("change", [
     lambda d: d["joint_names"].__setitem__(0, "yes"),       # a name PyYAML quotes
     lambda d: d["joint_names"].__setitem__(1, "two words"),

@@ -273,15 +273,24 @@ class PathTrajectory:
         seconds and at the end): ``joint_names`` and ``points``, each with
         ``positions``, ``velocities``, ``accelerations``, ``effort`` and
         ``time_from_start: {sec, nanosec}``."""
+        rows, times = self._joint_trajectory_rows(dt)
+        m = rows.shape[1] // 4
+        return {"joint_names": list(self.joint_names), "points": [
+            {"positions": r[:m], "velocities": r[m:2 * m], "accelerations": r[2 * m:3 * m],
+             "effort": r[3 * m:], "time_from_start": {"sec": sec, "nanosec": nanosec}}
+            for r, (sec, nanosec) in zip(rows.tolist(), times)]}
+
+    def _joint_trajectory_rows(self, dt: float = 0.01) -> tuple[NDArray[np.float64],
+                                                               list[tuple[int, int]]]:
+        """The points of :meth:`to_joint_trajectory` as arrays: one row per point of
+        positions, velocities, accelerations and effort (4 nv values), and each
+        point's ``time_from_start`` as (sec, nanosec)."""
         smp = self.sample(dt)
-        points = []
-        for k, t in enumerate(smp["t"]):
-            ns = round(float(t) * 1e9)
-            points.append({
-                "positions": smp["q"][k].tolist(), "velocities": smp["qd"][k].tolist(),
-                "accelerations": smp["qdd"][k].tolist(), "effort": smp["tau"][k].tolist(),
-                "time_from_start": {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}})
-        return {"joint_names": list(self.joint_names), "points": points}
+        times = []
+        for t in smp["t"].tolist():
+            ns = round(t * 1e9)
+            times.append((ns // 1_000_000_000, ns % 1_000_000_000))
+        return np.hstack([smp["q"], smp["qd"], smp["qdd"], smp["tau"]]), times
 
     def write_json(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
         """Write :meth:`to_joint_trajectory` as JSON (atomically)."""

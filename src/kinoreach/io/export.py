@@ -553,13 +553,13 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
     if shown is not None:
         paths.append(folder.write("trajectory.csv", trajectory_csv(shown, dt)))
     if chosen is not None:
-        json_doc, yaml_doc = joint_trajectory_texts(chosen.to_joint_trajectory(dt))
+        json_doc, yaml_doc = path_joint_trajectory_texts(chosen, dt)
         paths.append(folder.write("joint_trajectory.json", json_doc))
         paths.append(folder.write("joint_trajectory.yaml", yaml_doc))
     if fastest is not None:
         paths.append(folder.write("fastest.csv", trajectory_csv(fastest, dt)))
         paths.append(folder.write("fastest_joint_trajectory.json",
-                                  joint_trajectory_texts(fastest.to_joint_trajectory(dt))[0]))
+                                  path_joint_trajectory_texts(fastest, dt)[0]))
     if figures:
         pngs = figure_process.collect() if specs is not None and figure_process else None
         if specs is None:
@@ -595,9 +595,6 @@ def _figure_specs(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
     return specs
 
 
-#: a float list item of a JointTrajectory point with a bare exponent ("  - 1e-05")
-_BARE_ITEM_EXPONENT = re.compile(r"^(  - -?\d)e", re.MULTILINE)
-
 #: the keys of a JointTrajectory point as PathTrajectory.to_joint_trajectory writes them
 _POINT_KEYS = ["positions", "velocities", "accelerations", "effort", "time_from_start"]
 
@@ -614,6 +611,20 @@ def joint_trajectory_texts(doc: dict[str, Any]) -> tuple[str, str]:
     """
     texts = _joint_trajectory_texts(doc)
     return texts if texts is not None else (json_text(doc), _yaml(doc))
+
+
+def path_joint_trajectory_texts(trajectory: PathTrajectory, dt: float) -> tuple[str, str]:
+    """``joint_trajectory_texts(trajectory.to_joint_trajectory(dt))``, the same text,
+    filled in from the sampled arrays without making the document's dicts."""
+    rows, times = trajectory._joint_trajectory_rows(dt)
+    m = rows.shape[1] // 4
+    if m and times and bool(np.isfinite(rows).all()):
+        texts = _joint_trajectory_template(list(trajectory.joint_names), m,
+                                           rows.ravel().tolist(),
+                                           [v for sec_nanosec in times for v in sec_nanosec])
+        if texts is not None:
+            return texts
+    return joint_trajectory_texts(trajectory.to_joint_trajectory(dt))
 
 
 def _joint_trajectory_texts(doc: Any) -> tuple[str, str] | None:
@@ -640,16 +651,31 @@ def _joint_trajectory_texts(doc: Any) -> tuple[str, str] | None:
         ints += (tfs["sec"], tfs["nanosec"])
     if m == 0 or set(map(type, floats)) != {float} or not all(map(math.isfinite, floats)):
         return None
+    return _joint_trajectory_template(doc["joint_names"], m, floats, ints)
+
+
+def _joint_trajectory_template(names: Any, m: int, floats: list[float], ints: list[int]
+                               ) -> tuple[str, str] | None:
+    """The two texts of the points: each 4 ``m`` finite floats of ``floats`` (positions,
+    velocities, accelerations, effort) and 2 ints of ``ints`` (sec, nanosec), in order;
+    None for joint names PyYAML writes in its own way."""
     head_lines: list[str] = []
-    if not _yaml_block({"joint_names": doc["joint_names"]}, 0, head_lines, {}):
+    if not _yaml_block({"joint_names": names}, 0, head_lines, {}):
         return None  # names PyYAML writes in its own way (also not a list of strings)
     reprs = list(map(float.__repr__, floats))
-    n, k = len(points), 4 * m
-    merged: list[Any] = []
-    for i in range(n):  # a point's 4 m numbers, then its sec and nanosec
-        merged += reprs[i * k:(i + 1) * k]
-        merged += ints[2 * i:2 * i + 2]
-    values = tuple(merged)
+    n, k = len(ints) // 2, 4 * m
+
+    def merged(texts: list[str]) -> tuple[Any, ...]:
+        out: list[Any] = []
+        for i in range(n):  # a point's 4 m numbers, then its sec and nanosec
+            out += texts[i * k:(i + 1) * k]
+            out += ints[2 * i:2 * i + 2]
+        return tuple(out)
+
+    values = merged(reprs)
+    # PyYAML writes a float's repr with ".0" before a bare exponent ("1.0e-05")
+    yaml_reprs = [r.replace("e", ".0e", 1) if "e" in r and "." not in r else r for r in reprs]
+    yaml_values = values if yaml_reprs == reprs else merged(yaml_reprs)
     json_point = "  {\n" + ",\n".join(
         f'   "{key}": [\n' + ",\n".join(["    %s"] * m) + "\n   ]"
         for key in _POINT_KEYS[:4]) + \
@@ -657,10 +683,9 @@ def _joint_trajectory_texts(doc: Any) -> tuple[str, str] | None:
     yaml_point = "- " + "\n  ".join(
         f"{key}:\n" + "\n".join(["  - %s"] * m) for key in _POINT_KEYS[:4]) + \
         "\n  time_from_start:\n    sec: %d\n    nanosec: %d"
-    head = json_text({"joint_names": doc["joint_names"]})[:-2]  # without "\n}"
+    head = json_text({"joint_names": names})[:-2]  # without "\n}"
     json_doc = head + ',\n "points": [\n' + ",\n".join([json_point] * n) % values + "\n ]\n}"
-    # PyYAML writes a float's repr with ".0" before a bare exponent ("1.0e-05")
-    body = _BARE_ITEM_EXPONENT.sub(r"\1.0e", "\n".join([yaml_point] * n) % values)
+    body = "\n".join([yaml_point] * n) % yaml_values
     yaml_doc = "\n".join(head_lines) + "\npoints:\n" + body + "\n"
     return json_doc, yaml_doc
 
