@@ -226,17 +226,18 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
     t0 = time.perf_counter()
     progress.step("building the problem")
     built = build(spec)
+    build_time = time.perf_counter() - t0
     # the figures' child imports matplotlib while this process computes (two cores)
     drawer = FigureProcess.start(three_d=built.problem.robot.nv != 2) \
         if not getattr(args, "no_figures", False) and (os.cpu_count() or 1) > 1 else None
     try:
-        return _solve_built(spec, built, out, args, progress, t0, with_fastest, drawer)
+        return _solve_built(spec, built, out, args, progress, build_time, with_fastest, drawer)
     finally:
         if drawer is not None:
             drawer.stop()
 
 
-def _solve_built(spec, built, out: FsPath, args, progress: Progress, t0: float,
+def _solve_built(spec, built, out: FsPath, args, progress: Progress, build_time: float,
                  with_fastest: bool, drawer) -> int:
     from .io.export import json_safe, write_outputs
     from .reachavoid import reach_avoid_set
@@ -287,7 +288,7 @@ def _solve_built(spec, built, out: FsPath, args, progress: Progress, t0: float,
         info = {**(info or {}), "unenforced_velocity_limits": excess}
     t3 = time.perf_counter()
     progress.step(f"writing outputs to {out}")
-    timings = {"build": t1 - t0, "reach_avoid_set": t2 - t1, "simulate": t3 - t2}
+    timings = {"build": build_time, "reach_avoid_set": t2 - t1, "simulate": t3 - t2}
     write_outputs(out, ras, closed_loop, {**spec.echo(), "file_sha256": spec.file_hashes()},
                   timings,
                   figures=not getattr(args, "no_figures", False), chosen=chosen,
