@@ -227,9 +227,13 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
     progress.step("building the problem")
     built = build(spec)
     build_time = time.perf_counter() - t0
-    # the figures' child imports matplotlib while this process computes (two cores)
-    drawer = FigureProcess.start(three_d=built.problem.robot.nv != 2) \
-        if not getattr(args, "no_figures", False) and (os.cpu_count() or 1) > 1 else None
+    drawer = None
+    if not getattr(args, "no_figures", False) and (os.cpu_count() or 1) > 1:
+        # the figures' child imports matplotlib while this process computes (two cores);
+        # plot (no matplotlib) makes the figures' data here and draws them there
+        from . import plot  # noqa: F401
+
+        drawer = FigureProcess.start(three_d=built.problem.robot.nv != 2)
     try:
         return _solve_built(spec, built, out, args, progress, build_time, with_fastest, drawer)
     finally:
