@@ -137,3 +137,34 @@ def test_a_run_writes_the_manifest_once_before_its_files(tmp_path, run, monkeypa
     assert saved == [[]]  # one manifest write, before any output
     manifest = json.loads(files[".kinoreach-manifest.json"])["files"]
     assert manifest == sorted(n for n in files if not n.startswith("."))
+
+
+def _module_run(*args: str) -> subprocess.CompletedProcess:
+    """``python -m kinoreach ARGS`` with an atexit handler that prints "teardown"."""
+    probe = ("import atexit, runpy, sys\n"
+             "atexit.register(lambda: print('teardown', flush=True))\n"
+             f"sys.argv = ['kinoreach', *{list(args)!r}]\n"
+             "runpy.run_module('kinoreach', run_name='__main__')\n")
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+
+
+def test_the_command_leaves_without_the_interpreters_teardown(tmp_path):
+    """kinoreach.cli.run (python -m kinoreach, the console script) flushes its output
+    and exits with main's code, skipping the interpreter's teardown; batch keeps the
+    ordinary exit."""
+    from kinoreach.robots import available
+
+    listed = _module_run("robots")
+    assert listed.returncode == 0 and listed.stdout.split() == available()
+    missing = _module_run("check", str(tmp_path / "none.toml"), "--json")
+    assert missing.returncode == 2 and json.loads(missing.stdout)["exit_code"] == 2
+    assert "cannot read" in missing.stderr and "teardown" not in missing.stdout
+    f = tmp_path / "p.toml"
+    f.write_text(PLANAR2R_PROBLEM)
+    solved = _module_run("solve", str(f), "--out", str(tmp_path / "o"), "--json")
+    assert solved.returncode == 0 and "teardown" not in solved.stdout
+    assert json.loads(solved.stdout)["closed_loop"]["status"] == "reached"
+    assert (tmp_path / "o" / "time_histories.png").exists()
+    helped = _module_run("batch", "--help")
+    assert helped.returncode == 0 and helped.stdout.rstrip().endswith("teardown")

@@ -396,5 +396,27 @@ def _print_summary(sm: dict[str, Any]) -> None:
     print(f"  outputs         {sm['output']}/")
 
 
+def run() -> None:
+    """The ``kinoreach`` console script and ``python -m kinoreach``: :func:`main`, then
+    exit without the interpreter's teardown (~0.1 s of freeing SciPy's, Pinocchio's
+    and matplotlib's modules one by one). Every file is written (atomically, fsynced)
+    and every child process reaped when main returns; only the standard streams are
+    flushed. The ordinary exit is kept for ``batch`` (Dask's clusters shut down at
+    exit), when other threads or child processes are still running, and when flushing
+    fails (a closed pipe: reported as before)."""
+    argv = sys.argv[1:]
+    code = main(argv)
+    threads, processes = sys.modules.get("threading"), sys.modules.get("multiprocessing")
+    if argv[:1] == ["batch"] or (threads is not None and threads.active_count() > 1) or (
+            processes is not None and processes.active_children()):
+        sys.exit(code)
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BaseException:
+        sys.exit(code)
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()
