@@ -18,7 +18,6 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from importlib import resources
 from pathlib import Path as FsPath
 from typing import Any, TextIO
 
@@ -135,6 +134,8 @@ def _run(args: argparse.Namespace) -> int:
     from .io.problem_file import load_problem_file
 
     if args.command == "demo":
+        from importlib import resources
+
         with resources.as_file(resources.files("kinoreach") / "data" / f"{args.name}.toml") as f:
             spec = load_problem_file(f)
         return _solve(spec, FsPath(args.out), args, with_fastest=True)
@@ -217,15 +218,34 @@ def _unenforced_velocity(problem: Any, trajectory: Any) -> list[dict[str, Any]]:
 
 
 def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
-    from .io.export import check_output_folder, json_safe, write_outputs
+    from .io.export import FigureProcess, check_output_folder
     from .io.problem_file import build
-    from .reachavoid import reach_avoid_set
 
     check_output_folder(out)  # before any work: e.g. --out naming the problem file
     progress = Progress(not args.quiet)
     t0 = time.perf_counter()
     progress.step("building the problem")
     built = build(spec)
+    build_time = time.perf_counter() - t0
+    drawer = None
+    if not getattr(args, "no_figures", False) and (os.cpu_count() or 1) > 1:
+        # the figures' child imports matplotlib while this process computes (two cores);
+        # plot (no matplotlib) makes the figures' data here and draws them there
+        from . import plot  # noqa: F401
+
+        drawer = FigureProcess.start(three_d=built.problem.robot.nv != 2)
+    try:
+        return _solve_built(spec, built, out, args, progress, build_time, with_fastest, drawer)
+    finally:
+        if drawer is not None:
+            drawer.stop()
+
+
+def _solve_built(spec, built, out: FsPath, args, progress: Progress, build_time: float,
+                 with_fastest: bool, drawer) -> int:
+    from .io.export import json_safe, write_outputs
+    from .reachavoid import reach_avoid_set
+
     t1 = time.perf_counter()
     progress.step("computing the reach-avoid set")
     ras = reach_avoid_set(built.problem, built.target, built.eps, options=built.options,
@@ -272,12 +292,12 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
         info = {**(info or {}), "unenforced_velocity_limits": excess}
     t3 = time.perf_counter()
     progress.step(f"writing outputs to {out}")
-    timings = {"build": t1 - t0, "reach_avoid_set": t2 - t1, "simulate": t3 - t2}
+    timings = {"build": build_time, "reach_avoid_set": t2 - t1, "simulate": t3 - t2}
     write_outputs(out, ras, closed_loop, {**spec.echo(), "file_sha256": spec.file_hashes()},
                   timings,
                   figures=not getattr(args, "no_figures", False), chosen=chosen,
                   dt=plan.dt if plan is not None else 1e-3, info=info, fastest=fastest,
-                  figure_processes=min(os.cpu_count() or 1, 2))
+                  figure_processes=min(os.cpu_count() or 1, 2), figure_process=drawer)
     progress.done()
     summary = _summary(ras, closed_loop, timings, out, info)
     if args.json:
@@ -376,5 +396,27 @@ def _print_summary(sm: dict[str, Any]) -> None:
     print(f"  outputs         {sm['output']}/")
 
 
+def run() -> None:
+    """The ``kinoreach`` console script and ``python -m kinoreach``: :func:`main`, then
+    exit without the interpreter's teardown (~0.1 s of freeing SciPy's, Pinocchio's
+    and matplotlib's modules one by one). Every file is written (atomically, fsynced)
+    and every child process reaped when main returns; only the standard streams are
+    flushed. The ordinary exit is kept for ``batch`` (Dask's clusters shut down at
+    exit), when other threads or child processes are still running, and when flushing
+    fails (a closed pipe: reported as before)."""
+    argv = sys.argv[1:]
+    code = main(argv)
+    threads, processes = sys.modules.get("threading"), sys.modules.get("multiprocessing")
+    if argv[:1] == ["batch"] or (threads is not None and threads.active_count() > 1) or (
+            processes is not None and processes.active_children()):
+        sys.exit(code)
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BaseException:
+        sys.exit(code)
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()
