@@ -6,7 +6,8 @@ Prints, for the README's UR5 run (``kinoreach demo``: x0 = (0.1, 2), target
 ``method="time"`` (DOP853) and ``method="collocation"`` (best of ``--repeat``), the
 controller's knots, the evaluations and the final state of both; then the wall time of
 ``kinoreach solve benchmarks/cli/ur10_uniform.toml`` with and without figures (fresh
-interpreters, imports included) and the phases result.json records. The machine's
+interpreters, imports included) and the phases result.json records. ``--corpus`` runs
+every corpus case from rest (ε = 1e-3) instead of the UR10 one alone. The machine's
 load average is printed with them: on a shared machine the times scale with it.
 No assertions: a benchmark, not a test.
 """
@@ -30,23 +31,26 @@ sys.path.insert(0, str(HERE))
 import corpus  # noqa: E402
 
 
-def _cases() -> list[tuple[str, kr.Problem, kr.ReachAvoidSet, list[float]]]:
+def _cases(all_corpus: bool) -> list[tuple[str, kr.Problem, kr.ReachAvoidSet, list[float]]]:
     from kinoreach.io.problem_file import build, load_problem_file
 
     data = Path(kr.__file__).resolve().parent / "data" / "ur5.toml"
     b = build(load_problem_file(data))
     ur5 = kr.reach_avoid_set(b.problem, b.target, b.eps)
-    c = corpus.build(corpus.case_by_name("ur10_uniform"))
-    p10 = c.problem()
-    ur10 = kr.reach_avoid_set(p10, c.target, 1e-3)
-    return [("ur5 demo", b.problem, ur5, [0.1, 2.0]), ("ur10_uniform", p10, ur10, [0.0, 0.0])]
+    out = [("ur5 demo", b.problem, ur5, [0.1, 2.0])]
+    names = [c.name for c in corpus.cases()] if all_corpus else ["ur10_uniform"]
+    for name in names:  # from rest, eps = 1e-3
+        c = corpus.build(corpus.case_by_name(name))
+        problem = c.problem()
+        out.append((name, problem, kr.reach_avoid_set(problem, c.target, 1e-3), [0.0, 0.0]))
+    return out
 
 
-def closed_loop(repeat: int) -> None:
+def closed_loop(repeat: int, all_corpus: bool) -> None:
     print(f"load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
     print(f"{'case':14s} {'method':12s} {'time s':>8s} {'knots':>7s} "
           f"{'status':8s} {'t_final':>19s} {'sd(c)':>19s}")
-    for name, problem, ras, x0 in _cases():
+    for name, problem, ras, x0 in _cases(all_corpus):
         ctrl = ras.controller()
         for method in ("time", "collocation"):
             best = float("inf")
@@ -83,8 +87,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--no-cli", action="store_true")
+    ap.add_argument("--corpus", action="store_true",
+                    help="every corpus case from rest (eps 1e-3), not only ur10_uniform")
     args = ap.parse_args()
-    closed_loop(args.repeat)
+    closed_loop(args.repeat, args.corpus)
     if not args.no_cli:
         cli(args.repeat)
 

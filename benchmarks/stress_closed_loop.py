@@ -56,7 +56,9 @@ torque limits before a "left_*" end. The failures:
 
 After the fixes (main, 2026-12-18, default subset): 72 runs, 72 ok, 0 failed,
 0 flagged, 124 s; collocation median 0.09 s, max 0.43 s per run (total 8 s),
-reference median 0.75 s, max 6.25 s.
+reference median 0.75 s, max 6.25 s. ``--only 0,2,3,7,8,9,11``: 25 cases (1 set refused:
+position limits), 140 runs, 140 ok, 0 flagged, 385 s; collocation median 0.09 s, max
+0.41 s per run.
 
 Usage::
 
