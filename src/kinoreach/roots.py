@@ -19,8 +19,10 @@ from .tolerances import ROOT_XTOL
 
 Array = NDArray[np.float64]
 
-#: iterations after which a bracket that has not halved is bisected from then on
+#: iterations after which a bracket that has not halved is bisected ...
 SLOW_ITERATIONS = 3
+#: ... and from then on once that happened this often (a jump of f: the secant crawls)
+SLOW_TIMES = 10
 
 
 def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, fa: Array,
@@ -31,12 +33,13 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
     the brackets still open, so each bracket may have its own function); it is evaluated
     only strictly inside the brackets, so the end values may be one-sided limits (at a
     kink). Converges superlinearly at simple roots; falls back to bisection where a
-    secant step would leave the bracket, and for good where the bracket has not halved
-    in ``SLOW_ITERATIONS`` iterations: regula falsi is only linear at a multiple root,
-    and at a jump or a pole of ``f`` (a sign change that is no root: a zero inertia
-    makes S of condition (21) pass through ±inf) its secant steps crawl towards one
-    end; also, for good, where ``f`` is larger at the new point than at both ends (a
-    pole) or infinite at an end. Returns points within ``xtol`` of a sign change.
+    secant step would leave the bracket or the bracket has not halved in
+    ``SLOW_ITERATIONS`` iterations (regula falsi is only linear at a multiple root),
+    and for good once that happened ``SLOW_TIMES`` times (a jump of ``f``: a sign change
+    that is no root, where the secant steps crawl towards one end), where ``f`` is
+    larger at a new point than at both ends (a pole: a zero inertia makes S of
+    condition (21) pass through ±inf) or infinite at an end. Returns points within
+    ``xtol`` of a sign change.
 
     Raises
     ------
@@ -46,7 +49,9 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
     nudged = np.zeros(a.shape, dtype=bool)
-    bisect = np.zeros(a.shape, dtype=bool)  # brackets that were slow once: bisection
+    slow_count = np.zeros(a.shape, dtype=np.intp)  # times a bracket did not halve
+    bisect = np.zeros(a.shape, dtype=bool)  # bisection for good
+    fa_full = fa.copy()  # f at a, before Illinois halves it
     widths = [np.abs(b - a)]  # bracket widths, newest last
     for _ in range(max_iter):
         todo = (np.abs(b - a) > xtol) & (fb != 0.0)
@@ -61,21 +66,26 @@ def illinois(f: Callable[[Array, NDArray[np.intp]], Array], a: Array, b: Array, 
         # (as in Dekker's method); if it does not, the root is flat: bisect next
         near_b = (np.abs(c - b) < 0.5 * xtol) & ~nudged
         near_a = (np.abs(c - a) < 0.5 * xtol) & ~nudged & ~near_b
-        if len(widths) > SLOW_ITERATIONS:
-            bisect |= np.abs(b - a) > 0.5 * widths[0]
-        bisect |= ~(np.isfinite(fa) & np.isfinite(fb))  # an end at a pole: no secant
-        c = np.where(inside & ~bisect, c, 0.5 * (a + b))
-        c = np.where(near_b & ~bisect, b + 0.9 * xtol * np.sign(a - b), c)
-        c = np.where(near_a & ~bisect, a + 0.9 * xtol * np.sign(b - a), c)
-        nudged = (near_a | near_b) & ~bisect
+        slow = (np.abs(b - a) > 0.5 * widths[0]) if len(widths) > SLOW_ITERATIONS \
+            else np.zeros(a.shape, dtype=bool)
+        slow_count += slow
+        bisect |= (slow_count >= SLOW_TIMES) | ~(np.isfinite(fa) & np.isfinite(fb))
+        slow |= bisect
+        c = np.where(inside & ~slow, c, 0.5 * (a + b))
+        c = np.where(near_b & ~slow, b + 0.9 * xtol * np.sign(a - b), c)
+        c = np.where(near_a & ~slow, a + 0.9 * xtol * np.sign(b - a), c)
+        nudged = (near_a | near_b) & ~slow
+        if slow.any():  # restart the window where it bisected
+            widths = [np.where(slow, np.abs(b - a), w) for w in widths]
         c = np.where(todo, c, b)
         fc = fb.copy()
         if todo.any():
             fc[todo] = f(c[todo], np.flatnonzero(todo))
-        # larger than at both ends: no root near, but a pole (or a jump) of f
-        bisect |= np.abs(fc) > np.maximum(np.abs(fa), np.abs(fb))
+        # larger than at both ends (the unhalved values): a pole of f, no root
+        bisect |= np.abs(fc) > np.maximum(np.abs(fa_full), np.abs(fb))
         same = np.sign(fc) == np.sign(fb)
         a, fa = np.where(same, a, b), np.where(same, 0.5 * fa, fb)
+        fa_full = np.where(same, fa_full, fb)
         b, fb = c, fc
         widths = (widths + [np.abs(b - a)])[-(SLOW_ITERATIONS + 1):]
     open_ = (np.abs(b - a) > xtol) & (fb != 0.0)
