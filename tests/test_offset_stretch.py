@@ -84,3 +84,14 @@ def test_closed_loop_from_the_offset_stretch_reaches_the_target(sawtooth):
             c_l, c_u = problem.constraint_bounds(run.s)
             assert np.all(run.sd <= c_u * (1 + 1e-6))
             assert run.max_torque_violation() <= 1e-6 * np.abs(run.tau_max).max()
+
+
+def test_fastest_from_rest_crosses_the_left_end_of_an_offset_stretch(sawtooth):
+    """review6: fastest((0, 0)) fails verify at the left end s_off of the offset stretch
+    [0.38737245, 0.38742834]: _cover widens the stretch's closed end by 1e-13, and Γ is
+    so steep there (dΓ/ds ≈ 3e3) that Z_u just left of s_off is Γ's extrapolation,
+    ~3.5e-12 below the trajectory that starts at Γ(s_off); the profile (on that
+    trajectory) is then outside R_ε by more than contains()'s 1e-12 tolerance.
+    The code before departure 17 (e51b759) passes this (0.750140 s)."""
+    _, ras, _ = sawtooth
+    ras.fastest((0.0, 0.0))
