@@ -30,7 +30,8 @@ again within ~2e-12 of s, over 5000 times (conservative; 35 s unloaded, past 120
 on a loaded machine). 2026-12-14 after these fixes (run in three parts, --paths 6,
 then --only): 139 cases, 138 solved, 1 refused, 0 failed. 2026-12-18: the same, in
 39 s, the slowest case 2.8 s; xarm7 path 4 at eps 1e-4 (3919 pieces, 8-12 s: a sawtooth
-of trajectories of Algorithm 2 meeting V^u within 1e-8 on two steep I_out) now follows
+of trajectories of Algorithm 2 meeting V^u within 1e-8 on two steep stretches labelled
+I_out, I_in runs between close path knots in fact) now follows
 C_u - δ there (docs/paper_map.md, departure 17): 47 pieces, 0.3 s. Usage::
 
     python benchmarks/stress_planner_paths.py                 # the default corpus

@@ -37,16 +37,19 @@ SD_MAX = [-1.0, 0.2, 0.8, 1.2, 1.5, 2.0, 3.0, 4.0, 5.0, 50.0]
 EPS = [1e-2, 3e-3, 1e-3, 1e-4]
 TOL = 1e-12
 #: a valid job that runs for many seconds (the problem-file bounds refuse an absurd
-#: n_scan): a 45-waypoint xArm7 planner spline with chord knots at eps = 1e-4, whose
-#: Algorithm 2 takes thousands of tiny steps (benchmarks/stress_planner_paths.py, path
-#: 19): 12 s on a free core, far past the 2 s timeout of the tests that use it
-_WP = np.loadtxt(Path(__file__).resolve().parent / "data" / "xarm7_chord_45_waypoints.csv",
+#: n_scan): a 31-waypoint UR10 planner spline with chord knots and stubs (the stress
+#: corpus's path 1, benchmarks/stress_planner_paths.py), whose dynamics cache does not
+#: converge (the numeric X), at eps = 1e-6 on the finest scan grid allowed: 53 s on a
+#: free core, far past the 2 s timeout and the 0.5 s kill of the tests that use it.
+#: (The xArm7 path 19 that was used until 2026-12-18 takes 0.5 s since Algorithm 2 follows
+#: C_u - δ where it built thousands of tiny trajectories: docs/paper_map.md, departure 17.)
+_WP = np.loadtxt(Path(__file__).resolve().parent / "data" / "ur10_chord_stubs_31_waypoints.csv",
                  delimiter=",", skiprows=1).tolist()
-SLOW_TABLE = {"robot": {"name": "xarm7"},
+SLOW_TABLE = {"robot": {"name": "ur10"},
               "path": {"kind": "spline", "waypoints": _WP, "knots": "chord"},
               "limits": {"joint_velocity": "none"},
-              "target": {"s": 1.0, "sd_min": 0.0, "sd_max": 0.049110073242475565},
-              "solver": {"eps": 1e-4}}
+              "target": {"s": 1.0, "sd_min": 0.0, "sd_max": 0.013252279136641835},
+              "solver": {"eps": 1e-6, "n_scan": 100000}}
 
 
 def single_run(table):

@@ -1,9 +1,9 @@
 """Offset stretches of Algorithm 2 (docs/paper_map.md, departure 17).
 
 On the stress corpus's xArm7 chord-knot path 4 (30 planner waypoints, stubs included)
-C_u is so steep on two I_out that the flow at C_u − δ points into X although it leaves
-X on V^u: every trajectory of Algorithm 2 from C_u − δ met V^u again within 1e-10 to
-3e-8 of s, and the set took 3919 pieces (3875 of them such teeth) and 8-12 s at
+C_u is so steep on two stretches labelled I_out (I_in runs between close path knots,
+in fact) that every trajectory of Algorithm 2 from C_u − δ met V^u again within 1e-10
+to 3e-8 of s, and the set took 3919 pieces (3875 of them such teeth) and 8-12 s at
 ε = 1e-4. Where the curve Γ = C_u − δ is viable (condition (21) with Γ for C) it is now
 a piece of Z_u itself. Checked here: the set has few pieces; Γ is forward-invariant under
 full deceleration (an independent DOP853 integration from states on it); and the
@@ -95,3 +95,23 @@ def test_fastest_from_rest_crosses_the_left_end_of_an_offset_stretch(sawtooth):
     The code before departure 17 (e51b759) passes this (0.750140 s)."""
     _, ras, _ = sawtooth
     ras.fastest((0.0, 0.0))
+
+
+def test_left_limit_starts_take_the_offset_stretch_too():
+    """The stress corpus's xArm7 chord-knot path 19 (45 waypoints): at eps = 1e-5 every
+    start of line 21 there uses C_u's left limit (C_u changes by more than 1 % of δ within
+    1e-12 of s), and Algorithm 2 built more than 10000 teeth and raised; at 1e-4 it took
+    12-35 s. Both now follow C_u − δ."""
+    wp = np.loadtxt(Path(__file__).resolve().parent / "data" / "xarm7_chord_45_waypoints.csv",
+                    delimiter=",", skiprows=1)
+    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"))
+    target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.049110073242475565)
+    for eps in (1e-4, 1e-5):
+        ras = kr.reach_avoid_set(problem, target, eps)
+        assert len(ras.upper_sweep.pieces) < 200
+        offsets = [p for p in ras.upper_sweep.pieces
+                   if isinstance(p, BoundaryStretch) and p.offset > 0.0]
+        assert offsets
+        for p in offsets:
+            s = np.linspace(p.s_lo, p.s_hi, 101)[1:-1]
+            assert _offset_viable(problem, "upper", s, p.offset).all()

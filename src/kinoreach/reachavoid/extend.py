@@ -153,10 +153,10 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
                          intervals=tuple(intervals), end="start" if s_stop <= 0 else "stop",
                          s_end=float(s_stop))
         # Alg. 2, l. 19-21: I(i) in I_out with y on V: step off V by δ = ∓ε (l. 1)
-        sd_start, delta, plain = _start_off_boundary(problem, side, q_eff, eps)  # l. 21
+        sd_start, delta = _start_off_boundary(problem, side, q_eff, eps)  # Alg. 2, l. 21
         # Alg. 2, l. 22 (and l. 11, 18 for the I_in it crosses): T_b(y, λ)
         traj = integrate_backward(problem, q_eff, sd_start, lam, s_stop, options)
-        if plain and traj.end == side and q_eff - traj.s_end < SAWTOOTH_LENGTH:
+        if traj.end == side and q_eff - traj.s_end < SAWTOOTH_LENGTH:
             # a tooth of a sawtooth: follow C ∓ δ where it is viable (departure 17)
             s_off = _offset_extent(problem, side, _out_start(intervals, q_eff), q_eff, delta,
                                    n_scan)
@@ -176,10 +176,10 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
 
 
 def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
-                        ) -> tuple[float, float, bool]:
+                        ) -> tuple[float, float]:
     """ṡ of y − δ (Alg. 2, l. 21) at s = q, the right end of an I_out: C_u(q) − δ on
     V^u, C_l(q) + δ on V^l, with |δ| = ε, at most half the slice width (docs/paper_map.md,
-    departure 5); and |δ|, and whether the start is C(q) ∓ δ itself. The trajectory
+    departure 5); and |δ|. The trajectory
     runs left from q, so where C has a step at q (a knot of a chord-knot spline) its
     left limit, taken :data:`LEFT_LIMIT_STEP` to the left, is used when it is inside by
     more than :data:`LEFT_LIMIT_DELTA_FRACTION` δ: otherwise the start would lie
@@ -192,10 +192,10 @@ def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
         left_lo, left_up = float(c_lo[1]), float(c_up[1])
         tol = LEFT_LIMIT_DELTA_FRACTION * delta
         if side == "upper" and left_up < c_up[0] - tol:
-            return min(left_up - delta, float(c_up[0]) - delta), delta, False
+            return min(left_up - delta, float(c_up[0]) - delta), delta
         if side == "lower" and left_lo > c_lo[0] + tol:
-            return max(left_lo + delta, float(c_lo[0]) + delta), delta, False
-    return (float(c_up[0]) - delta if side == "upper" else float(c_lo[0]) + delta), delta, True
+            return max(left_lo + delta, float(c_lo[0]) + delta), delta
+    return (float(c_up[0]) - delta if side == "upper" else float(c_lo[0]) + delta), delta
 
 
 def _out_start(intervals: Sequence[BoundaryInterval], q: float) -> float:
@@ -288,8 +288,10 @@ def _on_pieces(problem: Problem, pieces: Sequence[Piece], side: Side, s: Array,
             vals[sel] = piece.sd(np.clip(x[sel], piece.s_lo, piece.s_hi))
             lam[sel] = piece.lam
             on_traj |= sel
-        elif piece.offset:
-            offset[pid == i] = piece.offset if side == "upper" else -piece.offset
+        elif piece.offset:  # C ∓ δ, clipped to the stretch: it is steep, and its
+            sel = pid == i   # extrapolation 1e-13 past an end would dip below Z there
+            offset[sel] = piece.offset if side == "upper" else -piece.offset
+            x[sel] = np.clip(x[sel], piece.s_lo, piece.s_hi)
     if slope is not None and on_traj.any():
         D, A = problem.accel_bounds(x[on_traj], vals[on_traj])
         lt = lam[on_traj]
