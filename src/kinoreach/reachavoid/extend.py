@@ -179,11 +179,10 @@ def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
                         ) -> tuple[float, float]:
     """ṡ of y − δ (Alg. 2, l. 21) at s = q, the right end of an I_out: C_u(q) − δ on
     V^u, C_l(q) + δ on V^l, with |δ| = ε, at most half the slice width (docs/paper_map.md,
-    departure 5); and |δ|. The trajectory
-    runs left from q, so where C has a step at q (a knot of a chord-knot spline) its
-    left limit, taken :data:`LEFT_LIMIT_STEP` to the left, is used when it is inside by
-    more than :data:`LEFT_LIMIT_DELTA_FRACTION` δ: otherwise the start would lie
-    outside X just left of q and T_b make no progress."""
+    departure 5); and |δ|. The trajectory runs left from q, so where C has a step at q
+    (a knot of a chord-knot spline) its left limit, taken :data:`LEFT_LIMIT_STEP` to the
+    left, is used when it is inside by more than :data:`LEFT_LIMIT_DELTA_FRACTION` δ:
+    otherwise the start would lie outside X just left of q and T_b make no progress."""
     at = np.array([q, q - LEFT_LIMIT_STEP]) if q - LEFT_LIMIT_STEP >= 0.0 else np.array([q])
     lo_sq, up_sq = problem.bounds_sq_at(problem.sample(at))
     c_lo, c_up = np.sqrt(lo_sq), np.sqrt(up_sq)
