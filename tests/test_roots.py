@@ -46,8 +46,9 @@ def test_jumps_and_poles_close_at_bisection_speed(c, jump):
          "pole": lambda x, k: 1.0 / (c - x),
          "uneven pole": lambda x, k: np.where(x < c, 300.0 / (c - x), -3.0 / (x - c))}[jump]
     g, calls = counted(f)
-    out = illinois(g, np.array([0.0]), np.array([1.0]), f(np.array([0.0]), 0),
-                   f(np.array([1.0]), 0), xtol=1e-13)
+    with np.errstate(divide="ignore"):  # a midpoint may land on the pole: ±inf there
+        out = illinois(g, np.array([0.0]), np.array([1.0]), f(np.array([0.0]), 0),
+                       f(np.array([1.0]), 0), xtol=1e-13)
     assert abs(out[0] - c) <= 1e-13
     assert len(calls) <= {"step": 80, "pole": 50, "uneven pole": 52}[jump]
 
