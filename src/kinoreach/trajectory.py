@@ -51,6 +51,7 @@ from .errors import InfeasibleError, IntegrationError, InvalidInputError
 from .flow import IntegrationOptions, Trajectory
 from .problem import Problem
 from .tolerances import DURATION_RTOL, FOLLOW_RTOL, ON_BOUNDARY_RTOL, TRAJECTORY_TORQUE_RTOL
+from .xset.candidates import inward
 
 if TYPE_CHECKING:
     from .reachavoid import ReachAvoidSet
@@ -401,18 +402,16 @@ def _boundary_arc(problem: Problem, side: Side, s_lo: float, s_hi: float,
                   offset: float = 0.0) -> _Arc:
     """A stretch of V^u / V^l (or of the curve Γ = C ∓ δ inside it, ``offset`` δ)
     followed with u = Γ dΓ/ds = d(Γ²/2)/ds."""
-    off = offset if side == "upper" else -offset
-
     def y(s: Array) -> Array:
-        if not off:
+        if not offset:
             return np.maximum(problem.boundary_sq(side, s), 0.0)
-        return (np.sqrt(np.maximum(problem.boundary_sq(side, s), 0.0)) - off) ** 2
+        return inward(np.sqrt(np.maximum(problem.boundary_sq(side, s), 0.0)), side, offset) ** 2
 
     def u(s: Array) -> Array:
         _, c, m = problem.boundary_with_slope(side, s, "right")
-        return (c - off) * m
+        return inward(c, side, offset) * m
 
-    kind = f"boundary({side})" if not off else f"boundary({side}, offset={offset:g})"
+    kind = f"boundary({side})" if not offset else f"boundary({side}, offset={offset:g})"
     return _Arc(s_lo, s_hi, kind, y, u, offset=offset)
 
 
@@ -471,11 +470,9 @@ def _follow_end(problem: Problem, side: Side, arc: _Arc, s: float) -> float:
     """How far V^u / V^l (or Γ = C ∓ δ, an offset stretch) can be followed from s along
     the stretch ``arc``: the first s where u = d(Γ²/2)/ds leaves [D, A] (eqs. (2)-(3)),
     refined by Brent's method."""
-    off = arc.offset if side == "upper" else -arc.offset
-
     def viol(x: Array) -> Array:
         smp, c, m = problem.boundary_with_slope(side, x, "right")
-        c = c - off
+        c = inward(c, side, arc.offset)
         D, A = problem.accel_bounds_at(smp, c)
         u = c * m
         scale = np.maximum(np.maximum(np.abs(D), np.abs(A)), 1.0)

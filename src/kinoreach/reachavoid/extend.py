@@ -41,6 +41,7 @@ from ..tolerances import (
     ROOT_XTOL,
     SAWTOOTH_LENGTH,
 )
+from ..xset.candidates import inward
 from .condition import BoundaryInterval, _condition, classify_boundary
 
 Array = NDArray[np.float64]
@@ -163,8 +164,8 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
             if s_off < traj.s_end:
                 pieces.append(BoundaryStretch(side, s_off, q_eff, delta))
                 c_off = float(np.sqrt(max(float(problem.boundary_sq(side, [s_off])[0]), 0.0)))
-                sd_off = c_off - delta if side == "upper" else c_off + delta
-                traj = integrate_backward(problem, s_off, sd_off, lam, s_stop, options)
+                traj = integrate_backward(problem, s_off, inward(c_off, side, delta), lam,
+                                          s_stop, options)
         pieces.append(traj)  # Alg. 2, l. 23 (l. 16: T_int, l. 18)
         if traj.end != side:  # left X through the other boundary, or reached s_stop
             return Sweep(side=side, pieces=tuple(pieces), first=first,
@@ -194,7 +195,7 @@ def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
             return min(left_up - delta, float(c_up[0]) - delta), delta
         if side == "lower" and left_lo > c_lo[0] + tol:
             return max(left_lo + delta, float(c_lo[0]) + delta), delta
-    return (float(c_up[0]) - delta if side == "upper" else float(c_lo[0]) + delta), delta
+    return inward(float((c_up if side == "upper" else c_lo)[0]), side, delta), delta
 
 
 def _out_start(intervals: Sequence[BoundaryInterval], q: float) -> float:
@@ -208,7 +209,7 @@ def _offset_viable(problem: Problem, side: Side, s: Array, delta: float) -> NDAr
     Γ in place of C (on Z_u the full deceleration D then stays below Γ forward, D ≤
     Γ Γ'; on Z_l the full acceleration above it), and Γ inside the slice of X."""
     smp, c, m = problem.boundary_with_slope(side, s, "right")
-    gamma = c - delta if side == "upper" else c + delta
+    gamma = inward(c, side, delta)
     other = np.sqrt(np.maximum(problem.boundary_sq("lower" if side == "upper" else "upper",
                                                    s), 0.0))
     with np.errstate(invalid="ignore"):
@@ -289,7 +290,7 @@ def _on_pieces(problem: Problem, pieces: Sequence[Piece], side: Side, s: Array,
             on_traj |= sel
         elif piece.offset:  # C ∓ δ, clipped to the stretch: it is steep, and its
             sel = pid == i   # extrapolation 1e-13 past an end would dip below Z there
-            offset[sel] = piece.offset if side == "upper" else -piece.offset
+            offset[sel] = piece.offset
             x[sel] = np.clip(x[sel], piece.s_lo, piece.s_hi)
     if slope is not None and on_traj.any():
         D, A = problem.accel_bounds(x[on_traj], vals[on_traj])
@@ -299,11 +300,11 @@ def _on_pieces(problem: Problem, pieces: Sequence[Piece], side: Side, s: Array,
     if rest.any():
         if slope is not None:
             _, c, dc = problem.boundary_with_slope(side, x[rest], direction or "right")
-            vals[rest] = c - offset[rest]
+            vals[rest] = inward(c, side, offset[rest])
             slope[rest] = 2.0 * vals[rest] * dc
         else:
-            vals[rest] = np.sqrt(np.maximum(problem.boundary_sq(side, x[rest]), 0.0)) \
-                - offset[rest]
+            vals[rest] = inward(np.sqrt(np.maximum(problem.boundary_sq(side, x[rest]), 0.0)),
+                                side, offset[rest])
     pick = _inner(side, idx, vals)
     return idx[pick], vals[pick], None if slope is None else slope[pick]
 

@@ -33,7 +33,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cache
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -559,6 +559,12 @@ def one_sided_difference(f0: Array, f1: Array, f2: Array, h: float) -> Array:
 def envelope(cols: Array, side: Side) -> Array:
     """C_u² = min of the candidates (``upper``) or C_l² = max (``lower``), per row."""
     return row_min(cols) if side == "upper" else row_max(cols)
+
+
+def inward(c: Any, side: Side, delta: Any) -> Any:
+    """The curve δ inside the boundary ``c`` of X: C_u − δ (``upper``), C_l + δ
+    (``lower``); Algorithm 2's start (l. 21) and its offset stretches."""
+    return c - delta if side == "upper" else c + delta
 
 
 def active(cols: Array, side: Side) -> NDArray[np.intp]:
