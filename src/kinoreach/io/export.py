@@ -149,11 +149,7 @@ def render_figures(jobs: list[FigureJob], processes: int = 1) -> dict[str, bytes
         out = {name: png(make(), dpi) for name, make, dpi in
                (jobs if child is None else jobs[:-1])}
         if child is not None:
-            try:
-                data = _collect(*child)
-            except (OSError, ValueError):  # e.g. SIGCHLD ignored: no exit status to read
-                _stop(*child)
-                data = None
+            data = _collect_or_stop(*child)
             child = None
             name, make, dpi = jobs[-1]
             out[name] = data if data is not None else png(make(), dpi)
@@ -272,11 +268,7 @@ class FigureProcess:
         if self._results is None or self._writer is None:
             return None
         results, self._results = self._results, None
-        try:
-            data = _collect(self.pid, results)
-        except (OSError, ValueError):  # e.g. SIGCHLD ignored: no exit status to read
-            _stop(self.pid, results)
-            data = None
+        data = _collect_or_stop(self.pid, results)
         self._writer.join()
         if data is None:
             return None
@@ -333,6 +325,16 @@ def _collect(pid: int, read: int) -> bytes | None:
     _, status = os.waitpid(pid, 0)
     data = b"".join(chunks)
     return data if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0 and data else None
+
+
+def _collect_or_stop(pid: int, read: int) -> bytes | None:
+    """:func:`_collect`, or None with the child stopped where its exit status cannot be
+    read (e.g. SIGCHLD ignored)."""
+    try:
+        return _collect(pid, read)
+    except (OSError, ValueError):
+        _stop(pid, read)
+        return None
 
 
 def _stop(pid: int, read: int) -> None:
