@@ -63,13 +63,14 @@ KNOTS = ("uniform", "chord", "quintic")
 
 
 class QuinticSpline(kr.Path):
-    """A C⁴ quintic B-spline through waypoints (scipy ``make_interp_spline``, k = 5)."""
+    """A C⁴ quintic B-spline through waypoints (scipy ``make_interp_spline``, k = 5; a
+    cubic through fewer than six waypoints, which a not-a-knot quintic cannot take)."""
 
     def __init__(self, waypoints: Array, s: Array | None = None) -> None:
         wp = np.asarray(waypoints, dtype=float)
         x = np.linspace(0.0, 1.0, wp.shape[0]) if s is None else np.asarray(s, dtype=float)
         self.nv = wp.shape[1]
-        self._b = make_interp_spline(x, wp, k=5, axis=0)
+        self._b = make_interp_spline(x, wp, k=5 if wp.shape[0] >= 6 else 3, axis=0)
         self._d1, self._d2 = self._b.derivative(1), self._b.derivative(2)
         t = self._b.t
         self._bp = np.unique(t[(t > 0.0) & (t < 1.0)])
