@@ -38,14 +38,17 @@ EPS = [1e-2, 3e-3, 1e-3, 1e-4]
 TOL = 1e-12
 #: a valid job that runs for many seconds (the problem-file bounds refuse an absurd
 #: n_scan): a 31-waypoint UR10 planner spline with chord knots and stubs (the stress
-#: corpus's path 1, benchmarks/stress_planner_paths.py), whose dynamics cache does not
-#: converge (the numeric X), at eps = 1e-6 on the finest scan grid allowed: 53 s on a
-#: free core, far past the 2 s timeout and the 0.5 s kill of the tests that use it.
-#: (The xArm7 path 19 that was used until 2026-12-18 takes 0.5 s since Algorithm 2 follows
-#: C_u - δ where it built thousands of tiny trajectories: docs/paper_map.md, departure 17.)
+#: corpus's path 1, benchmarks/stress_planner_paths.py) under a torque-speed curve (no
+#: closed form of X: RNEA at every point of every integration), at eps = 1e-6 on the
+#: finest scan grid allowed: over 60 s, far past the 2 s timeout and the 0.5 s kill of
+#: the tests that use it. (With constant torque limits it took 53 s while the dynamics
+#: cache of this path did not converge, and takes ~2 s since the cache halves only the
+#: panels above its tolerance: src/kinoreach/dynamics.py.)
 _WP = np.loadtxt(Path(__file__).resolve().parent / "data" / "ur10_chord_stubs_31_waypoints.csv",
                  delimiter=",", skiprows=1).tolist()
-SLOW_TABLE = {"robot": {"name": "ur10"},
+SLOW_TABLE = {"robot": {"name": "ur10",
+                        "torque_speed": {"stall": [330.0, 330.0, 150.0, 54.0, 54.0, 54.0],
+                                         "no_load_speed": [4.0, 4.0, 6.0, 6.0, 6.0, 6.0]}},
               "path": {"kind": "spline", "waypoints": _WP, "knots": "chord"},
               "limits": {"joint_velocity": "none"},
               "target": {"s": 1.0, "sd_min": 0.0, "sd_max": 0.013252279136641835},

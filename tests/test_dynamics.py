@@ -1,10 +1,13 @@
 """Projected path dynamics against a closed-form Lagrangian and against toppra."""
 
+from pathlib import Path
+
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
 import kinoreach as kr
+from kinoreach.dynamics import _stack, project
 from oracle.toppra_oracle import ToppraPath, torque_constraint
 
 
@@ -57,3 +60,45 @@ def test_ur5_path_dynamics_equal_toppra_coefficients(ur5_problem):
 def test_shapes(ur5_problem):
     M, C, g = ur5_problem.path_dynamics(np.linspace(0, 1, 7))
     assert M.shape == C.shape == g.shape == (7, 6)
+
+
+def test_cache_converges_on_a_chord_spline_with_near_duplicate_waypoints():
+    """The stress corpus's UR10 chord path 1 has a piece 2.4e-7 long between two
+    near-duplicate waypoints: a cache that halves every panel never splits it (it
+    stopped at 2107 panels above its tolerance, and every integration fell back to
+    RNEA); halving only the panels above tol converges with a few dozen."""
+    wp = np.loadtxt(Path(__file__).resolve().parent / "data"
+                    / "ur10_chord_stubs_31_waypoints.csv", delimiter=",", skiprows=1)
+    robot = kr.robots.load("ur10")
+    path = kr.JointSpline(wp, knots="chord")
+    problem = kr.Problem(robot, path)
+    cache = problem.dynamics_cache
+    assert cache is not None and cache.converged
+    assert cache.starts.size < 200 and problem.n_evaluations < 2000
+    # against RNEA off the checked points, next to every knot too
+    bps = path.breakpoints()
+    s = np.concatenate([np.random.default_rng(1).uniform(0.0, 1.0, 3000),
+                        bps + 1e-9, bps - 1e-9])
+    exact = _stack(project(problem.model, problem.data, path, s))
+    nv = robot.nv
+    scale = np.repeat(np.abs(exact).reshape(-1, 6, nv).max(axis=(0, 2)), nv)
+    assert (np.abs(cache.values(s) - exact) / scale).max() < 1e-9
+
+
+def test_cache_halves_only_where_needed_and_keeps_its_tolerance():
+    """On a 2R spline with a short piece the panels are finest there (a thousandth of
+    the widest), and the converged cache meets its tolerance at random points (not
+    only at its checks) to 10x."""
+    robot = kr.robots.planar2r()
+    wp = np.array([[0.0, 0.5], [0.6, 0.9], [0.6 + 1e-5, 0.9 + 2e-5], [1.4, 0.2], [2.0, 1.0]])
+    path = kr.JointSpline(wp, knots="chord")
+    problem = kr.Problem(robot, path, check_position_limits=False, alpha0=0.0)
+    cache = problem.dynamics_cache
+    assert cache is not None and cache.converged
+    width = 2.0 * cache.half
+    short = np.abs(cache.centres - path.breakpoints()[1]) < 1e-3
+    assert width[short].min() < 1e-3 * width[~short].max()
+    s = np.random.default_rng(2).uniform(0.0, 1.0, 4000)
+    exact = _stack(project(problem.model, problem.data, path, s))
+    scale = np.repeat(np.abs(exact).reshape(-1, 6, 2).max(axis=(0, 2)), 2)
+    assert (np.abs(cache.values(s) - exact) / scale).max() < 10 * cache.tol

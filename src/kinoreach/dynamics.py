@@ -93,44 +93,100 @@ class DynamicsSlope:
         return DynamicsSlope(M=self.M[rows], C=self.C[rows], g=self.g[rows])
 
 
+#: where each panel of a :class:`DynamicsCache` is checked (between its nodes, away
+#: from them, in u ∈ [−1, 1])
+_CHECKS = np.array([-0.77, 0.41])
+
+#: a cache's panels are halved down to this fraction of its tolerance where halving
+#: helps: while the halves' error is below CACHE_GAIN times the panel's (a resolved
+#: degree-9 panel gains ~2^10 per halving, one at the rounding noise gains nothing)
+CACHE_AIM, CACHE_GAIN = 1e-3, 0.25
+
+#: the rounding noise allowed for in a cache's error measure is at most this (a jump
+#: of the path inside a panel leaves an error of its own size, far above it)
+CACHE_NOISE_MAX = 1e-6
+ROUNDING_NOISE = 4.0  # multiple of eps · |s| · |f'| taken as the noise of f at s
+_EPS = float(np.finfo(float).eps)
+
+
+def _initial_panels(edges: Array, per_unit: int) -> tuple[Array, Array]:
+    """Left ends and half-widths of equal panels tiling each piece [edges[i],
+    edges[i + 1]], ``per_unit`` per unit of s (at least one per piece)."""
+    starts, halves = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        m = max(int(np.ceil(per_unit * (b - a))), 1)
+        x = np.linspace(a, b, m + 1)
+        starts.append(x[:-1])
+        halves.append(np.diff(x) / 2)
+    return np.concatenate(starts), np.concatenate(halves)
+
+
 class DynamicsCache:
     """Piecewise-polynomial interpolant of the path and its projected dynamics along s.
 
     q, q', q'', M, C and g are sampled with RNEA at the Chebyshev points of panels
     that tile each smooth piece of the path (between its breakpoints, over
-    [s_lo, s_hi], slightly wider than [0, 1]) and interpolated by a polynomial of
-    degree ``degree`` per panel. The interpolation error is *measured*: every panel
-    is evaluated exactly at two extra points and compared, and the panels are halved
-    until the largest error, relative to each quantity's largest magnitude, is below
-    ``tol`` (default 1e-10). ``max_error`` reports what was reached and ``converged``
-    whether it is below ``tol``: a cache that stopped at ``max_panels`` above its
-    tolerance (a path with a jump, say) must not be used — :class:`kinoreach.Problem`
-    then evaluates RNEA directly. Evaluation is a binary search and a Horner scheme,
-    for one s or many.
+    [s_lo, s_hi], slightly wider than [0, 1]; ``panels`` per unit of s to start with)
+    and interpolated by a polynomial of degree ``degree`` per panel. The
+    interpolation error is *measured*: every panel is evaluated exactly at two extra
+    points and compared, and the panels whose error, relative to each quantity's
+    largest magnitude, is above ``tol`` (default 1e-10) are halved, and only those,
+    until none is (a piece of a chord-knot spline 1.7e-7 long between two
+    near-duplicate waypoints needs a few halvings; halving every panel would never
+    reach it). Panels are halved further, down to :data:`CACHE_AIM` · ``tol``, while
+    halving still reduces their error (by :data:`CACHE_GAIN`): the reach-avoid set
+    amplifies the cache's error near zero-inertia points (a cache error of 7e-11 moved
+    Z_u by 1.6e-8 relative on the corpus's UR10 spline); where rounding noise stops
+    the gain (on chord-knot splines, ~1e-11), tol is enough.
+    ``max_error`` reports what was reached and ``converged`` whether it is
+    below ``tol``: a cache that stopped at ``max_panels`` or after ``max_rounds``
+    halvings above its tolerance (a path with a jump, say) must not be used —
+    :class:`kinoreach.Problem` then evaluates RNEA directly. Evaluation is a binary
+    search and a Horner scheme, for one s or many.
     """
 
     def __init__(self, model: pin.Model, data: pin.Data, path: Path, *, tol: float = 1e-10,
                  degree: int = 9, panels: int = 16, max_panels: int = 4096,
-                 s_lo: float = -0.01, s_hi: float = 1.01) -> None:
+                 max_rounds: int = 40, s_lo: float = -0.01, s_hi: float = 1.01) -> None:
         self.nv = model.nv
         bps = np.asarray(path.breakpoints(), dtype=float)
         edges = np.concatenate([[s_lo], bps[(bps > s_lo) & (bps < s_hi)], [s_hi]])
         self.degree = degree
         self.n_evaluations = 0
-        n = panels
-        while True:
-            lo, half, coef, err = self._build(model, data, path, edges, n)
-            if err <= tol or lo.size * 2 > max_panels:
+        lo, half = _initial_panels(edges, panels)
+        coef, exact = self._fit(model, data, path, lo, half)
+        parent = np.full(lo.size, np.inf)  # the error of the panel each one was halved from
+        for _ in range(max_rounds):
+            err, noise = self._errors(coef, exact, lo, half)
+            # halved: panels above tol (or the noise), and panels above CACHE_AIM · tol
+            # (and the noise) whose error still falls with halving
+            allowed = np.maximum(tol, noise)
+            bad = (err > allowed) | ((err > np.maximum(CACHE_AIM * tol, noise))
+                                     & (err < CACHE_GAIN * parent))
+            n_bad = int(np.count_nonzero(bad))
+            if not n_bad or lo.size + n_bad > max_panels:
                 break
-            n *= 2
+            new_half = np.repeat(0.5 * half[bad], 2)
+            new_lo = np.repeat(lo[bad], 2) + np.tile([0.0, 2.0], n_bad) * new_half
+            new_coef, new_exact = self._fit(model, data, path, new_lo, new_half)
+            order = np.argsort(np.concatenate([lo[~bad], new_lo]), kind="stable")
+            lo = np.concatenate([lo[~bad], new_lo])[order]
+            half = np.concatenate([half[~bad], new_half])[order]
+            coef = np.concatenate([coef[:, ~bad], new_coef], axis=1)[:, order]
+            exact = np.concatenate([exact[~bad], new_exact])[order]
+            parent = np.concatenate([parent[~bad], np.repeat(err[bad], 2)])[order]
+        else:
+            err, noise = self._errors(coef, exact, lo, half)
+            allowed = np.maximum(tol, noise)
         self.starts = lo
         self.half = half
         self.centres = lo + half
-        self.coef = coef  # (degree + 1, n_panels, 6 nv), highest power first
-        self.max_error = err
+        self.coef = np.ascontiguousarray(coef)  # (degree + 1, n_panels, 6 nv), highest power first
+        self.max_error = float(err.max())
         self.tol = tol
-        #: True when the measured error is within ``tol``; never use the cache otherwise
-        self.converged = bool(err <= tol)
+        #: True when the measured error is within ``tol`` (or the rounding noise, see
+        #: :meth:`_errors`) on every panel; never use the cache otherwise
+        self.converged = bool((err <= allowed).all())
         self.s_lo, self.s_hi = float(edges[0]), float(edges[-1])
         self._panels: Array | None = None
         self._column_panels: dict[tuple[int, ...], Array] = {}
@@ -145,35 +201,47 @@ class DynamicsCache:
         self._last_panel = 0  # where _panel looks first
         self._inertia_bounds: list[float] = []  # inertia_bound per panel, on first use
 
-    def _build(self, model, data, path, edges, n_per_unit):
+    def _fit(self, model: pin.Model, data: pin.Data, path: Path, lo: Array, half: Array
+             ) -> tuple[Array, Array]:
+        """The polynomials of the panels [lo, lo + 2 half] (``(degree + 1, n, 6 nv)``,
+        from RNEA at their Chebyshev points) and the exact values at each panel's
+        :data:`_CHECKS` (``(n, 2, 6 nv)``)."""
         p = self.degree
         nodes = np.cos(np.pi * (np.arange(p + 1) + 0.5) / (p + 1))  # Chebyshev, 1st kind
-        checks = np.array([-0.77, 0.41])  # between nodes, away from them
         vander = np.vander(nodes, p + 1)  # highest power first
-        starts, halves = [], []
-        for a, b in zip(edges[:-1], edges[1:]):
-            m = max(int(np.ceil(n_per_unit * (b - a))), 1)
-            x = np.linspace(a, b, m + 1)
-            starts.append(x[:-1])
-            halves.append(np.diff(x) / 2)
-        lo = np.concatenate(starts)
-        half = np.concatenate(halves)
         centre = lo + half
         pts = (centre[:, None] + half[:, None] * nodes[None, :]).ravel()
-        chk = (centre[:, None] + half[:, None] * checks[None, :]).ravel()
+        chk = (centre[:, None] + half[:, None] * _CHECKS[None, :]).ravel()
         y = _stack(project(model, data, path, pts)).reshape(lo.size, p + 1, -1)
-        exact = _stack(project(model, data, path, chk)).reshape(lo.size, checks.size, -1)
+        exact = _stack(project(model, data, path, chk)).reshape(lo.size, _CHECKS.size, -1)
         self.n_evaluations += pts.size + chk.size
         # coefficients per panel: solve V c = y (V is well conditioned at Chebyshev nodes)
         coef = np.linalg.solve(vander, y.transpose(1, 0, 2).reshape(p + 1, -1))
-        coef = coef.reshape(p + 1, lo.size, -1)
-        panels = np.arange(lo.size)
-        approx = np.stack([_horner(coef, panels, np.full(lo.size, u)) for u in checks], axis=1)
+        return coef.reshape(p + 1, lo.size, -1), exact
+
+    def _errors(self, coef: Array, exact: Array, lo: Array, half: Array
+                ) -> tuple[Array, Array]:
+        """Per panel: the largest interpolation error at its checks, relative to the
+        largest magnitude of each quantity (q, q', q'', M, C, g) over all checks, and
+        the rounding noise of that measure, ROUNDING_NOISE · eps · |s| · |f'| (f' of
+        the panel's polynomial at the checks) in the same units, at most
+        :data:`CACHE_NOISE_MAX`. Next to a piece of a chord-knot spline 1.7e-7 long,
+        q'' changes so fast that the rounding of s alone moves RNEA's exact values by
+        ~4e-10 of the largest |q''|: no interpolant can be checked below that."""
+        panels = np.arange(coef.shape[1])
+        dcoef = coef[:-1] * np.arange(self.degree, 0, -1, dtype=float)[:, None, None]
+        approx, slope = [], []
+        for u in _CHECKS:
+            uu = np.full(panels.size, u)
+            approx.append(_horner(coef, panels, uu))
+            slope.append(_horner(dcoef, panels, uu))
         nv = self.nv
         group = np.abs(exact).reshape(-1, 6, nv).max(axis=(0, 2))
         scale = np.repeat(np.maximum(group, 1e-12), nv)
-        err = float((np.abs(approx - exact) / scale).max())
-        return lo, half, coef, err
+        err = (np.abs(np.stack(approx, axis=1) - exact) / scale).max(axis=(1, 2))
+        f_s = (np.abs(np.stack(slope, axis=1)) / scale).max(axis=(1, 2)) / half
+        noise = ROUNDING_NOISE * _EPS * (np.abs(lo) + 2.0 * half) * f_s
+        return np.asarray(err), np.minimum(noise, CACHE_NOISE_MAX)
 
     def covers(self, s: Array) -> bool:
         return bool(s.size) and float(s.min()) >= self.s_lo and float(s.max()) <= self.s_hi
