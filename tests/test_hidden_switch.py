@@ -9,6 +9,16 @@ now searched on a sub-grid (``kinks._CELL_FRACTIONS``). (The UR10 chord-knot pat
 the same corpus, where C_u doubles within 1e-9 of s between planner stubs, failed the
 same way at s = 0.856402 and now reaches; its closed loop takes 20 s, so it is run by
 ``benchmarks/stress_closed_loop.py``, not here.)
+
+A chain of switches inside one cell, narrower than the sub-grid: on the corpus's Panda
+chord-knot path 22 (31 waypoints) C_u goes 41 → 46 → 13 → 10 within 1.3e-11 of s
+near s = 0.1676468072 (C_u rises to 3.9 and falls to 0.011 at a knot 4.7e-7 further);
+only the first switch was found, and the I_out after the peak was labelled I_in. Z_u
+then followed V^u down that fall, which no admissible trajectory can (u = C_u C_u' ≈
+−1e10 against D ≈ −30), and ``fastest((0, 0))`` raised "the extreme trajectory leaves
+R_eps at once". The xArm7 chord-knot path 19 (45 waypoints) had the same at s =
+0.3513773 and 0.7741728. Each switch after one found is now looked for
+(``kinks._missed_switches``).
 """
 
 from __future__ import annotations
@@ -16,7 +26,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
+from scipy.integrate import solve_ivp
 
 import kinoreach as kr
 from kinoreach.reachavoid.condition import classify_boundary, condition_s
@@ -55,11 +67,12 @@ def test_closed_loops_from_the_set_reach_the_target(panda6):
             assert run.status == "reached", (s0, sd0, run.status, run.s[-1])
 
 
-def _labels_agree_with_s(problem, lo, hi, n=4001):
-    """Definition 5 against S itself: on n points of [lo, hi], away from the interval
-    ends (1e-9), each point's interval is "out" exactly where S > 0."""
+def _labels_agree_with_s(problem, lo, hi, n=4001, window=None):
+    """Definition 5 against S itself: on n points of [lo, hi] (of ``window`` inside it,
+    if given), away from the interval ends (1e-9), each point's interval is "out"
+    exactly where S > 0."""
     ivs = classify_boundary(problem, "upper", lo, hi)
-    x = np.linspace(lo, hi, n)[1:-1]
+    x = np.linspace(*(window or (lo, hi)), n)[1:-1]
     ends = np.array([iv.s_lo for iv in ivs] + [ivs[-1].s_hi])
     far = np.abs(x[:, None] - ends[None, :]).min(axis=1) > 1e-9
     x = x[far]
@@ -71,3 +84,132 @@ def _labels_agree_with_s(problem, lo, hi, n=4001):
 
 def test_labels_follow_s_across_the_hidden_switch(panda6):
     _labels_agree_with_s(panda6[0], 0.8247, 0.8287)
+
+
+# ----------------------------------------------------------- a chain of switches
+#: the knot of panda path 22 where C_u reaches its dip (0.0109) after the chain
+PANDA22_DIP = 0.1676472745661045
+#: torques recomputed by RNEA may exceed the limits by this fraction (tests/test_trajectory.py)
+RNEA_RTOL = 1e-6
+
+
+def _chord_problem(robot, name):
+    return _problem(robot, name, "chord")
+
+
+@pytest.fixture(scope="module")
+def panda22():
+    """The stress corpus's case panda/chord/m=31/path22/target0, eps = 1e-2."""
+    problem = _chord_problem("panda", "panda_chord_31_waypoints.csv")
+    target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.013186857868390092)
+    return problem, kr.reach_avoid_set(problem, target, 1e-2)
+
+
+@pytest.fixture(scope="module")
+def xarm19():
+    """The stress corpus's case xarm7/chord/m=45/path19/target0, eps = 1e-2."""
+    problem = _chord_problem("xarm7", "xarm7_chord_45_waypoints.csv")
+    target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.049110073242475565)
+    return problem, kr.reach_avoid_set(problem, target, 1e-2)
+
+
+def test_every_switch_of_the_chain_is_a_kink(panda22):
+    problem, _ = panda22
+    k = problem.kinks("upper", (0.16, 0.17))
+    k = k[np.abs(k - 0.16764680722) < 1e-10]
+    assert k.size == 3 and np.all(np.diff(k) > 3e-12)
+    mids = np.concatenate([[k[0] - 1e-12], 0.5 * (k[1:] + k[:-1]), [k[-1] + 1e-12]])
+    assert problem.active_constraint(mids, "upper") == [
+        "torque[panda_joint2|panda_joint1]", "torque[panda_joint5|panda_joint1]",
+        "torque[panda_joint5|panda_joint2]", "torque[panda_joint1|panda_joint2]"]
+
+
+@pytest.mark.parametrize("case, window", [
+    ("panda22", (0.16764, 0.16766)), ("xarm19", (0.351370, 0.351385)),
+    ("xarm19", (0.774165, 0.774180))])
+def test_labels_follow_s_across_the_chain(request, case, window):
+    """Classified on a stretch of the scan grid's scale (a narrow one is searched on
+    a finer sub-grid and found the chain before), checked on the chain's 1e-5."""
+    problem, _ = request.getfixturevalue(case)
+    mid = 0.5 * sum(window)
+    _labels_agree_with_s(problem, mid - 0.01, mid + 0.01, window=window)
+
+
+def _max_decel_bound(problem, s_dip, length):
+    """ṡ(s) of full deceleration (u = D, λ = 0) integrated backward from (s_dip,
+    C_u(s_dip)) over [s_dip − length, s_dip] by DOP853 at rtol 1e-12 on the problem's
+    D: no admissible motion above it passes s_dip inside X."""
+    def rhs(s, y):
+        return [2.0 * problem.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
+
+    y0 = float(problem.boundary_sq("upper", [s_dip])[0])
+    sol = solve_ivp(rhs, (s_dip, s_dip - length), [y0], method="DOP853", rtol=1e-12,
+                    atol=1e-14, dense_output=True)
+    assert sol.success
+    return lambda s: np.sqrt(np.maximum(sol.sol(s)[0], 0.0))
+
+
+@pytest.mark.parametrize("case, s_dip", [
+    ("panda22", PANDA22_DIP), ("xarm19", 0.35137893153115446), ("xarm19", 0.7741732254863777)])
+def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip):
+    """Z_u left of the dip after the chain lies below the independent bound (it was
+    above it by 0.59 at s = 0.1576 on panda path 22, and by 2.5 and 1.5 on xarm7 path 19)."""
+    problem, ras = request.getfixturevalue(case)
+    bound = _max_decel_bound(problem, s_dip, 0.01)
+    s = np.linspace(s_dip - 0.01, s_dip, 20001)
+    assert np.all(ras.upper(s) <= bound(s) * (1 + 1e-9) + 1e-12)
+
+
+def _rnea_excess(problem, q, qd, qdd):
+    model = problem.robot.model
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+    lo, hi = problem.robot.torque_limits
+    return float((np.maximum(tau - hi, lo - tau) / np.maximum(np.abs(lo), np.abs(hi))).max())
+
+
+@pytest.mark.parametrize("case, dips", [
+    ("panda22", (PANDA22_DIP,)), ("xarm19", (0.35137893153115446, 0.7741732254863777))])
+def test_fastest_from_rest_passes_the_dip(request, case, dips):
+    """fastest((0, 0)) raised "the extreme trajectory leaves R_eps at once" at the
+    chain. It reaches X_T inside R_ε and X, within the torque limits by RNEA, and
+    below full deceleration into each dip."""
+    problem, ras = request.getfixturevalue(case)
+    fast = ras.fastest((0.0, 0.0))
+    smp = fast.sample(1e-3)
+    t = np.unique(np.concatenate([smp["t"], fast.t]))
+    s, sd = fast.s(t), fast.sd(t)
+    assert ras.contains(s, sd).all()
+    c_l, c_u = problem.constraint_bounds(s)
+    assert np.all(sd <= c_u * (1 + 1e-9)) and np.all(sd >= c_l)
+    assert _rnea_excess(problem, smp["q"], smp["qd"], smp["qdd"]) < RNEA_RTOL
+    assert s[-1] == pytest.approx(1.0, abs=1e-12)
+    assert ras.target.sd_min - 1e-9 <= sd[-1] <= ras.target.sd_max + 1e-9
+    for s_dip in dips:
+        bound = _max_decel_bound(problem, s_dip, 0.01)
+        x = np.linspace(s_dip - 0.01, s_dip, 4001)
+        assert np.all(fast.exact(x)[0] <= bound(x) * (1 + 1e-9) + 1e-12)
+
+
+def test_fastest_from_rest_to_rest_matches_toppra_on_a_grid_through_the_stubs():
+    """Rest to rest on panda path 22 at eps = 1e-4 against toppra (tests/oracle) on a
+    uniform grid of 4000 intervals refined 20-fold within 1e-4, 1e-5 and 1e-6 of every
+    knot, so that it resolves the dip (on the uniform grid alone toppra misses it and
+    takes 1.1215 s, 5 % less); the two agree to 1.3e-4."""
+    import toppra as ta
+
+    from oracle.toppra_oracle import ToppraPath, torque_constraint
+
+    problem = _chord_problem("panda", "panda_chord_31_waypoints.csv")
+    fast = kr.reach_avoid_set(problem, kr.Target(1.0, 0.0, 0.0), 1e-4).fastest((0.0, 0.0))
+    n = 4000
+    grid = [np.linspace(0.0, 1.0, n + 1)]
+    for b in problem.path.breakpoints():
+        for w in (1e-4, 1e-5, 1e-6):
+            grid.append(np.linspace(max(b - w, 0.0), min(b + w, 1.0), n // 20 + 1))
+    g = np.unique(np.concatenate(grid))
+    inst = ta.algorithm.TOPPRA([torque_constraint(problem)], ToppraPath(problem.path),
+                               gridpoints=g, solver_wrapper="seidel")
+    _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
+    ref = float(np.sum(2.0 * np.diff(g) / (sd[1:] + sd[:-1])))
+    assert abs(fast.duration / ref - 1.0) < 1e-3, (fast.duration, ref)

@@ -40,7 +40,11 @@ def sawtooth():
 def test_the_sawtooth_is_one_offset_stretch(sawtooth):
     problem, ras, offsets = sawtooth
     assert len(ras.upper_sweep.pieces) < 100
-    assert len(offsets) == 2
+    # one: the second, on [0.57143254, 0.57143266], lay on an I_in of candidate
+    # torque[joint1|joint3] labelled I_out because the kink to torque[joint1|joint4]
+    # at s = 0.5714327263 was missed (xset/kinks.py, _missed_switches); Z_u follows
+    # V^u there now
+    assert len(offsets) == 1
     for p in offsets:
         assert p.offset == EPS and p.s_hi - p.s_lo > 1e-7
         # Z_u is Γ = C_u − δ there: within δ of V^u, δ below it

@@ -28,6 +28,7 @@ from scipy.optimize import brentq
 import kinoreach as kr
 from helpers import BOUNDARY_INSET
 from kinoreach import flow
+from kinoreach.reachavoid.extend import _start_off_boundary
 
 UR10_CSV = FsPath(__file__).resolve().parents[1] / "examples" / "ur10_50_waypoints.csv"
 XARM7_CSV = FsPath(__file__).parent / "data" / "xarm7_stub_23_waypoints.csv"
@@ -242,7 +243,12 @@ def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
     with knots 4.7e-7 apart: C_u² steps from 1.6085 to 1.6107 at the knot
     s_k = 0.16764680717663505, the right end of an I_out. Algorithm 2's start
     C_u(s_k) − ε (l. 21) was above C_u just left of s_k at ε = 1e-4, and T_b made no
-    progress (IntegrationError)."""
+    progress (IntegrationError).
+
+    Since the I_out right of it, where C_u falls to 0.011 (its kinks were missed, see
+    tests/test_hidden_switch.py), is found, the trajectory of Algorithm 2 from there
+    passes below s_k and the set no longer starts a trajectory at s_k: the start of
+    line 21 is checked at the right end of the I_out there."""
     wp = np.loadtxt(FsPath(__file__).parent / "data" / "panda_chord_31_waypoints.csv",
                     delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
@@ -254,8 +260,10 @@ def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
     ras = kr.reach_avoid_set(problem, kr.Target(0.3838331873382636, 0.14582846599888483,
                                                       0.38441147836674444), eps)
     assert ras.s_min == 0.0
-    piece = next(p for p in ras.pieces("upper") if isinstance(p, flow.Trajectory)
-                 and abs(p.s_hi - knot) < 1e-12)
-    assert piece.sd_start == pytest.approx(left - eps, abs=1e-9)
-    assert piece.s_lo < knot - 1e-6  # progress
+    q = next(iv.s_hi for iv in ras.intervals["upper"]
+             if iv.kind == "out" and abs(iv.s_hi - knot) < 1e-12)
+    sd_start, delta = _start_off_boundary(problem, "upper", q, eps)
+    assert delta == eps and sd_start == pytest.approx(left - eps, abs=1e-9)
+    traj = flow.integrate_backward(problem, q, sd_start, 0.0, 0.0, flow.IntegrationOptions())
+    assert traj.s_lo < knot - 1e-6  # progress
     assert_trajectories_inside(problem, ras, zero_inertia_points(problem))

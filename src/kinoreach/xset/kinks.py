@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +26,11 @@ _SWITCH_FRACTIONS = np.linspace(0.0, 1.0, 65)[1:-1]
 #: as the grid is, at most _CELL_DEPTH times
 _CELL_FRACTIONS = np.arange(1, 17) / 17
 _CELL_DEPTH = 2
+#: how far from a kink the candidates on either side of it are looked at (see
+#: :func:`_missed_switches`)
+_KINK_PROBE = 4 * KINK_XTOL
+#: rounds of :func:`_missed_switches` and switches in a row of :func:`_chain`, at most
+_MAX_CHAIN = 64
 
 
 def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit], side: Side,
@@ -36,8 +42,9 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
     with several changes is searched on its sub-grid); each change is located by root
     finding (to :data:`KINK_XTOL`) on the difference of the two candidates, or at a zero
     of the inertia of a joint both share, or by bisection where the switch went through
-    a third candidate; breakpoints of the state limits' table curves that are active
-    are added.
+    a third candidate; where the candidate just right of a kink is not the one left of
+    the next, the switches between are found too (:func:`_missed_switches`);
+    breakpoints of the state limits' table curves that are active are added.
     """
     if not hi > lo:
         return np.empty(0)
@@ -66,6 +73,7 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
         def cols(i: NDArray[np.intp]) -> Array:
             return cols_all[i]
     out = _switch_kinks(xset, side, grid, act, cols)
+    out += _missed_switches(xset, side, grid, act, out)
     out += hidden_zero_inertia(xset, side, grid, act, M_grid).tolist()
     for index, lim in enumerate(limits):
         bps = lim.breakpoints()
@@ -128,6 +136,60 @@ def _switch_kinks(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
     return out
 
 
+def _missed_switches(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
+                     kinks: Sequence[float]) -> list[float]:
+    """Switches of the active candidate that the search of :func:`_switch_kinks` left
+    out: the candidate just right of each kink found (:data:`_KINK_PROBE` away) must
+    be the one just left of the next kink, or at the next grid point; where it is not,
+    the switches in between are found one after the other by :func:`_chain`. (A cell
+    whose switch went through other candidates gets one kink from :func:`bisect_switch`
+    or from a crossing of its end candidates, and the stress corpus's panda path 22
+    has 41 → 46 → 13 → 10 within 1.3e-11 of s at a stub of a chord-knot spline, C_u
+    peaking at the second switch, where S changes sign: with the first switch alone,
+    the I_out after it, 4.7e-7 wide with C_u falling from 3.9 to 0.011, was labelled
+    I_in.)"""
+    out: list[float] = []
+    found = np.unique(np.asarray(kinks, dtype=float))
+    lo, hi = float(grid[0]), float(grid[-1])
+    for _ in range(_MAX_CHAIN):
+        probe = np.concatenate([found - _KINK_PROBE, found + _KINK_PROBE])
+        probe = probe[(probe > lo) & (probe < hi)]
+        if not probe.size:
+            break
+        pts = np.concatenate([grid, probe])
+        order = np.argsort(pts, kind="stable")
+        pts = pts[order]
+        acts = np.concatenate([act, active(xset.candidates.side(side, xset.sample(probe)),
+                                           side)])[order]
+        change = np.flatnonzero(acts[1:] != acts[:-1])
+        inside = np.searchsorted(found, pts[change + 1], "left") - \
+            np.searchsorted(found, pts[change], "right")
+        miss = change[inside == 0]
+        if not miss.size:
+            break
+        new = _chain(xset, side, pts[miss], pts[miss + 1], acts[miss], acts[miss + 1])
+        out += new
+        found = np.unique(np.concatenate([found, new]))
+    return out
+
+
+def _chain(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+           kb: NDArray[np.intp]) -> list[float]:
+    """The switches from ``ka`` (active at a) to ``kb`` (active at b) in each [a, b]:
+    where ka stops being active (:func:`bisect_switch`), then where the candidate
+    after it stops, and so on until kb is reached."""
+    out: list[float] = []
+    for _ in range(_MAX_CHAIN):
+        x, right = bisect_switch(xset, side, a, b, ka, bracket=True)
+        out += x.tolist()
+        after = active(xset.candidates.side(side, xset.sample(right)), side)
+        more = (after != kb) & (after != ka) & (right < b)
+        if not more.any():
+            break
+        a, b, ka, kb = right[more], b[more], after[more], kb[more]
+    return out
+
+
 def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
                         M_grid: Array) -> Array:
     """Zeros of M_i or M_j inside grid cells whose ends have the same active torque
@@ -158,9 +220,18 @@ def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.
                     xtol=KINK_XTOL)
 
 
-def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp]) -> Array:
+@overload
+def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+                  bracket: Literal[False] = ...) -> Array: ...
+@overload
+def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+                  bracket: Literal[True]) -> tuple[Array, Array]: ...
+def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+                  bracket: bool = False) -> Array | tuple[Array, Array]:
     """Where candidate ``ka`` stops being the active one in each [a, b] (vectorised):
-    rounds of 65-point sub-grids, each shrinking the bracket 64-fold, to :data:`KINK_XTOL`."""
+    rounds of 65-point sub-grids, each shrinking the bracket 64-fold, to :data:`KINK_XTOL`;
+    with ``bracket`` also the right end of the last bracket (the first point found where
+    ka is not active)."""
     a, b = a.copy(), b.copy()
     frac = _SWITCH_FRACTIONS
     rows = np.arange(a.size)
@@ -174,4 +245,4 @@ def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.
         if np.array_equal(new_a, a) and np.array_equal(new_b, b):
             break  # no representable progress
         a, b = new_a, new_b
-    return 0.5 * (a + b)
+    return (0.5 * (a + b), b) if bracket else 0.5 * (a + b)
