@@ -32,11 +32,22 @@ then --only): 139 cases, 138 solved, 1 refused, 0 failed. 2026-12-18: the same, 
 39 s, the slowest case 2.8 s; xarm7 path 4 at eps 1e-4 (3919 pieces, 8-12 s: a sawtooth
 of trajectories of Algorithm 2 meeting V^u within 1e-8 on two steep stretches labelled
 I_out, I_in runs between close path knots in fact) now follows
-C_u - δ there (docs/paper_map.md, departure 17): 47 pieces, 0.3 s. Usage::
+C_u - δ there (docs/paper_map.md, departure 17): 47 pieces, 0.3 s.
+
+``--fastest`` also calls ``fastest((0, 0))`` (with its verify check) on every solved
+case whose set holds (0, 0), and counts its failures as failed. 2026-12-18: 117 such
+cases, 17 failed ("the extreme trajectory leaves R_eps at once"); after the kinks of a
+chain of switches inside one grid cell are found (xset/kinks.py, _missed_switches;
+panda path 22, xarm7 path 19: an I_out where C_u falls by 3.9 within 4.7e-7 was
+labelled I_in) 8 fail, on two other causes: ur10 path 1 at eps 1e-3, 1e-4 (the
+finite-difference slope of C_u, step 1e-6, spans two knots 6e-7 to the right) and
+xarm7 path 11 (S at a kink that is a zero-inertia point is taken inside the
+zero-inertia band, not as the one-sided limit). Usage::
 
     python benchmarks/stress_planner_paths.py                 # the default corpus
     python benchmarks/stress_planner_paths.py --paths 8 --timeout 60 --verbose
     python benchmarks/stress_planner_paths.py --only 13,22 --eps 1e-4 --verbose  # two paths
+    python benchmarks/stress_planner_paths.py --fastest       # and fastest from rest
 """
 
 from __future__ import annotations
@@ -197,10 +208,20 @@ def build_cases(seed: int, n_paths: int, robots: tuple[str, ...]) -> list[Case]:
     return cases
 
 
-def run(cases: list[Case], timeout: float, verbose: bool) -> dict:
+def _fastest(ras: kr.ReachAvoidSet) -> str:
+    """``fastest((0, 0))`` on a solved case where (0, 0) is in the set (with its
+    :func:`~kinoreach.verify` check): ``"ok"`` or ``"skipped"`` (not in the set)."""
+    if not bool(ras.contains(0.0, 0.0)[0]):
+        return "skipped"
+    ras.fastest((0.0, 0.0))
+    return "ok"
+
+
+def run(cases: list[Case], timeout: float, verbose: bool, fastest: bool = False) -> dict:
     counts = collections.Counter()
     refused: collections.Counter = collections.Counter()
     failed: list[tuple[str, str]] = []
+    fast_failed: list[tuple[str, str]] = []
     times: list[float] = []
     signal.signal(signal.SIGALRM, _alarm)
     for case in cases:
@@ -212,8 +233,16 @@ def run(cases: list[Case], timeout: float, verbose: bool) -> dict:
         t0 = time.perf_counter()
         signal.setitimer(signal.ITIMER_REAL, timeout)
         try:
-            kr.reach_avoid_set(case.problem, case.target, case.eps)
+            ras = kr.reach_avoid_set(case.problem, case.target, case.eps)
             outcome = "solved"
+            if fastest:
+                try:
+                    counts[f"fastest {_fastest(ras)}"] += 1
+                except CaseTimeout:
+                    raise
+                except Exception as exc:
+                    counts["fastest failed"] += 1
+                    fast_failed.append((case.name, f"{type(exc).__name__}: {exc}"))
         except (kr.InvalidInputError, kr.InfeasibleError) as exc:
             outcome = "refused"
             refused[reason(exc)] += 1
@@ -230,7 +259,8 @@ def run(cases: list[Case], timeout: float, verbose: bool) -> dict:
         counts[outcome] += 1
         if verbose:
             print(f"{outcome:8s} {dt:6.2f} s  {case.name}", flush=True)
-    return {"counts": counts, "refused": refused, "failed": failed, "times": times}
+    return {"counts": counts, "refused": refused, "failed": failed, "times": times,
+            "fastest_failed": fast_failed}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -244,6 +274,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="run only these path indices (comma-separated, e.g. 13,22); the "
                          "paths are drawn in order, so each is the one of the full corpus")
     ap.add_argument("--eps", default="", help="run only these eps (comma-separated)")
+    ap.add_argument("--fastest", action="store_true",
+                    help="also call fastest((0, 0)) on every solved case whose set holds it")
     args = ap.parse_args(argv)
     robots = tuple(r for r in args.robots.split(",") if r)
     t0 = time.perf_counter()
@@ -255,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.eps:
         keep = [float(e) for e in args.eps.split(",")]
         cases = [c for c in cases if any(np.isclose(c.eps, e) for e in keep)]
-    res = run(cases, args.timeout, args.verbose)
+    res = run(cases, args.timeout, args.verbose, args.fastest)
     c = res["counts"]
     print(f"seed {args.seed}, {args.paths} paths on {', '.join(robots)}, eps {EPS}, "
           f"{time.perf_counter() - t0:.0f} s in all")
@@ -268,7 +300,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  refused x{n}: {key}")
     for name, msg in res["failed"]:
         print(f"  FAILED {name}: {msg}")
-    return 1 if c["failed"] else 0
+    if args.fastest:
+        print(f"fastest((0, 0)): ok {c['fastest ok']}  failed {c['fastest failed']}  "
+              f"(0, 0) not in the set {c['fastest skipped']}")
+        for name, msg in res["fastest_failed"]:
+            print(f"  FASTEST FAILED {name}: {msg}")
+    return 1 if c["failed"] or c["fastest failed"] else 0
 
 
 if __name__ == "__main__":
