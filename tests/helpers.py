@@ -1,10 +1,13 @@
-"""Problem builders shared by the reach-avoid tests."""
+"""Problem builders and independent checks shared by the reach-avoid tests."""
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
 
 import kinoreach as kr
+from kinoreach.reachavoid.condition import classify_boundary, condition_s
 
 
 def arm2r(line=((0.3, 0.2), (1.4, -0.9)), torque=(30.0, 12.0), gravity=True, limits=(),
@@ -41,6 +44,68 @@ def check_sound(problem, ras, n_states=6, seed=0, controller=None):
         assert tr.max_torque_violation() <= 1e-6 * tau_scale, (s0, sd0)
         results.append(tr)
     return results
+
+
+def labels_agree_with_s(problem, lo, hi, n=4001, window=None):
+    """Definition 5 against S itself: on n points of [lo, hi] (of ``window`` inside it,
+    if given), away from the interval ends (1e-9), each point's interval is "out"
+    exactly where S > 0."""
+    ivs = classify_boundary(problem, "upper", lo, hi)
+    x = np.linspace(*(window or (lo, hi)), n)[1:-1]
+    ends = np.array([iv.s_lo for iv in ivs] + [ivs[-1].s_hi])
+    far = np.abs(x[:, None] - ends[None, :]).min(axis=1) > 1e-9
+    x = x[far]
+    kind = np.array([next(iv.kind for iv in ivs if iv.s_lo <= v <= iv.s_hi) for v in x])
+    S = condition_s(problem, "upper", x)
+    bad = (kind == "out") != (S > 0.0)
+    assert not bad.any(), f"labels disagree with S at s = {x[bad][:5]} (S = {S[bad][:5]})"
+
+
+def max_decel_bound(problem, s_dip, length):
+    """ṡ(s) of full deceleration (u = D, λ = 0) integrated backward from (s_dip,
+    C_u(s_dip)) over [s_dip − length, s_dip] by DOP853 at rtol 1e-12 on the problem's
+    D: no admissible motion above it passes s_dip inside X."""
+    def rhs(s, y):
+        return [2.0 * problem.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
+
+    y0 = float(problem.boundary_sq("upper", [s_dip])[0])
+    sol = solve_ivp(rhs, (s_dip, s_dip - length), [y0], method="DOP853", rtol=1e-12,
+                    atol=1e-14, dense_output=True)
+    assert sol.success
+    return lambda s: np.sqrt(np.maximum(sol.sol(s)[0], 0.0))
+
+
+#: torques recomputed by RNEA may exceed the limits by this fraction (tests/test_trajectory.py)
+RNEA_RTOL = 1e-6
+
+
+def rnea_excess(problem, q, qd, qdd):
+    """The largest excess of the RNEA torques over the limits, relative to them."""
+    model = problem.robot.model
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+    lo, hi = problem.robot.torque_limits
+    return float((np.maximum(tau - hi, lo - tau) / np.maximum(np.abs(lo), np.abs(hi))).max())
+
+
+def check_fastest_from_rest(problem, ras, dips=(), length=0.01):
+    """fastest((0, 0)) reaches X_T inside R_ε and X, within the torque limits by RNEA,
+    and below full deceleration (:func:`max_decel_bound`) over ``length`` into each
+    of ``dips``."""
+    fast = ras.fastest((0.0, 0.0))
+    smp = fast.sample(1e-3)
+    t = np.unique(np.concatenate([smp["t"], fast.t]))
+    s, sd = fast.s(t), fast.sd(t)
+    assert ras.contains(s, sd).all()
+    c_l, c_u = problem.constraint_bounds(s)
+    assert np.all(sd <= c_u * (1 + 1e-9)) and np.all(sd >= c_l)
+    assert rnea_excess(problem, smp["q"], smp["qd"], smp["qdd"]) < RNEA_RTOL
+    assert abs(s[-1] - ras.target.s) <= 1e-12
+    assert ras.target.sd_min - 1e-9 <= sd[-1] <= ras.target.sd_max + 1e-9
+    for s_dip in dips:
+        bound = max_decel_bound(problem, s_dip, length)
+        x = np.linspace(s_dip - length, s_dip, 4001)
+        assert np.all(fast.exact(x)[0] <= bound(x) * (1 + 1e-9) + 1e-12)
 
 
 #: a small problem file (planar 2R, a joint line, a target inside X, a closed loop from

@@ -26,11 +26,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
-from scipy.integrate import solve_ivp
 
 import kinoreach as kr
+from helpers import check_fastest_from_rest, labels_agree_with_s, max_decel_bound
 from kinoreach.reachavoid.condition import classify_boundary, condition_s
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -67,30 +66,13 @@ def test_closed_loops_from_the_set_reach_the_target(panda6):
             assert run.status == "reached", (s0, sd0, run.status, run.s[-1])
 
 
-def _labels_agree_with_s(problem, lo, hi, n=4001, window=None):
-    """Definition 5 against S itself: on n points of [lo, hi] (of ``window`` inside it,
-    if given), away from the interval ends (1e-9), each point's interval is "out"
-    exactly where S > 0."""
-    ivs = classify_boundary(problem, "upper", lo, hi)
-    x = np.linspace(*(window or (lo, hi)), n)[1:-1]
-    ends = np.array([iv.s_lo for iv in ivs] + [ivs[-1].s_hi])
-    far = np.abs(x[:, None] - ends[None, :]).min(axis=1) > 1e-9
-    x = x[far]
-    kind = np.array([next(iv.kind for iv in ivs if iv.s_lo <= v <= iv.s_hi) for v in x])
-    S = condition_s(problem, "upper", x)
-    bad = (kind == "out") != (S > 0.0)
-    assert not bad.any(), f"labels disagree with S at s = {x[bad][:5]} (S = {S[bad][:5]})"
-
-
 def test_labels_follow_s_across_the_hidden_switch(panda6):
-    _labels_agree_with_s(panda6[0], 0.8247, 0.8287)
+    labels_agree_with_s(panda6[0], 0.8247, 0.8287)
 
 
 # ----------------------------------------------------------- a chain of switches
 #: the knot of panda path 22 where C_u reaches its dip (0.0109) after the chain
 PANDA22_DIP = 0.1676472745661045
-#: torques recomputed by RNEA may exceed the limits by this fraction (tests/test_trajectory.py)
-RNEA_RTOL = 1e-6
 
 
 def _chord_problem(robot, name):
@@ -132,21 +114,7 @@ def test_labels_follow_s_across_the_chain(request, case, window):
     a finer sub-grid and found the chain before), checked on the chain's 1e-5."""
     problem, _ = request.getfixturevalue(case)
     mid = 0.5 * sum(window)
-    _labels_agree_with_s(problem, mid - 0.01, mid + 0.01, window=window)
-
-
-def _max_decel_bound(problem, s_dip, length):
-    """ṡ(s) of full deceleration (u = D, λ = 0) integrated backward from (s_dip,
-    C_u(s_dip)) over [s_dip − length, s_dip] by DOP853 at rtol 1e-12 on the problem's
-    D: no admissible motion above it passes s_dip inside X."""
-    def rhs(s, y):
-        return [2.0 * problem.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
-
-    y0 = float(problem.boundary_sq("upper", [s_dip])[0])
-    sol = solve_ivp(rhs, (s_dip, s_dip - length), [y0], method="DOP853", rtol=1e-12,
-                    atol=1e-14, dense_output=True)
-    assert sol.success
-    return lambda s: np.sqrt(np.maximum(sol.sol(s)[0], 0.0))
+    labels_agree_with_s(problem, mid - 0.01, mid + 0.01, window=window)
 
 
 @pytest.mark.parametrize("case, s_dip", [
@@ -155,17 +123,9 @@ def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip):
     """Z_u left of the dip after the chain lies below the independent bound (it was
     above it by 0.59 at s = 0.1576 on panda path 22, and by 2.5 and 1.5 on xarm7 path 19)."""
     problem, ras = request.getfixturevalue(case)
-    bound = _max_decel_bound(problem, s_dip, 0.01)
+    bound = max_decel_bound(problem, s_dip, 0.01)
     s = np.linspace(s_dip - 0.01, s_dip, 20001)
     assert np.all(ras.upper(s) <= bound(s) * (1 + 1e-9) + 1e-12)
-
-
-def _rnea_excess(problem, q, qd, qdd):
-    model = problem.robot.model
-    data = model.createData()
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
-    lo, hi = problem.robot.torque_limits
-    return float((np.maximum(tau - hi, lo - tau) / np.maximum(np.abs(lo), np.abs(hi))).max())
 
 
 @pytest.mark.parametrize("case, dips", [
@@ -174,21 +134,7 @@ def test_fastest_from_rest_passes_the_dip(request, case, dips):
     """fastest((0, 0)) raised "the extreme trajectory leaves R_eps at once" at the
     chain. It reaches X_T inside R_ε and X, within the torque limits by RNEA, and
     below full deceleration into each dip."""
-    problem, ras = request.getfixturevalue(case)
-    fast = ras.fastest((0.0, 0.0))
-    smp = fast.sample(1e-3)
-    t = np.unique(np.concatenate([smp["t"], fast.t]))
-    s, sd = fast.s(t), fast.sd(t)
-    assert ras.contains(s, sd).all()
-    c_l, c_u = problem.constraint_bounds(s)
-    assert np.all(sd <= c_u * (1 + 1e-9)) and np.all(sd >= c_l)
-    assert _rnea_excess(problem, smp["q"], smp["qd"], smp["qdd"]) < RNEA_RTOL
-    assert s[-1] == pytest.approx(1.0, abs=1e-12)
-    assert ras.target.sd_min - 1e-9 <= sd[-1] <= ras.target.sd_max + 1e-9
-    for s_dip in dips:
-        bound = _max_decel_bound(problem, s_dip, 0.01)
-        x = np.linspace(s_dip - 0.01, s_dip, 4001)
-        assert np.all(fast.exact(x)[0] <= bound(x) * (1 + 1e-9) + 1e-12)
+    check_fastest_from_rest(*request.getfixturevalue(case), dips)
 
 
 def test_fastest_from_rest_to_rest_matches_toppra_on_a_grid_through_the_stubs():

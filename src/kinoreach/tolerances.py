@@ -56,6 +56,11 @@ SLOPE_SPREAD_RTOL = 1e-9
 #: bisection: a few ulps of s in [0, 1], so kinks are located to working precision
 KINK_XTOL = 1e-14
 
+#: the one-sided values of S at the ends of a smooth piece of C_u / C_l (kinks) are
+#: taken this far inside the piece, beyond a kink's location error (KINK_XTOL), or
+#: further where that point is of zero inertia (reachavoid.condition._inside)
+END_PROBE = 4 * KINK_XTOL
+
 #: default accuracy in s of the bracketing root finder (roots of S and of events):
 #: ten ulps of s, below the 1e-12 at which results are compared
 ROOT_XTOL = 1e-13

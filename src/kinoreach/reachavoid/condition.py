@@ -20,7 +20,8 @@ from .._validation import as_s_array
 from ..dynamics import PathSample
 from ..problem import SCAN_POINTS, Problem, Side
 from ..roots import illinois
-from ..xset.candidates import accel_bound
+from ..tolerances import END_PROBE, ZERO_INERTIA_RTOL
+from ..xset.candidates import accel_bound, active, inertia_scale
 
 Array = NDArray[np.float64]
 
@@ -123,13 +124,22 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
     smp_t, c_t, m_t = table.with_slope(side)
     S_table = np.empty(0) if not used.size else \
         _condition(problem, side, smp_t.take(run), c_t[run], m_t[run])
-    # a piece's active candidate is the one of its table rows (−1: a piece narrower
-    # than the grid); at the piece's ends it gives the one-sided values of S
-    active = table.active(side)
-    first = np.array([active[rows[0]] if rows[0] >= 0 else -1 for _, rows in inner])
-    last = np.array([active[rows[-1]] if rows[-1] >= 0 else -1 for _, rows in inner])
-    S_a = _condition_with(problem, side, np.array([a for a, _ in segs]), first, "right")
-    S_b = _condition_with(problem, side, np.array([b for _, b in segs]), last, "left")
+    # a piece's active candidate is the one of its first / last table row or, on a
+    # piece narrower than the grid, scan point; with it the one-sided values of S at
+    # the piece's ends are taken just inside them (:func:`_inside`)
+    act_t = table.active(side)
+    ref_a = np.array([pts[0] for pts, _ in inner])
+    ref_b = np.array([pts[-1] for pts, _ in inner])
+    first = np.array([act_t[rows[0]] if rows[0] >= 0 else -1 for _, rows in inner])
+    last = np.array([act_t[rows[-1]] if rows[-1] >= 0 else -1 for _, rows in inner])
+    narrow = first < 0
+    if narrow.any():
+        ends = np.concatenate([ref_a[narrow], ref_b[narrow]])
+        at_ends = active(problem.xset.candidates.side(side, problem.sample(ends)), side)
+        first[narrow], last[narrow] = np.split(at_ends, 2)
+    a_s, b_s = np.array([a for a, _ in segs]), np.array([b for _, b in segs])
+    S_a = _condition_with(problem, side, _inside(problem, a_s, ref_a), first, "right")
+    S_b = _condition_with(problem, side, _inside(problem, b_s, ref_b), last, "left")
     off = [pts[rows < 0] for pts, rows in inner]
     S_off = condition_s(problem, side, np.concatenate(off)) if sum(o.size for o in off) \
         else np.empty(0)
@@ -169,6 +179,33 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
                 out.append(BoundaryInterval(side, float(lo_), float(hi_), "out" if state else "in"))
             state = not state
     return out
+
+
+def _inside(problem: Problem, end: Array, ref: Array) -> Array:
+    """Where the one-sided value of S at the end ``end`` of a smooth piece is taken:
+    ``end`` moved towards the piece's point ``ref`` by :data:`END_PROBE` (beyond the
+    error of a kink's location: at the kink itself the neighbour's candidate may be the
+    active one), and by 4, 16, … times that until no row of eq. (1) is of zero inertia
+    there that is not at ``ref`` (a kink may be a zero of some M_i, and D drops that row
+    over the band |M_i| ≤ ZERO_INERTIA_RTOL · max_j |M_j| about it: D jumps there);
+    at most half-way to ``ref``."""
+    rows = problem.rows
+
+    def zero_rows(s: Array) -> NDArray[np.bool_]:  # as in the D of condition (21)
+        absM = np.abs(rows.sample(problem.sample(s)).M)
+        return absM <= ZERO_INERTIA_RTOL * inertia_scale(absM, rows.groups)
+
+    span = ref - end
+    cap = 0.5 * np.abs(span)
+    h = np.minimum(END_PROBE, cap)
+    at_ref = zero_rows(ref)
+    todo = np.flatnonzero(h > 0.0)
+    while todo.size:
+        x = end[todo] + np.sign(span[todo]) * h[todo]
+        bad = (zero_rows(x) & ~at_ref[todo]).any(axis=1) & (h[todo] < cap[todo])
+        todo = todo[bad]
+        h[todo] = np.minimum(4.0 * h[todo], cap[todo])
+    return end + np.sign(span) * h
 
 
 def _condition_with(problem: Problem, side: Side, s: Array, cand: NDArray[np.intp],
