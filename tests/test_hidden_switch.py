@@ -19,6 +19,17 @@ then followed V^u down that fall, which no admissible trajectory can (u = C_u C_
 R_eps at once". The xArm7 chord-knot path 19 (45 waypoints) had the same at s =
 0.3513773 and 0.7741728. Each switch after one found is now looked for
 (``kinks._missed_switches``).
+
+A chain next to a kink at a zero of inertia: on the xArm7 chord-knot path 19 of seed
+4242 (43 waypoints) the grid cell [0.145, 0.1455] has the torque pair 3|4 active at both
+ends, and inside it C_u goes 3|4 → 2|4 → 2|3 at s = 0.14506578126 and 0.14506579823
+(rising from 1.32 at a knot to 2.25 and falling to 0.211 at the next knot, 8.9e-7
+further), then back to 3|4 at 0.14548470, a zero of M_3 that
+``kinks.hidden_zero_inertia`` finds. That kink was found after ``_missed_switches`` had
+looked for chains beside the others, so the chain before it was not: the fall (S from
+2.6e4 to 1.1e8) was labelled I_in, Z_u was up to 2.04 above what full deceleration can
+pass, and ``fastest((0, 0))`` raised "the extreme trajectory leaves R_eps at once" at
+s = 0.1450658213. The zeros of inertia are now found first.
 """
 
 from __future__ import annotations
@@ -95,6 +106,30 @@ def xarm19():
     return problem, kr.reach_avoid_set(problem, target, 1e-2)
 
 
+@pytest.fixture(scope="module")
+def xarm19_4242():
+    """The stress corpus's case xarm7/chord/m=43/path19/target0 of seed 4242, eps = 1e-2."""
+    problem = _chord_problem("xarm7", "xarm7_chord_43_waypoints.csv")
+    target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.010416006529732715)
+    return problem, kr.reach_avoid_set(problem, target, 1e-2)
+
+
+#: the knot of xarm7 path 19 (seed 4242) where C_u reaches its dip (0.211) after the chain
+XARM19_4242_DIP = 0.14506666001103669
+
+
+def test_the_chain_before_a_zero_inertia_kink_is_found(xarm19_4242):
+    problem, _ = xarm19_4242
+    k = problem.kinks("upper", (0.13, 0.16))
+    near = k[np.abs(k - 0.1450658) < 1e-7]
+    assert near.size == 2
+    assert near == pytest.approx([0.1450657812602, 0.1450657982311], abs=1e-12)
+    assert np.min(np.abs(k - 0.1454847033267)) < 1e-12  # the zero of M_3
+    mids = [near[0] - 1e-12, 0.5 * (near[0] + near[1]), near[1] + 1e-12]
+    assert problem.active_constraint(mids, "upper") == [
+        "torque[joint3|joint4]", "torque[joint2|joint4]", "torque[joint2|joint3]"]
+
+
 def test_every_switch_of_the_chain_is_a_kink(panda22):
     problem, _ = panda22
     k = problem.kinks("upper", (0.16, 0.17))
@@ -108,7 +143,7 @@ def test_every_switch_of_the_chain_is_a_kink(panda22):
 
 @pytest.mark.parametrize("case, window", [
     ("panda22", (0.16764, 0.16766)), ("xarm19", (0.351370, 0.351385)),
-    ("xarm19", (0.774165, 0.774180))])
+    ("xarm19", (0.774165, 0.774180)), ("xarm19_4242", (0.1450650, 0.1450672))])
 def test_labels_follow_s_across_the_chain(request, case, window):
     """Classified on a stretch of the scan grid's scale (a narrow one is searched on
     a finer sub-grid and found the chain before), checked on the chain's 1e-5."""
@@ -118,10 +153,12 @@ def test_labels_follow_s_across_the_chain(request, case, window):
 
 
 @pytest.mark.parametrize("case, s_dip", [
-    ("panda22", PANDA22_DIP), ("xarm19", 0.35137893153115446), ("xarm19", 0.7741732254863777)])
+    ("panda22", PANDA22_DIP), ("xarm19", 0.35137893153115446), ("xarm19", 0.7741732254863777),
+    ("xarm19_4242", XARM19_4242_DIP)])
 def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip):
     """Z_u left of the dip after the chain lies below the independent bound (it was
-    above it by 0.59 at s = 0.1576 on panda path 22, and by 2.5 and 1.5 on xarm7 path 19)."""
+    above it by 0.59 at s = 0.1576 on panda path 22, by 2.5 and 1.5 on xarm7 path 19,
+    and by 1.11 at s = 0.1450657 (2.04 at the peak) on xarm7 path 19 of seed 4242)."""
     problem, ras = request.getfixturevalue(case)
     bound = max_decel_bound(problem, s_dip, 0.01)
     s = np.linspace(s_dip - 0.01, s_dip, 20001)
@@ -129,7 +166,8 @@ def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip):
 
 
 @pytest.mark.parametrize("case, dips", [
-    ("panda22", (PANDA22_DIP,)), ("xarm19", (0.35137893153115446, 0.7741732254863777))])
+    ("panda22", (PANDA22_DIP,)), ("xarm19", (0.35137893153115446, 0.7741732254863777)),
+    ("xarm19_4242", (XARM19_4242_DIP,))])
 def test_fastest_from_rest_passes_the_dip(request, case, dips):
     """fastest((0, 0)) raised "the extreme trajectory leaves R_eps at once" at the
     chain. It reaches X_T inside R_ε and X, within the torque limits by RNEA, and

@@ -42,9 +42,11 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
     with several changes is searched on its sub-grid); each change is located by root
     finding (to :data:`KINK_XTOL`) on the difference of the two candidates, or at a zero
     of the inertia of a joint both share, or by bisection where the switch went through
-    a third candidate; where the candidate just right of a kink is not the one left of
-    the next, the switches between are found too (:func:`_missed_switches`);
-    breakpoints of the state limits' table curves that are active are added.
+    a third candidate; the zeros of inertia inside cells whose ends have the same torque
+    pair are kinks too (:func:`hidden_zero_inertia`); where the candidate just right of
+    any of these kinks is not the one left of the next, the switches between are found
+    too (:func:`_missed_switches`); breakpoints of the state limits' table curves that
+    are active are added.
     """
     if not hi > lo:
         return np.empty(0)
@@ -73,8 +75,8 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
         def cols(i: NDArray[np.intp]) -> Array:
             return cols_all[i]
     out = _switch_kinks(xset, side, grid, act, cols)
-    out += _missed_switches(xset, side, grid, act, out)
     out += hidden_zero_inertia(xset, side, grid, act, M_grid).tolist()
+    out += _missed_switches(xset, side, grid, act, out)
     for index, lim in enumerate(limits):
         bps = lim.breakpoints()
         if bps.size == 0:
@@ -147,7 +149,10 @@ def _missed_switches(xset: Numeric, side: Side, grid: Array, act: NDArray[np.int
     has 41 → 46 → 13 → 10 within 1.3e-11 of s at a stub of a chord-knot spline, C_u
     peaking at the second switch, where S changes sign: with the first switch alone,
     the I_out after it, 4.7e-7 wide with C_u falling from 3.9 to 0.011, was labelled
-    I_in.)"""
+    I_in. On the xArm7 chord-knot path 19 of seed 4242 a cell with the same pair at
+    both ends holds 3|4 → 2|4 → 2|3 → 3|4, the last switch at a zero of M_3 that
+    :func:`hidden_zero_inertia` finds: the chain before it is found only if that kink
+    is among ``kinks``.)"""
     out: list[float] = []
     found = np.unique(np.asarray(kinks, dtype=float))
     lo, hi = float(grid[0]), float(grid[-1])
