@@ -1,0 +1,65 @@
+"""An I_out between two close knots of a chord-knot spline, inside one smooth piece of
+the active candidate (stress corpus, seed 4242).
+
+A stub of planner output puts two spline knots close together; between them q‴ is
+large, and C_u may fall steeply with the same torque pair active throughout, so that no
+kink of the active candidate marks the fall. On the Panda path 10 (42 waypoints) C_u
+falls from 0.4022 to 0.2049 between the knots 0.5575424262 and 0.5575430518 (6.3e-7
+apart), the pair 2|1 active throughout; S is 2.5e4 to 3.7e5 there and < 0 on either
+side. Definition 5 split at kinks only samples S on the scan grid (5e-4) there and
+labels the stretch I_in; Z_u follows V^u down the fall, up to 0.197 above what full
+deceleration can pass, and ``fastest((0, 0))`` raises "the extreme trajectory leaves
+R_eps at once" at s = 0.5575425848 (targets at s = 1 and at s = 0.727, every eps).
+
+The fix is Definition 5 split at the path's breakpoints too (S jumps at every knot),
+the work of the branch ``knots``; with the knots added to the kinks that
+``classify_boundary`` splits at (emulated) these tests pass. Until that is merged they
+are expected to fail (strict: once it is merged they fail as XPASS, and the marker is
+to be removed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import kinoreach as kr
+from helpers import check_fastest_from_rest, labels_agree_with_s, max_decel_bound
+
+DATA = Path(__file__).resolve().parent / "data"
+
+pytestmark = pytest.mark.xfail(
+    strict=True, reason="needs Definition 5 split at the path's knots (branch knots)")
+
+#: the knot where C_u's fall between the two knots of the stub ends
+PANDA10_DIP = 0.5575430518212934
+#: the full-deceleration bound into the dip leaves X at s = 0.5556424: it is checked
+#: on the 1.8e-3 before the dip
+LENGTH = 0.0018
+
+
+@pytest.fixture(scope="module")
+def panda10():
+    """The stress corpus's case panda/chord/m=42/path10/target0 (seed 4242), eps = 1e-2."""
+    wp = np.loadtxt(DATA / "panda_chord_42_waypoints.csv", delimiter=",", skiprows=1)
+    problem = kr.Problem(kr.robots.load("panda"), kr.JointSpline(wp, knots="chord"))
+    target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.0382024223878217)
+    return problem, kr.reach_avoid_set(problem, target, 1e-2)
+
+
+def test_labels_follow_s_between_the_knots(panda10):
+    """Classified on a stretch of the scan grid's scale, checked across the stub."""
+    labels_agree_with_s(panda10[0], 0.5475427, 0.5675427, window=(0.5575420, 0.5575435))
+
+
+def test_z_u_is_below_full_deceleration_into_the_dip(panda10):
+    problem, ras = panda10
+    bound = max_decel_bound(problem, PANDA10_DIP, LENGTH)
+    s = np.linspace(PANDA10_DIP - LENGTH, PANDA10_DIP, 20001)
+    assert np.all(ras.upper(s) <= bound(s) * (1 + 1e-9) + 1e-12)
+
+
+def test_fastest_from_rest_reaches_the_target(panda10):
+    check_fastest_from_rest(*panda10, (PANDA10_DIP,), LENGTH)
