@@ -37,7 +37,8 @@ from scipy.interpolate import make_interp_spline
 
 import kinoreach as kr
 from helpers import check_fastest_from_rest, labels_agree_with_s, max_decel_bound
-from kinoreach.reachavoid.condition import classify_boundary, condition_s
+from kinoreach.reachavoid.condition import _inside, classify_boundary, condition_s
+from kinoreach.tolerances import END_PROBE, ZERO_INERTIA_RTOL
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -90,6 +91,21 @@ def test_the_i_out_before_the_zero_inertia_kink_is_found(xarm_quintic):
     assert [iv.kind for iv in out] == ["out"]
     assert out[0].s_hi == pytest.approx(XARM_KINK, abs=1e-13)
     assert out[0].s_lo == pytest.approx(0.0710098, abs=1e-6)
+
+
+def test_the_ends_are_probed_out_of_the_zero_inertia_band(xarm_quintic, ur10):
+    """At the xArm7 kink (a zero of M_3) the left end value is taken where M_3 is
+    above the zero-inertia threshold again, a few 1e-12 away; at the UR10 peak (no zero
+    of inertia) END_PROBE inside."""
+    problem, _ = xarm_quintic
+    x = _inside(problem, np.array([XARM_KINK]), np.array([XARM_KINK - 1e-3]))[0]
+    M = np.abs(problem.sample(np.array([XARM_KINK, x])).M)
+    assert M[0, 2] <= ZERO_INERTIA_RTOL * M[0].max()  # the kink is inside the band
+    assert M[1, 2] > ZERO_INERTIA_RTOL * M[1].max()
+    assert 2e-12 < XARM_KINK - x < 1e-10
+    problem, _ = ur10
+    x = _inside(problem, np.array([UR10_PEAK]), np.array([UR10_DIP]))[0]
+    assert x - UR10_PEAK == pytest.approx(END_PROBE, abs=1e-15)
 
 
 @pytest.mark.parametrize("case, window", [
