@@ -42,7 +42,17 @@ panda path 22, xarm7 path 19: an I_out where C_u falls by 3.9 within 4.7e-7 was
 labelled I_in) 8 fail, on two other causes: ur10 path 1 at eps 1e-3, 1e-4 (the
 finite-difference slope of C_u, step 1e-6, spans two knots 6e-7 to the right) and
 xarm7 path 11 (S at a kink that is a zero-inertia point is taken inside the
-zero-inertia band, not as the one-sided limit). Usage::
+zero-inertia band, not as the one-sided limit). With the cache converging on every
+path (main at 897ff9c): default seed 111 ok, 6 failed (xarm7 path 11); seed 4242
+(``--seed 4242 --paths 24``) 120 ok, 12 failed, all "leaves R_eps at once" where Z_u
+followed V^u down an I_out labelled I_in: ur10 path 1 (S at a kink taken with the
+neighbour's candidate), xarm7 path 19 (a chain of switches beside a zero of inertia
+not looked for) and panda path 10 (a fall between two knots 6.3e-7 apart within one
+smooth piece). After S at a piece's ends is taken just inside it
+(reachavoid/condition.py, _inside: ur10 path 1, xarm7 path 11) and the zeros of
+inertia are kinks before chains are looked for (xset/kinks.py: xarm7 path 19): default
+117 ok, 0 failed; seed 4242 126 ok, 6 failed, panda path 10 alone, which needs
+Definition 5 split at the path's knots (tests/test_knot_stubs.py). Usage::
 
     python benchmarks/stress_planner_paths.py                 # the default corpus
     python benchmarks/stress_planner_paths.py --paths 8 --timeout 60 --verbose
