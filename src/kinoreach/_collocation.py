@@ -402,13 +402,17 @@ def _insert(s: Array, rows: _Rows, cuts: Array, field: _Field
     changed = np.repeat(counts > 0, counts + 1)
     fresh = np.flatnonzero(changed)
     new_rows = field.rows(_stages(new_s, fresh))
-    # each new stage's source: its old stage (kept intervals) or its fresh evaluation
+    # each new stage: its old stage (kept intervals), gathered, then the fresh
+    # evaluations written over the placeholders (no concatenated copy of the rows)
     keep = np.repeat(~changed, 2)
-    index = np.empty(keep.size, dtype=np.intp)
+    index = np.zeros(keep.size, dtype=np.intp)
     index[keep] = np.flatnonzero(np.repeat(counts == 0, 2))
-    index[~keep] = 2 * n + np.arange(2 * fresh.size)
-    merged = [np.concatenate([a, b], axis=-1).take(index, axis=-1)
-              for a, b in zip(rows.fields(), new_rows.fields())]
+    put = np.flatnonzero(~keep)
+    merged = []
+    for a, b in zip(rows.fields(), new_rows.fields()):
+        m = a.take(index, axis=-1)
+        m[..., put] = b
+        merged.append(m)
     return new_s, _Rows(*merged), changed, parent
 
 
