@@ -129,7 +129,9 @@ class ActuationController:
     _inv_h: Array = field(init=False, repr=False)  # 1 / h_k (0 on zero-width intervals)
     _knots: list[float] = field(init=False, repr=False)  # the scalar path's copies
     _inv_h_list: list[float] = field(init=False, repr=False)
-    _rows: list[list[float]] = field(init=False, repr=False)
+    #: the scalar path's rows of ``coefficients``, made on first use (a run in s
+    #: evaluates the table on arrays and needs few or none of them)
+    _rows: dict[int, list[float]] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = as_vector(self.s, "controller.s")
@@ -165,7 +167,7 @@ class ActuationController:
         np.divide(1.0, h, out=inv_h, where=h > _TINY)
         for name, value in (("coefficients", coef), ("_columns", np.ascontiguousarray(coef.T)),
                             ("_inv_h", inv_h), ("_knots", s.tolist()),
-                            ("_inv_h_list", inv_h.tolist()), ("_rows", coef.tolist())):
+                            ("_inv_h_list", inv_h.tolist()), ("_rows", {})):
             object.__setattr__(self, name, value)
 
     @classmethod
@@ -297,7 +299,10 @@ class ActuationController:
         k = min(max(bisect_right(ks, s) - 1, 0), len(ks) - 2)
         h_inv = self._inv_h_list[k]
         t = min(max((s - ks[k]) * h_inv, 0.0), 1.0)
-        u0, u1, u2, u3, l0, l1, l2, l3, b0, b1 = self._rows[k]
+        row = self._rows.get(k)
+        if row is None:
+            row = self._rows[k] = self.coefficients[k].tolist()
+        u0, u1, u2, u3, l0, l1, l2, l3, b0, b1 = row
         band = b0 + t * b1
         zu = max(math.sqrt(max(u0 + t * (u1 + t * (u2 + t * u3)), 0.0)) - band, 0.0)
         zl = math.sqrt(max(l0 + t * (l1 + t * (l2 + t * l3)), 0.0)) + band
