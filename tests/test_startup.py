@@ -18,10 +18,12 @@ import kinoreach as kr
 HEAVY = ("matplotlib", "dask", "distributed", "scipy", "pinocchio", "example_robot_data")
 
 
-def _loaded_after(code: str) -> set[str]:
-    """Top-level packages in sys.modules after running ``code`` in a fresh interpreter."""
+def _loaded_after(code: str, top: bool = True) -> set[str]:
+    """Top-level packages (``top``, else all modules) in sys.modules after running
+    ``code`` in a fresh interpreter."""
+    names = "{m.split('.')[0] for m in sys.modules}" if top else "set(sys.modules)"
     probe = (f"{code}\nimport sys, json\n"
-             "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules})))")
+             f"print(json.dumps(sorted({names})))")
     env = {**os.environ, "MPLBACKEND": "Agg"}
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          env=env, check=True, timeout=120)
@@ -53,9 +55,12 @@ def test_solve_without_figures_loads_no_matplotlib(tmp_path):
                        '[simulate]\nx0 = [0.0, 0.0]\n')
     loaded = _loaded_after("from kinoreach.cli import main\n"
                            f"assert main(['solve', {str(problem)!r}, '--out', "
-                           f"{str(tmp_path / 'o')!r}, '--quiet', '--no-figures']) == 0")
-    assert "matplotlib" not in loaded and "dask" not in loaded
-    assert "yaml" not in loaded  # joint_trajectory.yaml of plain words is written directly
+                           f"{str(tmp_path / 'o')!r}, '--quiet', '--no-figures']) == 0",
+                           top=False)
+    top = {m.split(".")[0] for m in loaded}
+    assert not top & {"matplotlib", "dask", "distributed"}, top
+    assert "yaml" not in top  # joint_trajectory.yaml of plain words is written directly
+    assert "scipy.interpolate" not in loaded  # a line: no spline is made
     assert (tmp_path / "o" / "result.json").exists()
     assert (tmp_path / "o" / "joint_trajectory.yaml").exists()
 

@@ -21,14 +21,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.polynomial import Polynomial
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import BSpline, CubicSpline, PPoly
 from scipy.optimize import minimize_scalar
 
 from ._validation import MAX_MAGNITUDE, N_SCAN_MAX, as_bool, as_int, as_s_array, as_scalar, as_vector
 from .errors import AssumptionError, InvalidInputError
 from .tolerances import ASSUMPTION1_REFINE, ASSUMPTION1_XATOL, PATH_C2_RTOL, PATH_DERIVATIVE_RTOL
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # scipy.interpolate (~45 ms) is imported where splines are made
+    from scipy.interpolate import BSpline, PPoly
+
     from .robot import Robot
 
 Array = NDArray[np.float64]
@@ -333,6 +334,8 @@ class JointSpline(Path):
         bc = "natural" if bc_type == "not-a-knot" and wp.shape[0] <= 3 else bc_type
         if wp.shape[0] == 2 and bc_type != "clamped":
             bc = "natural"
+        from scipy.interpolate import CubicSpline
+
         self._spline = CubicSpline(self.knots, wp, bc_type=bc, axis=0)
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
@@ -795,6 +798,8 @@ def path_from(obj: Any, domain: tuple[float, float] | None = None, *,
         ``path``: an unsupported object, a path that is not C², a bad domain, or
         derivatives that do not match q.
     """
+    from scipy.interpolate import BSpline, PPoly
+
     if isinstance(obj, BSpline):
         return _from_bspline(obj, domain)
     if isinstance(obj, PPoly):
@@ -841,6 +846,8 @@ def _domain(domain: tuple[float, float] | None, own: tuple[float, float] | None)
 
 
 def _from_ppoly(pp: PPoly, domain: tuple[float, float] | None, source: str) -> MappedPath:
+    from scipy.interpolate import PPoly
+
     c = np.asarray(pp.c, dtype=float)
     if c.ndim not in (2, 3):
         raise InvalidInputError(f"path: {source} values must be vectors, got c.shape {c.shape}",
@@ -881,6 +888,8 @@ def _check_c2_ppoly(c: Array, x: Array, source: str) -> None:
 
 
 def _from_bspline(spl: BSpline, domain: tuple[float, float] | None) -> MappedPath:
+    from scipy.interpolate import BSpline
+
     t, k = np.asarray(spl.t, dtype=float), int(spl.k)
     c = np.asarray(spl.c, dtype=float)
     if c.ndim not in (1, 2):
@@ -906,6 +915,7 @@ def _from_bspline(spl: BSpline, domain: tuple[float, float] | None) -> MappedPat
 
 
 def _from_toppra(path: Any, domain: tuple[float, float] | None) -> MappedPath:
+    from scipy.interpolate import PPoly
     from toppra.interpolator import AbstractGeometricPath, SplineInterpolator
 
     if isinstance(path, SplineInterpolator) and isinstance(getattr(path, "cspl", None), PPoly):
