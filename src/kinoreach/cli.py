@@ -12,6 +12,7 @@ line on stderr; with ``--json`` it is also a JSON object on stdout
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import sys
@@ -396,6 +397,23 @@ def _print_summary(sm: dict[str, Any]) -> None:
     print(f"  outputs         {sm['output']}/")
 
 
+def _keep_freed_memory() -> None:
+    """Have glibc's malloc keep freed blocks for reuse: by default it returns every
+    block of more than 128 KB to the system when it is freed, and a solve allocates and
+    frees arrays of a few MB thousands of times, each page-faulted in afresh (~30 000
+    faults, ~60 ms of system time on the UR10 benchmark). Nothing where the C library
+    has no ``mallopt``."""
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError, TypeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    mallopt(m_mmap_threshold, 64 << 20)
+    mallopt(m_trim_threshold, 256 << 20)
+
+
 def run() -> None:
     """The ``kinoreach`` console script and ``python -m kinoreach``: :func:`main`, then
     exit without the interpreter's teardown (~0.1 s of freeing SciPy's, Pinocchio's
@@ -403,8 +421,16 @@ def run() -> None:
     and every child process reaped when main returns; only the standard streams are
     flushed. The ordinary exit is kept for ``batch`` (Dask's clusters shut down at
     exit), when other threads or child processes are still running, and when flushing
-    fails (a closed pipe: reported as before)."""
+    fails (a closed pipe: reported as before).
+
+    But for ``batch``, a command runs without the cyclic garbage collector (its passes
+    over the imported modules' objects cost ~60 ms; a solve of any corpus case leaves
+    at most ~2 300 objects of cyclic garbage, and collecting them frees no measurable
+    memory) and with freed memory kept by malloc (:func:`_keep_freed_memory`)."""
     argv = sys.argv[1:]
+    if argv[:1] != ["batch"]:
+        gc.disable()
+        _keep_freed_memory()
     code = main(argv)
     threads, processes = sys.modules.get("threading"), sys.modules.get("multiprocessing")
     if argv[:1] == ["batch"] or (threads is not None and threads.active_count() > 1) or (
