@@ -71,6 +71,25 @@ def test_frozen_segment_is_the_closed_form(shoulder_line, lam, y0):
         assert seg.status == 0 and s_end == 0.0
 
 
+def test_dense_output_is_the_same_bits_for_few_points_and_many(shoulder_line):
+    """ChebyshevOutput evaluates up to SCALAR_POINTS points by its scalar recurrence
+    and more as arrays: the two give the same floats (sub-panel ends, their middles
+    and points outside the span included), so how the points of a call are grouped
+    changes nothing."""
+    seg = frozen.integrate_frozen(shoulder_line, 0.5, (1, 1), 0.9, 0.0, 2.0, 1e-10)
+    dense = seg.sol.interpolants[0]
+    assert isinstance(dense, frozen.ChebyshevOutput) and dense.lo.size > 1
+    rng = np.random.default_rng(3)
+    s = np.concatenate([dense.lo, dense.mid, rng.uniform(dense.t_min, dense.t_max, 400),
+                        [dense.t_min - 1e-3, dense.t_max + 1e-3]])
+    assert s.size > frozen.SCALAR_POINTS
+    many = dense(s)[0]
+    few = np.concatenate([dense(s[i:i + 3])[0] for i in range(0, s.size, 3)])
+    one = np.array([dense(float(x))[0] for x in s])
+    assert np.array_equal(many.view(np.int64), few.view(np.int64))
+    assert np.array_equal(many.view(np.int64), one.view(np.int64))
+
+
 def test_antiderivative_matrix_is_exact_for_polynomials():
     x, q, tinv = frozen._chebyshev(frozen.CHEB_POINTS)
     for k in range(frozen.CHEB_POINTS - 1):  # ∫_1^x t^k dt

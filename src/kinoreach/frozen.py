@@ -101,6 +101,12 @@ SWITCH_RTOL = 1e-9
 #: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow`)
 JUMP_XTOL = 1e-14
 
+#: :class:`ChebyshevOutput` evaluates up to this many points one at a time: its
+#: scalar recurrence rounds as the array one does, and 16 points take ~75 µs that way
+#: against ~100 µs of array set-up (the dense output of a trajectory hands each of
+#: its interpolants the few points in its span)
+SCALAR_POINTS = 16
+
 #: pieces (cache panels) per stretch integrated at once, first and most (doubling in
 #: between): a trajectory that leaves X soon costs a few, a long one few passes.
 #: The first cache panel is cut into pieces growing 8-fold from FIRST_WIDTH
@@ -170,6 +176,8 @@ class ChebyshevOutput:
         t = np.asarray(s, dtype=float)
         if t.ndim == 0:  # one s (root finding): no array set-up
             return np.array([self.value(float(t))])
+        if t.ndim == 1 and 0 < t.size <= SCALAR_POINTS:  # the same bits, sooner
+            return np.array([[self.value(x) for x in t.tolist()]])
         ps = np.minimum(np.maximum(np.searchsorted(self.lo, t, side="right") - 1, 0),
                         self.lo.size - 1)
         uu = np.minimum(np.maximum((t - self.mid[ps]) * self.inv_hw[ps], -1.0), 1.0)
