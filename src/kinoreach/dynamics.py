@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
@@ -252,15 +253,20 @@ class DynamicsCache:
             self._inertia_bounds = (m * (1.0 + HORNER_BOUND_RTOL)).tolist()
         return self._inertia_bounds[self._panel(s)]
 
-    def _locate(self, s: Array) -> tuple[NDArray[np.intp], Array]:
-        """Panel of each s and the local coordinate u in [-1, 1] there."""
-        k = np.minimum(np.maximum(np.searchsorted(self.starts, s, side="right") - 1, 0),
+    def _locate(self, s: Array, direction: str = "right") -> tuple[NDArray[np.intp], Array]:
+        """Panel of each s and the local coordinate u in [-1, 1] there. An s on the
+        boundary of two panels (a path breakpoint, say) is in the panel right of it
+        (``direction="right"``) or left of it (``"left"``, u = 1): its one-sided
+        values and derivatives."""
+        side: Literal["left", "right"] = "left" if direction == "left" else "right"
+        k = np.minimum(np.maximum(np.searchsorted(self.starts, s, side=side) - 1, 0),
                        self.starts.size - 1)
         return k, (s - self.centres[k]) / self.half[k]
 
-    def values(self, s: Array) -> Array:
-        """The stacked interpolant ``[q, q', q'', M, C, g]`` at ``s``, ``(n, 6 nv)``."""
-        return _horner(self.coef, *self._locate(s))
+    def values(self, s: Array, direction: str = "right") -> Array:
+        """The stacked interpolant ``[q, q', q'', M, C, g]`` at ``s``, ``(n, 6 nv)``
+        (from the panel on the side ``direction`` of a panel boundary)."""
+        return _horner(self.coef, *self._locate(s, direction))
 
     def _derivative_coef(self) -> Array:
         """The panel polynomials of d/ds of M, C, g (degree − 1)."""
@@ -270,25 +276,28 @@ class DynamicsCache:
             self._dcoef = self.coef[:-1, :, 3 * self.nv:] * powers / self.half[None, :, None]
         return self._dcoef
 
-    def derivatives(self, s: Array) -> DynamicsSlope:
-        """d/ds of M, C and g at ``s`` (exact derivatives of the panel polynomials)."""
-        y = _horner(self._derivative_coef(), *self._locate(s))
+    def derivatives(self, s: Array, direction: str = "right") -> DynamicsSlope:
+        """d/ds of M, C and g at ``s`` (exact derivatives of the panel polynomials; at a
+        path breakpoint, where they jump, the one-sided ones of ``direction``)."""
+        y = _horner(self._derivative_coef(), *self._locate(s, direction))
         nv = self.nv
         return DynamicsSlope(M=y[:, :nv], C=y[:, nv:2 * nv], g=y[:, 2 * nv:])
 
-    def sample(self, s: Array) -> PathSample:
-        return PathSample.from_stacked(s, self.values(s))
+    def sample(self, s: Array, direction: str = "right") -> PathSample:
+        return PathSample.from_stacked(s, self.values(s, direction))
 
-    def sample_with_derivatives(self, s: Array) -> tuple[PathSample, DynamicsSlope]:
-        """:meth:`sample` and :meth:`derivatives` at ``s``, bit for bit, from one Horner
-        scheme: the derivative polynomials, a degree lower, get a leading zero
-        coefficient (0 · u + c = c exactly)."""
+    def sample_with_derivatives(self, s: Array, direction: str = "right"
+                                ) -> tuple[PathSample, DynamicsSlope]:
+        """:meth:`sample` and :meth:`derivatives` at ``s`` (one-sided in ``direction``
+        at a panel boundary), bit for bit, from one Horner scheme: the derivative
+        polynomials, a degree lower, get a leading zero coefficient (0 · u + c = c
+        exactly)."""
         if self._vdcoef is None:
             d = self._derivative_coef()
             pad = np.zeros((1, *d.shape[1:]))
             self._vdcoef = np.ascontiguousarray(
                 np.concatenate([self.coef, np.concatenate([pad, d])], axis=2))
-        y = _horner(self._vdcoef, *self._locate(s))
+        y = _horner(self._vdcoef, *self._locate(s, direction))
         nv = self.nv
         d = y[:, 6 * nv:]
         return (PathSample.from_stacked(s, y[:, :6 * nv]),

@@ -78,6 +78,12 @@ class Numeric:
         self._last_point = smp
         return smp
 
+    def one_sided_sample(self, s: Array, direction: str) -> PathSample:
+        """The sample at ``s`` as the limit from the right or left (``direction``) at a
+        path breakpoint, where the dynamics cache's panels meet; RNEA here (the path
+        and its first two derivatives are continuous there: one value)."""
+        return self.sample(s)
+
     def inertia(self, s: Array) -> Array:
         """M(s) of the path dynamics at ``s``, ``(n, nv)`` (the sample's ``M``)."""
         return self.sample(s).M
@@ -124,7 +130,8 @@ class Numeric:
 
         Every candidate tied at the minimum (upper) or maximum (lower) is differentiated
         by one-sided differences and the right (or left) derivative of the min/max is
-        taken, so the result is the correct one-sided slope at a kink too.
+        taken, so the result is the correct one-sided slope at a kink too, and at a
+        path breakpoint whose neighbouring pieces are longer than 2 SLOPE_STEP.
         """
         h = _step(direction)
         n = s.shape[0]
@@ -152,11 +159,12 @@ class Numeric:
         at ``s`` (else it differentiates numerically)."""
         return False
 
-    def candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp]
-                             ) -> tuple[PathSample, Array, Array]:
-        """``(sample, C_k(s), right dC_k/ds)`` of the candidate columns ``k`` (one per
-        point): the boundary on a smooth piece whose active candidate is known."""
-        h = SLOPE_STEP
+    def candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp],
+                             direction: str = "right") -> tuple[PathSample, Array, Array]:
+        """``(sample, C_k(s), one-sided dC_k/ds)`` of the candidate columns ``k`` (one
+        per point): the boundary on a smooth piece whose active candidate is known;
+        the slope from the right (``direction="right"``) or the left."""
+        h = _step(direction)
         n = s.shape[0]
         smp_all = self.sample(np.concatenate([s, s + h, s + 2 * h]))
         cols = self.candidates.side(side, smp_all)
@@ -165,11 +173,12 @@ class Numeric:
             slope = one_sided_difference(c0, c1, c2, h)
         return smp_all.take(slice(0, n)), c0, np.where(np.isfinite(slope), slope, 0.0)
 
-    def known_candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp]
+    def known_candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp],
+                                   direction: str = "right"
                                    ) -> tuple[PathSample, Array, Array]:
         """:meth:`candidate_with_slope` where :meth:`knows_candidate` holds (not checked
         again)."""
-        return self.candidate_with_slope(side, s, k)
+        return self.candidate_with_slope(side, s, k, direction)
 
     def pair_difference(self, side: Side, s: Array, ka: NDArray[np.intp],
                         kb: NDArray[np.intp]) -> Array:
@@ -230,23 +239,31 @@ class ClosedForm(Numeric):
     def _covers(self, *s: Array) -> bool:
         return self.cache.covers(np.concatenate(s))
 
-    def _row_sample(self, smp: PathSample, d_smp: DynamicsSlope
+    def _row_sample(self, smp: PathSample, d_smp: DynamicsSlope, direction: str = "right"
                     ) -> tuple[PathSample, DynamicsSlope]:
         """The rows of :class:`~kinoreach.xset.candidates.AffineRows` at a cached sample
-        and their s-derivatives (q‴ from the cache's polynomials)."""
+        and their s-derivatives (q‴ from the cache's polynomials, one-sided in
+        ``direction`` at a path breakpoint, as ``d_smp`` is)."""
         if not self.rows.accel:
             return smp, d_smp
-        return self.rows.sample(smp), self.rows.slope(smp, d_smp, self._dddq(smp.s))
+        return self.rows.sample(smp), self.rows.slope(smp, d_smp,
+                                                      self._dddq(smp.s, direction))
 
-    def _dddq(self, s: Array) -> Array:
-        """q‴(s): the exact derivative of the cache's panel polynomials of q''."""
+    def _dddq(self, s: Array, direction: str = "right") -> Array:
+        """q‴(s): the exact derivative of the cache's panel polynomials of q'' (from
+        the panel on the side ``direction`` of a panel boundary)."""
         cache, nv = self.cache, self.layout.nv
         if self._d3 is None:
             powers = np.arange(cache.degree, 0, -1, dtype=float)[:, None, None]
             self._d3 = cache.coef[:-1, :, 2 * nv:3 * nv] * powers / cache.half[None, :, None]
-        k = np.clip(np.searchsorted(cache.starts, s, side="right") - 1, 0,
-                    cache.starts.size - 1)
-        return _horner(self._d3, k, (s - cache.centres[k]) / cache.half[k])
+        return _horner(self._d3, *cache._locate(s, direction))
+
+    def one_sided_sample(self, s: Array, direction: str) -> PathSample:
+        """From the cache's panel on the side ``direction`` of a path breakpoint (the
+        two panels' interpolants differ there by their interpolation errors)."""
+        if not self._covers(s):
+            return super().one_sided_sample(s, direction)
+        return self.cache.sample(s, direction)
 
     # ---------------------------------------------------------- one state at a time
     def inertia(self, s: Array) -> Array:
@@ -326,10 +343,12 @@ class ClosedForm(Numeric):
                             ) -> tuple[PathSample, Array, Array]:
         """As :meth:`Numeric.boundary_with_slope`, from the derivatives of the dynamics
         cache: exact slopes of the tied torque candidates, one-sided differences for
-        tied state-limit columns."""
+        tied state-limit columns. At a path breakpoint, where the derivatives of the
+        path dynamics jump, they are those of the cache's panel on the side
+        ``direction`` (the one-sided slope of C there)."""
         if not self._covers(s, s + 2 * _step(direction)):
             return super().boundary_with_slope(side, s, direction)
-        smp, d_smp = self.cache.sample_with_derivatives(s)
+        smp, d_smp = self.cache.sample_with_derivatives(s, direction)
         return self._analytic_slopes(side, s, direction, smp, d_smp,
                                      self.candidates.columns(smp))
 
@@ -354,7 +373,7 @@ class ClosedForm(Numeric):
         d_sq = np.zeros(rows.size)
         tl = self.rows
         torque = layout.is_torque(side, ks)
-        r_smp, r_d = self._row_sample(smp, d_smp)
+        r_smp, r_d = self._row_sample(smp, d_smp, direction)
         if side == "upper":
             i, j = layout.pair_joints(ks[torque])
             d_sq[torque] = torque_pair_candidates(r_smp, r_d, rows[torque], i, j,
@@ -414,19 +433,20 @@ class ClosedForm(Numeric):
             return False
         return bool(k.max() <= 0) if side == "lower" else bool(self.layout.is_pair(side, k).all())
 
-    def candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp]
-                             ) -> tuple[PathSample, Array, Array]:
+    def candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp],
+                             direction: str = "right") -> tuple[PathSample, Array, Array]:
         if not self.knows_candidate(side, s, k):
-            return super().candidate_with_slope(side, s, k)
-        return self.known_candidate_with_slope(side, s, k)
+            return super().candidate_with_slope(side, s, k, direction)
+        return self.known_candidate_with_slope(side, s, k, direction)
 
-    def known_candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp]
+    def known_candidate_with_slope(self, side: Side, s: Array, k: NDArray[np.intp],
+                                   direction: str = "right"
                                    ) -> tuple[PathSample, Array, Array]:
         if side == "lower":
-            return self.cache.sample(s), np.zeros(s.size), np.zeros(s.size)
-        smp, d_smp = self.cache.sample_with_derivatives(s)
+            return self.cache.sample(s, direction), np.zeros(s.size), np.zeros(s.size)
+        smp, d_smp = self.cache.sample_with_derivatives(s, direction)
         i, j = self.layout.pair_joints(k)
-        r_smp, r_d = self._row_sample(smp, d_smp)
+        r_smp, r_d = self._row_sample(smp, d_smp, direction)
         y, dy = torque_pair_candidates(r_smp, r_d, np.arange(s.size), i, j,
                                        self.rows.tau_min, self.rows.tau_max)
         assert dy is not None  # derivatives were given
