@@ -1,17 +1,24 @@
-"""Offset stretches of Algorithm 2 (docs/paper_map.md, departure 17).
+"""Offset stretches of Algorithm 2 (docs/paper_map.md, departure 17), the fallback
+where its trajectories would saw-tooth.
 
 On the stress corpus's xArm7 chord-knot path 4 (30 planner waypoints, stubs included)
-C_u is so steep on two stretches labelled I_out (I_in runs between close path knots,
-in fact) that every trajectory of Algorithm 2 from C_u − δ met V^u again within 1e-10
-to 3e-8 of s, and the set took 3919 pieces (3875 of them such teeth) and 8-12 s at
-ε = 1e-4. Where the curve Γ = C_u − δ is viable (condition (21) with Γ for C) it is now
-a piece of Z_u itself. Checked here: the set has few pieces; Γ is forward-invariant under
-full deceleration (an independent DOP853 integration from states on it); and the
-closed loop from states on and next to it reaches the target.
+C_u is so steep on two stretches labelled I_out that every trajectory of Algorithm 2
+from C_u − δ met V^u again within 1e-10 to 3e-8 of s, and the set took 3919 pieces
+(3875 of them such teeth) and 8-12 s at ε = 1e-4. Where the curve Γ = C_u − δ is viable
+(condition (21) with Γ for C) it is a piece of Z_u itself. Those I_out were I_in runs
+between close path knots: Definition 5 is now split at knots (tests/test_knots.py) and
+no stretch of the stress corpus saw-tooths any more, so the fallback is exercised here
+on the labels of Definition 5 not split at knots (``classify_boundary(...,
+at_breakpoints=False)``, the labels of kinoreach before). Checked: the set has few
+pieces; Γ is forward-invariant under full deceleration (an independent DOP853
+integration from states on it); and the closed loop from states on and next to it
+reaches the target.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +27,7 @@ from scipy.integrate import solve_ivp
 
 import kinoreach as kr
 from kinoreach.reachavoid import BoundaryStretch
+from kinoreach.reachavoid.condition import classify_boundary
 from kinoreach.reachavoid.extend import _offset_viable
 
 WAYPOINTS = Path(__file__).resolve().parent / "data" / "xarm7_sawtooth_30_waypoints.csv"
@@ -28,7 +36,16 @@ EPS = 1e-4
 
 
 @pytest.fixture(scope="module")
-def sawtooth():
+def unsplit():
+    """Algorithm 2 on the labels of Definition 5 not split at the path's knots."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(importlib.import_module("kinoreach.reachavoid.extend"), "classify_boundary",
+                   functools.partial(classify_boundary, at_breakpoints=False))
+        yield
+
+
+@pytest.fixture(scope="module")
+def sawtooth(unsplit):
     wp = np.loadtxt(WAYPOINTS, delimiter=",", skiprows=1)
     problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"))
     ras = kr.reach_avoid_set(problem, TARGET, EPS)
@@ -97,11 +114,12 @@ def test_fastest_from_rest_crosses_the_left_end_of_an_offset_stretch(sawtooth):
     ras.fastest((0.0, 0.0))
 
 
-def test_left_limit_starts_take_the_offset_stretch_too():
+def test_left_limit_starts_take_the_offset_stretch_too(unsplit):
     """The stress corpus's xArm7 chord-knot path 19 (45 waypoints): at eps = 1e-5 every
     start of line 21 there uses C_u's left limit (C_u changes by more than 1 % of δ within
     1e-12 of s), and Algorithm 2 built more than 10000 teeth and raised; at 1e-4 it took
-    12-35 s. Both now follow C_u − δ."""
+    12-35 s. Both follow C_u − δ (with Definition 5 split at knots there is no I_out
+    there: an I_in between the knots 0.69227738 and 0.69227916)."""
     wp = np.loadtxt(Path(__file__).resolve().parent / "data" / "xarm7_chord_45_waypoints.csv",
                     delimiter=",", skiprows=1)
     problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"))

@@ -28,6 +28,8 @@ from scipy.optimize import brentq
 import kinoreach as kr
 from helpers import BOUNDARY_INSET
 from kinoreach import flow
+from kinoreach.reachavoid.extend import _start_off_boundary
+from kinoreach.tolerances import LEFT_LIMIT_STEP
 
 UR10_CSV = FsPath(__file__).resolve().parents[1] / "examples" / "ur10_50_waypoints.csv"
 XARM7_CSV = FsPath(__file__).parent / "data" / "xarm7_stub_23_waypoints.csv"
@@ -239,10 +241,13 @@ def test_ur10_csv_closed_loops_cross_the_dip_at_the_zero_inertia_point(ur10_prob
 
 def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
     """A chord-knot spline (benchmarks/stress_planner_paths.py, seed 20261214, path 22)
-    with knots 4.7e-7 apart: C_u² steps from 1.6085 to 1.6107 at the knot
-    s_k = 0.16764680717663505, the right end of an I_out. Algorithm 2's start
-    C_u(s_k) − ε (l. 21) was above C_u just left of s_k at ε = 1e-4, and T_b made no
-    progress (IntegrationError)."""
+    with knots 4.7e-7 apart: C_u rises by 1.4e-3 within 1e-13 right of the knot
+    s_k = 0.16764680717663505. Algorithm 2 once started there (the right end of an I_out,
+    before Definition 5 was split at knots) at C_u(s_k + 1e-14) − ε, above C_u just left
+    of s_k at ε = 1e-4, and T_b made no progress (IntegrationError). A start of line 21
+    inside that rise takes the left limit of C_u; at the knot itself C_u's value from
+    the left. (That this knot piece is an I_out, and what the set does there, is in
+    tests/test_knots.py.)"""
     wp = np.loadtxt(FsPath(__file__).parent / "data" / "panda_chord_31_waypoints.csv",
                     delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
@@ -251,11 +256,16 @@ def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
     left, at = np.sqrt(problem.boundary_sq("upper", [knot - 1e-12, knot + 1e-13]))
     assert at - left > 2e-4  # the step is larger than eps
     eps = 1e-4
+    q = knot + 5e-13
+    sd, delta = _start_off_boundary(problem, "upper", q, eps)
+    c_q, c_left = np.sqrt(problem.boundary_sq("upper", [q, q - LEFT_LIMIT_STEP]))
+    assert delta == eps and c_q - c_left > 1e-6
+    assert sd == pytest.approx(c_left - eps, abs=1e-15)
+    traj = flow.integrate_backward(problem, q, sd, 0.0, 0.0)
+    assert traj.s_lo < knot - 1e-6  # progress
+    sd, _ = _start_off_boundary(problem, "upper", knot, eps)
+    assert sd == pytest.approx(left - eps, abs=1e-9)
     ras = kr.reach_avoid_set(problem, kr.Target(0.3838331873382636, 0.14582846599888483,
                                                       0.38441147836674444), eps)
     assert ras.s_min == 0.0
-    piece = next(p for p in ras.pieces("upper") if isinstance(p, flow.Trajectory)
-                 and abs(p.s_hi - knot) < 1e-12)
-    assert piece.sd_start == pytest.approx(left - eps, abs=1e-9)
-    assert piece.s_lo < knot - 1e-6  # progress
     assert_trajectories_inside(problem, ras, zero_inertia_points(problem))

@@ -182,10 +182,11 @@ LEFT_LIMIT_DELTA_FRACTION = 0.01
 
 #: extend: a trajectory of Algorithm 2 (l. 22) that meets V again within this length
 #: of s is a tooth of a sawtooth: where C is steep and the flow at C − δ points into X
-#: (so far always an I_in run between close path knots that the scan grid labels
-#: I_out), each T_b from C − δ meets V within 1e-10 … 3e-8 of s (3875 of them on the
-#: stress corpus's xarm7 path 4); the offset stretch C − δ is followed instead where
-#: it is viable (docs/paper_map.md, departure 17)
+#: (so far always an I_in run between close path knots that the scan grid labelled
+#: I_out before Definition 5 was split at knots), each T_b from C − δ meets V within
+#: 1e-10 … 3e-8 of s (3875 of them on the xarm7 path of tests/test_offset_stretch.py);
+#: the offset stretch C − δ is followed instead where it is viable (docs/paper_map.md,
+#: departure 17)
 SAWTOOTH_LENGTH = 1e-6
 #: ... its viability is checked on this many points of the I_out at least (and on the
 #: problem's scan grid), the last sign change refined to ROOT_XTOL by bisection

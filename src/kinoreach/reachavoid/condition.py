@@ -75,7 +75,8 @@ def _condition(problem: Problem, side: Side, smp: PathSample, x2: Array, m: Arra
 
 
 def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
-                      n_scan: int = SCAN_POINTS) -> list[BoundaryInterval]:
+                      n_scan: int = SCAN_POINTS, *, at_breakpoints: bool = True
+                      ) -> list[BoundaryInterval]:
     """Partition [s_lo, s_hi] of V^u or V^l into I_in / I_out (Definition 5).
 
     Parameters
@@ -88,28 +89,37 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         The stretch [(x_end)_1, (x_start)_1] handed to Algorithm 2.
     n_scan
         Density of the scan grid (points per unit of s).
+    at_breakpoints
+        Split at the path's breakpoints too (the default). False splits at kinks only,
+        as kinoreach did before; the tests of the fallback of docs/paper_map.md,
+        departure 17, use it.
 
     Returns
     -------
     list of BoundaryInterval
-        Left to right. Adjacent intervals of the same kind are separate only at kinks;
-        intervals narrower than 1e-13 are dropped.
+        Left to right. Adjacent intervals of the same kind are separate only at kinks
+        and path breakpoints; intervals narrower than 1e-13 are dropped.
 
     Notes
     -----
-    The stretch is split at the kinks of the boundary, where the left and right
-    derivatives of C differ (docs/paper_map.md, typo 5); on each smooth piece S is
+    The stretch is split where C is not smooth, so that its left and right derivatives
+    may differ (docs/paper_map.md, typo 5 and departure 8): at the kinks of the
+    boundary (the active candidate changes) and at the path's breakpoints
+    (:meth:`kinoreach.Path.breakpoints`: the knots of a spline, where q''' and with it
+    the slopes of M, C, g jump, so C has a kink and S a jump). On each smooth piece S is
     continuous, its sign is sampled on the problem's scan grid
     (:meth:`kinoreach.xset.table.BoundaryTable.scan_points`; values on the boundary
-    table are computed once per problem) and at the piece's ends (one-sided values at the kinks), and
-    every sign change is refined to 1e-13 in s by a vectorised Illinois iteration that
-    evaluates S only inside the piece. The finite number of roots of S is what makes
-    L finite in the proof of Theorem 1 (i).
+    table are computed once per problem) and at the piece's ends (one-sided values at
+    kinks and breakpoints), and every sign change is refined to 1e-13 in s by a
+    vectorised Illinois iteration that evaluates S only inside the piece. The finite
+    number of roots of S is what makes L finite in the proof of Theorem 1 (i).
     """
     if not s_hi > s_lo:
         return []
-    kinks = problem.kinks(side, (s_lo, s_hi), n_scan)
-    edges = np.concatenate([[s_lo], kinks[(kinks > s_lo) & (kinks < s_hi)], [s_hi]])
+    breaks = problem.kinks(side, (s_lo, s_hi), n_scan)
+    if at_breakpoints:
+        breaks = np.union1d(breaks, np.asarray(problem.path.breakpoints(), dtype=float))
+    edges = np.concatenate([[s_lo], breaks[(breaks > s_lo) & (breaks < s_hi)], [s_hi]])
     segs = [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a > 1e-13]
     if not segs:
         return []
@@ -180,7 +190,7 @@ def _condition_with(problem: Problem, side: Side, s: Array, cand: NDArray[np.int
     known = cand >= 0
     if known.any() and problem.xset.knows_candidate(side, s[known], cand[known]):
         out[known] = _condition(problem, side, *problem.xset.known_candidate_with_slope(
-            side, s[known], cand[known]))
+            side, s[known], cand[known], direction))
     else:
         known[:] = False
     if not known.all():

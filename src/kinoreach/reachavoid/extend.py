@@ -20,7 +20,8 @@ y = Q(Z) after each (line 25). Here consecutive intervals are visited in groups:
   backward flow with constant λ is unique (Lemma 3);
 * where that trajectory meets V again within SAWTOOTH_LENGTH of s (a sawtooth of
   tiny ones: C steeper than the flow just inside it), the curve C ∓ δ is followed
-  while it is viable, and T_b starts from its left end (docs/paper_map.md, departure 17).
+  while it is viable, and T_b starts from its left end (docs/paper_map.md, departure 17:
+  a fallback that no corpus path needs since Definition 5 is split at path knots).
 """
 
 from __future__ import annotations
@@ -183,9 +184,11 @@ def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
     departure 5); and |δ|. The trajectory runs left from q, so where C has a step at q
     (a knot of a chord-knot spline) its left limit, taken :data:`LEFT_LIMIT_STEP` to the
     left, is used when it is inside by more than :data:`LEFT_LIMIT_DELTA_FRACTION` δ:
-    otherwise the start would lie outside X just left of q and T_b make no progress."""
+    otherwise the start would lie outside X just left of q and T_b make no progress.
+    C(q) is the limit from the left where q is a path breakpoint (the end of an I_out
+    there, Definition 5 being split at them)."""
     at = np.array([q, q - LEFT_LIMIT_STEP]) if q - LEFT_LIMIT_STEP >= 0.0 else np.array([q])
-    lo_sq, up_sq = problem.bounds_sq_at(problem.sample(at))
+    lo_sq, up_sq = problem.bounds_sq_at(problem.xset.one_sided_sample(at, "left"))
     c_lo, c_up = np.sqrt(lo_sq), np.sqrt(up_sq)
     delta = min(eps, 0.5 * float(c_up[0] - c_lo[0]))  # |δ|, at most half the slice width
     if at.size > 1:
