@@ -11,11 +11,8 @@ labels the stretch I_in; Z_u follows V^u down the fall, up to 0.197 above what f
 deceleration can pass, and ``fastest((0, 0))`` raises "the extreme trajectory leaves
 R_eps at once" at s = 0.5575425848 (targets at s = 1 and at s = 0.727, every eps).
 
-The fix is Definition 5 split at the path's breakpoints too (S jumps at every knot),
-the work of the branch ``knots``; with the knots added to the kinks that
-``classify_boundary`` splits at (emulated) these tests pass. Until that is merged they
-are expected to fail (strict: once it is merged they fail as XPASS, and the marker is
-to be removed).
+The fix is Definition 5 split at the path's breakpoints too (S jumps at every knot):
+``classify_boundary`` takes S with one-sided slopes on each side of a knot.
 """
 
 from __future__ import annotations
@@ -29,9 +26,6 @@ import kinoreach as kr
 from helpers import check_fastest_from_rest, labels_agree_with_s, max_decel_bound
 
 DATA = Path(__file__).resolve().parent / "data"
-
-pytestmark = pytest.mark.xfail(
-    strict=True, reason="needs Definition 5 split at the path's knots (branch knots)")
 
 #: the knot where C_u's fall between the two knots of the stub ends
 PANDA10_DIP = 0.5575430518212934
