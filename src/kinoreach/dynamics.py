@@ -139,11 +139,12 @@ class DynamicsCache:
     amplifies the cache's error near zero-inertia points (a cache error of 7e-11 moved
     Z_u by 1.6e-8 relative on the corpus's UR10 spline); where rounding noise stops
     the gain (on chord-knot splines, ~1e-11), tol is enough.
-    ``max_error`` reports what was reached and ``converged`` whether it is
-    below ``tol``: a cache that stopped at ``max_panels`` or after ``max_rounds``
-    halvings above its tolerance (a path with a jump, say) must not be used —
-    :class:`kinoreach.Problem` then evaluates RNEA directly. Evaluation is a binary
-    search and a Horner scheme, for one s or many.
+    ``max_error`` reports what was reached and ``converged`` whether every panel's
+    error is below ``tol`` or its rounding noise (:meth:`_errors`): a cache that
+    stopped at ``max_panels`` or after ``max_rounds`` halvings above its tolerance (a
+    path with a jump, say) must not be used — :class:`kinoreach.Problem` then
+    evaluates RNEA directly. Evaluation is a binary search and a Horner scheme, for
+    one s or many.
     """
 
     def __init__(self, model: pin.Model, data: pin.Data, path: Path, *, tol: float = 1e-10,
