@@ -52,7 +52,9 @@ smooth piece). After S at a piece's ends is taken just inside it
 (reachavoid/condition.py, _inside: ur10 path 1, xarm7 path 11) and the zeros of
 inertia are kinks before chains are looked for (xset/kinks.py: xarm7 path 19): default
 117 ok, 0 failed; seed 4242 126 ok, 6 failed, panda path 10 alone, which needs
-Definition 5 split at the path's knots (tests/test_knot_stubs.py). Usage::
+Definition 5 split at the path's knots (tests/test_knot_stubs.py). With that split
+(reachavoid/condition.py): default 117 ok, 0 failed; seed 4242 132 ok, 0 failed (144
+of 144 sets solved). Usage::
 
     python benchmarks/stress_planner_paths.py                 # the default corpus
     python benchmarks/stress_planner_paths.py --paths 8 --timeout 60 --verbose
