@@ -60,6 +60,12 @@ reference median 0.75 s, max 6.25 s. ``--only 0,2,3,7,8,9,11``: 25 cases (1 set 
 position limits), 140 runs, 140 ok, 0 flagged, 385 s; collocation median 0.09 s, max
 0.41 s per run.
 
+Definition 5 split at path knots (2026-12-18, later; docs/paper_map.md, departure 8):
+default subset 72 runs, 72 ok; ``--only 1,10,13,19,22`` (the paths whose sets changed):
+20 cases, 116 runs, 116 ok, 0 failed. Before the split ``--only 19,22`` failed 24 of its
+48 runs ("left_upper", every start on xarm7 path 19 target 0, rest and mid on panda path
+22): Z_u followed V^u over knot pieces where the full deceleration leaves X.
+
 Usage::
 
     python benchmarks/stress_closed_loop.py                     # default: paths 4, 5, 6

@@ -32,7 +32,14 @@ then --only): 139 cases, 138 solved, 1 refused, 0 failed. 2026-12-18: the same, 
 39 s, the slowest case 2.8 s; xarm7 path 4 at eps 1e-4 (3919 pieces, 8-12 s: a sawtooth
 of trajectories of Algorithm 2 meeting V^u within 1e-8 on two steep stretches labelled
 I_out, I_in runs between close path knots in fact) now follows
-C_u - δ there (docs/paper_map.md, departure 17): 47 pieces, 0.3 s. Usage::
+C_u - δ there (docs/paper_map.md, departure 17): 47 pieces, 0.3 s. Later that day
+Definition 5 was split at path knots (departure 8): no set of the corpus has an offset
+stretch any more (12 had one: I_in runs between close knots, followed δ below C_u), and
+short knot pieces that the unsplit scan had put inside an I_in turned out to hold I_out
+(ur5 path 4, ur10 path 1, panda paths 10 and 22, xarm7 path 19: Z_u followed V^u
+where the full deceleration leaves X; stress_closed_loop.py --only 19,22 failed 24 of
+48 runs before). 139 cases, 138 solved, 1 refused, 0 failed; Z_l unchanged, Z_u
+unchanged to 4e-10 on the 106 other sets. Usage::
 
     python benchmarks/stress_planner_paths.py                 # the default corpus
     python benchmarks/stress_planner_paths.py --paths 8 --timeout 60 --verbose
