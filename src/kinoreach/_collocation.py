@@ -375,22 +375,23 @@ def _collocation_y(sol: _Solution, k: NDArray[np.intp], theta: Array) -> Array:
     return sol.y[k] + h * (F1 * theta + (F2 - F1) * (0.5 * theta * theta - c1 * theta) / (c2 - c1))
 
 
-def _steep(rows: _Rows) -> NDArray[np.bool_]:
-    """Intervals where λ's boundary Z_u² or Z_l² changes by a large part of itself
-    between the stages (√ of a cubic piece that starts near 0, where Z_l leaves 0)."""
-    bad = np.zeros(rows.zu.size // 2, dtype=bool)
-    for z in (rows.zu, rows.zl):
+def _steep(zu: Array, zl: Array) -> NDArray[np.bool_]:
+    """Intervals where λ's boundary Z_u² or Z_l² (at the stages, flat) changes by a
+    large part of itself between the stages (√ of a cubic piece that starts near 0,
+    where Z_l leaves 0)."""
+    bad = np.zeros(zu.size // 2, dtype=bool)
+    for z in (zu, zl):
         z2 = (z * z).reshape(-1, 2)
         bad |= np.abs(z2[:, 1] - z2[:, 0]) > Z_VARIATION * np.maximum(np.minimum(z2[:, 0], z2[:, 1]), 1e-300)
     return bad
 
 
-def _insert(s: Array, rows: _Rows, cuts: Array, field: _Field
-            ) -> tuple[Array, _Rows, NDArray[np.bool_], NDArray[np.intp]]:
+def _split_grid(s: Array, cuts: Array
+                ) -> tuple[Array, NDArray[np.bool_], NDArray[np.intp], NDArray[np.bool_]]:
     """The grid with the points ``cuts`` (inside its intervals) added:
-    ``(new s, rows at its stages, changed, parent)``, where ``changed`` marks the new
-    intervals whose stages were evaluated afresh and ``parent`` the old interval each
-    new one lies in."""
+    ``(new s, changed, parent, split)``, where ``changed`` marks the new intervals that
+    lie in a split old one, ``parent`` the old interval each new one lies in and
+    ``split`` the old intervals that were split."""
     n = s.size - 1
     cuts = np.unique(cuts)
     cuts = cuts[~np.isin(cuts, s)]
@@ -399,14 +400,24 @@ def _insert(s: Array, rows: _Rows, cuts: Array, field: _Field
     # old interval k becomes intervals k + (cuts before it) ... : its parent index
     counts = np.bincount(pos - 1, minlength=n)[:n]  # cuts inside each old interval
     parent = np.repeat(np.arange(n), counts + 1)
-    changed = np.repeat(counts > 0, counts + 1)
+    split = counts > 0
+    return new_s, np.repeat(split, counts + 1), parent, split
+
+
+def _insert(s: Array, rows: _Rows, cuts: Array, field: _Field
+            ) -> tuple[Array, _Rows, NDArray[np.bool_], NDArray[np.intp]]:
+    """The grid with the points ``cuts`` (inside its intervals) added:
+    ``(new s, rows at its stages, changed, parent)``, where ``changed`` marks the new
+    intervals whose stages were evaluated afresh and ``parent`` the old interval each
+    new one lies in."""
+    new_s, changed, parent, split = _split_grid(s, cuts)
     fresh = np.flatnonzero(changed)
     new_rows = field.rows(_stages(new_s, fresh))
     # each new stage: its old stage (kept intervals), gathered, then the fresh
     # evaluations written over the placeholders (no concatenated copy of the rows)
     keep = np.repeat(~changed, 2)
     index = np.zeros(keep.size, dtype=np.intp)
-    index[keep] = np.flatnonzero(np.repeat(counts == 0, 2))
+    index[keep] = np.flatnonzero(np.repeat(~split, 2))
     put = np.flatnonzero(~keep)
     merged = []
     for a, b in zip(rows.fields(), new_rows.fields()):
@@ -557,15 +568,31 @@ def _fast(h: Array, Y: Array, F: Array) -> NDArray[np.bool_]:
     return h * fmax > Y_VARIATION * np.maximum(ymin, 1e-300)
 
 
-def _split_fast(field: _Field, s: Array, rows: _Rows, predict: Callable[[Array], Array]
-                ) -> tuple[Array, _Rows]:
+def _split_steep(field: _Field, s: Array) -> Array:
+    """The grid with the intervals where λ's boundaries are steep (:func:`_steep`)
+    split evenly, at most KINK_LEVELS times (the controller's table alone: no rows)."""
+    if field.constant:
+        return s
+    check = np.arange(s.size - 1)
+    for _ in range(KINK_LEVELS):
+        zu, zl = field.controller.inner_boundaries(_stages(s, check))
+        bad = np.zeros(s.size - 1, dtype=bool)
+        bad[check[_steep(zu, zl)]] = True
+        if not bad.any():
+            break
+        s, fresh, _, _ = _split_grid(s, _even_cuts(s, bad))
+        check = np.flatnonzero(fresh)
+    return s
+
+
+def _split_fast(s: Array, predict: Callable[[Array], Array]) -> Array:
     """The grid with the intervals where y varies fast on the guess (its slope between
     the stages) split evenly, at most KINK_LEVELS times, before the solve: each split
     found only after a solve costs a solve of the rest of the window."""
     check = np.arange(s.size - 1)
     for _ in range(KINK_LEVELS):
         h = np.diff(s)[check]
-        g = predict(_stages(s).reshape(-1, 2)[check])
+        g = predict(_stages(s, check).reshape(-1, 2))
         with np.errstate(invalid="ignore", divide="ignore"):
             slope = np.abs(g[:, 1] - g[:, 0]) / (h * (_C[1] - _C[0]))
         fast = check[_fast(h, g, slope[:, None])]
@@ -573,9 +600,9 @@ def _split_fast(field: _Field, s: Array, rows: _Rows, predict: Callable[[Array],
             break
         bad = np.zeros(s.size - 1, dtype=bool)
         bad[fast] = True
-        s, rows, fresh, _ = _insert(s, rows, _even_cuts(s, bad), field)
+        s, fresh, _, _ = _split_grid(s, _even_cuts(s, bad))
         check = np.flatnonzero(fresh)
-    return s, rows
+    return s
 
 
 def _join(parts: list[_Solution]) -> _Solution:
@@ -659,14 +686,10 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
     while at < s_end:
         i = int(np.searchsorted(grid, at, side="right"))
         s = np.concatenate([[at], grid[i:i + window]])
-        rows = field.rows(_stages(s))
-        for _ in range(KINK_LEVELS):  # steep pieces of λ's boundaries: split first
-            bad = _steep(rows)
-            if not bad.any():
-                break
-            s, rows, _, _ = _insert(s, rows, _even_cuts(s, bad), field)
+        s = _split_steep(field, s)  # steep pieces of λ's boundaries: split first
         predict = _predictor(field, s, y0, slope)
-        s, rows = _split_fast(field, s, rows, predict)
+        s = _split_fast(s, predict)
+        rows = field.rows(_stages(s))
         guess = predict(_stages(s).reshape(-1, 2))
         sol = _newton(field, s, rows, y0, guess)
         if sol is not None:
