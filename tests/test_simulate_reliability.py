@@ -213,6 +213,40 @@ def test_the_sample_check_flags_the_first_sample_outside_x(ur5_problem, readme_c
     assert _first_violation(ur5_problem, smp, run.s, run.sd, tau, *args[1:]) == (k + 1, "torque_limit")
 
 
+@pytest.mark.parametrize("name", ["ur5_line", "panda_20"])
+def test_the_rows_settle_inside_x_only_inside(name):
+    """The sample check evaluates C_l, C_u only where the rows do not show a state
+    inside X (D well below A, rows without inertia within their bounds, state limits
+    away). Such states are inside by C_l, C_u: on a fine grid with UR5's zero-inertia
+    points, and on the Panda case, whose locked fingers and joint acceleration rows
+    have no inertia everywhere and whose joint velocity limits are state limits; just
+    outside C_u and C_l none is; and inside, most states are settled by the rows."""
+    import importlib
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import corpus
+
+    sim = importlib.import_module("kinoreach.simulate")
+    problem = corpus.build(corpus.case_by_name(name)).problem()
+    rng = np.random.default_rng(3)
+    s = np.concatenate([np.linspace(0.0, 1.0, 100001), rng.uniform(0.0, 1.0, 20000)])
+    c_l, c_u = problem.constraint_bounds(s)
+
+    def settled(sd):
+        smp = problem.sample(s)
+        D_i, A_i = problem.accel_candidates_at(smp, sd)
+        return sim._inside_by_rows(problem, smp, sd, D_i, A_i, D_i.max(axis=1), A_i.min(axis=1))
+
+    for sd in (c_u * (1.0 + 1e-9), c_l * (1.0 - 1e-9) - 1e-12, -c_u):
+        assert not settled(sd).any()
+    sd = c_l + rng.uniform(0.0, 1.0, s.size) * (c_u - c_l)
+    inside = settled(sd)
+    assert inside.mean() > 0.9
+    assert np.all((sd[inside] <= c_u[inside]) & (sd[inside] >= c_l[inside]))
+
+
 def test_evaluation_budget_bounds_a_run(ur5_problem, readme_ctrl):
     with bounded(), pytest.raises(kr.IntegrationError, match="max_evaluations: .* 200 "):
         kr.simulate(ur5_problem, readme_ctrl, [0.1, 2.0], README, max_evaluations=200)

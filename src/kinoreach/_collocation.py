@@ -788,6 +788,23 @@ def _truncate(sol: _Solution, k: int) -> _Solution:
                      sol.D[:k], sol.A[:k])
 
 
+def near_state_limits(problem, smp, y: Array) -> NDArray[np.bool_]:
+    """States (``smp.s``, √y) within 1e-6 of one of the problem's state limits' own
+    bounds on ṡ², or past it, or where such a bound is nan."""
+    out = np.zeros(y.size, dtype=bool)
+    model, data = problem.xset.candidates.model, problem.xset.candidates.data
+    for lim in problem.limits:
+        for bound, upper in ((lim.upper_sq(model, data, smp), True),
+                             (lim.lower_sq(model, data, smp), False)):
+            if bound.size:
+                b = bound.reshape(y.size, -1)
+                b = b.min(axis=1) if upper else b.max(axis=1)
+                with np.errstate(invalid="ignore"):
+                    near = y >= b * (1.0 - 1e-6) if upper else y <= b * (1.0 + 1e-6)
+                out |= near | np.isnan(b)
+    return out
+
+
 def _first_end(field: _Field, sol: _Solution, leave_tol: float) -> tuple[int | None, str]:
     """The first interval whose end the phase stops at: a stage with ṡ below the floor
     (the interval before it), or a stage outside X (the interval containing it)."""
@@ -802,18 +819,7 @@ def _first_end(field: _Field, sol: _Solution, leave_tol: float) -> tuple[int | N
     suspect = ((D > A - slack) | ~np.isfinite(D) | ~np.isfinite(A)).ravel()
     problem = field.problem
     if problem.limits:  # the state limits' own candidates, near or past their bound
-        y = Y.ravel()
-        smp = problem.sample(_stages(sol.s))
-        model, data = problem.xset.candidates.model, problem.xset.candidates.data
-        for lim in problem.limits:
-            for bound, upper in ((lim.upper_sq(model, data, smp), True),
-                                 (lim.lower_sq(model, data, smp), False)):
-                if bound.size:
-                    b = bound.reshape(y.size, -1)
-                    b = b.min(axis=1) if upper else b.max(axis=1)
-                    with np.errstate(invalid="ignore"):
-                        near = y >= b * (1.0 - 1e-6) if upper else y <= b * (1.0 + 1e-6)
-                    suspect |= near | np.isnan(b)
+        suspect |= near_state_limits(problem, problem.sample(_stages(sol.s)), Y.ravel())
     idx = np.flatnonzero(suspect)
     k_left, why = None, ""
     if idx.size:

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _collocation
+from ._rows import row_all, row_max, row_min
 from ._validation import as_scalar, as_vector
 from .control import Controller
 from .errors import InfeasibleError, IntegrationError, InvalidInputError
@@ -45,6 +46,7 @@ from .tolerances import (
     TRAJECTORY_CHECK_RTOL,
 )
 from .trajectory import PathTrajectory
+from .xset.closed_form import ClosedForm
 
 Array = NDArray[np.float64]
 
@@ -580,11 +582,45 @@ def _arc(loop: _ClosedLoop, start: tuple[float, float, float], c: float, target:
     return _ArcPhase(sol, s, sd, t), status
 
 
+def _inside_by_rows(problem: Problem, smp, sd: Array, D_i: Array, A_i: Array, D: Array,
+                    A: Array) -> NDArray[np.bool_]:
+    """Samples that the rows alone show inside X (``D_i``, ``A_i``: the candidates of
+    eqs. (2)–(3), −inf / inf on rows without inertia). For constant torque limits X(s)
+    is an interval of ṡ² (every row and pair is affine in ṡ², eqs. (2)–(7)), so a state
+    lies in it where ṡ ≥ 0, D, A are finite and D is below A by more than 1e-6 of their
+    size, each row without inertia holds its own bound with that margin (its M_i s̈ for
+    s̈ ∈ [D, A] included) and no state limit is within 1e-6 of its bound."""
+    if not isinstance(problem.xset, ClosedForm):
+        return np.zeros(sd.size, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        inside = (D < A - 1e-6 * (np.abs(D) + np.abs(A) + 1.0)) & (sd >= 0.0)
+        zero = np.isneginf(D_i)
+        if zero.any():  # lo ≤ M_i s̈ + C_i ṡ² + g_i ≤ hi with M_i s̈ negligible
+            rows = problem.rows
+            rs = rows.sample(smp)
+            lo, hi = rows.tau_min, rows.tau_max
+            rest = rs.C * (sd * sd)[:, None] + rs.g
+            reach = np.abs(rs.M) * np.maximum(np.abs(D), np.abs(A))[:, None]
+            margin = 1e-6 * (np.abs(lo) + np.abs(hi) + np.abs(rest)) + reach
+            holds = (rest >= lo + margin) & (rest <= hi - margin)
+            inside &= row_all(holds | ~zero)
+    if problem.limits:
+        inside &= ~_collocation.near_state_limits(problem, smp, sd * sd)
+    return inside
+
+
 def _first_violation(problem: Problem, smp, s: Array, sd: Array, tau: Array, tau_min: Array,
                      tau_max: Array, leave_tol: float) -> tuple[int, str] | None:
-    """The first sample outside X (as the integrator's events define it) or with a
-    torque outside the limits, and the status it means; None if there is none."""
-    c_l, c_u = problem.constraint_bounds(s)
+    """The first sample outside X (as the integrator's events define it; C_l, C_u are
+    evaluated where the rows do not already show the state inside, see
+    :func:`_inside_by_rows`) or with a torque outside the limits, and the status it
+    means; None if there is none."""
+    D_i, A_i = problem.accel_candidates_at(smp, sd)
+    inside = _inside_by_rows(problem, smp, sd, D_i, A_i, row_max(D_i), row_min(A_i))
+    c_l, c_u = np.zeros(s.size), np.full(s.size, np.inf)
+    check = np.flatnonzero(~inside)
+    if check.size:
+        c_l[check], c_u[check] = problem.constraint_bounds(s[check])
     slack = TRAJECTORY_CHECK_RTOL * np.maximum(c_u, 1.0)
     up = sd > c_u * (1.0 + leave_tol) + slack
     low = sd < c_l - leave_tol * np.maximum(c_u, 1.0) - slack
