@@ -251,3 +251,22 @@ def test_rows_from_the_cache_equal_the_sampled_rows(name):
     for a, b in zip(fast, slow):
         assert a.shape == b.shape
         assert np.array_equal(a, b)
+
+
+def test_a_guess_past_a_coarse_end_below_zero_is_finite(monkeypatch):
+    """The first guess ahead of a coarse solution whose last node value is below 0
+    (the coarse grid overshot; seen with COARSE = 32 on the UR10 spline from rest) is
+    finite: math.sqrt of it raised ValueError out of simulate. The run with that
+    coarse grid reaches the target as the default one does."""
+    import importlib
+
+    sim = importlib.import_module("kinoreach.simulate")
+    problem, ctrl, target = _corpus_controller("ur10_uniform")
+    field = _collocation._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
+    guess = _collocation._band_guess(field, np.linspace(0.5, 0.6, 101), 0.5, -1e-3, -0.2)
+    assert np.all(np.isfinite(guess))
+    base = kr.simulate(problem, ctrl, [0.0, 0.0], target)
+    monkeypatch.setattr(_collocation, "COARSE", 32)
+    run = kr.simulate(problem, ctrl, [0.0, 0.0], target)
+    assert base.reached and run.reached
+    assert run.t_final == pytest.approx(base.t_final, rel=1e-8)

@@ -528,7 +528,7 @@ def _band_guess(field: _Field, st: Array, s0: float, y0: float, slope: float) ->
     width = zl[0] - zu[0]
     if not width < 0.0:
         return line
-    lam = min(max((math.sqrt(y0) - zu[0]) / width, 0.0), 1.0)
+    lam = min(max((math.sqrt(max(y0, 0.0)) - zu[0]) / width, 0.0), 1.0)  # y0 < 0: a coarse end
     sd = (zu[1:] + lam * (zl[1:] - zu[1:])).reshape(st.shape)
     return np.where(sd > 0.0, sd * sd, line)
 
@@ -705,7 +705,7 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
             if window > 16:
                 window //= 2
                 continue
-            outcome = Outcome("failed", 0.0, at, math.sqrt(y0))
+            outcome = Outcome("failed", 0.0, at, math.sqrt(max(y0, 0.0)))
             break
         # ends inside the window: ṡ below the floor, leaving X
         cut, reason = _first_end(field, sol, leave_tol)
