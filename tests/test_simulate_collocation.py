@@ -5,6 +5,8 @@ checks and evaluation bound as method="time"."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -270,3 +272,52 @@ def test_a_guess_past_a_coarse_end_below_zero_is_finite(monkeypatch):
     run = kr.simulate(problem, ctrl, [0.0, 0.0], target)
     assert base.reached and run.reached
     assert run.t_final == pytest.approx(base.t_final, rel=1e-8)
+
+
+def test_a_bound_with_a_pole_inside_an_interval_is_resolved(monkeypatch):
+    """On the stress corpus's xArm7 spline (seed 4242, path 3) the active A_0 falls
+    6200 → 2500 within 2e-5 of s next to a zero of a row's inertia (A_i ~ 1/M_i); one
+    2-stage interval there put ṡ² 1.6e-5 off and t_final 1.7e-8 (a tight DOP853 run
+    agrees with itself to 1e-10). Such intervals are split now: the s-phase's nodes
+    across the stretch agree with DOP853 in s at rtol 1e-13 to 1e-6 (1.7e-7 is left in
+    the dip after it, where y ~ 0.26 and F changes 30 % in one interval; t_final is then
+    6e-11 off a DOP853 run at rtol 3e-14)."""
+    import importlib
+    import sys
+    from pathlib import Path
+
+    from scipy.integrate import solve_ivp
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import stress_planner_paths as spp
+
+    sim = importlib.import_module("kinoreach.simulate")
+    case = next(c for c in spp.build_cases(4242, 4, ("ur5", "ur10", "panda", "xarm7"))
+                if c.name.startswith("xarm7/uniform/m=18/path3/target0") and c.eps == 0.01)
+    ctrl = kr.reach_avoid_set(case.problem, case.target, case.eps).controller()
+    phases = []
+    run = _collocation.run
+
+    def spy(*args, **kwargs):
+        phase, out = run(*args, **kwargs)
+        phases.append(phase)
+        return phase, out
+
+    monkeypatch.setattr(sim._collocation, "run", spy)
+    assert kr.simulate(case.problem, ctrl, [0.0, 0.0], case.target).reached
+    sol = max((p for p in phases if p is not None), key=lambda p: p.sol.s.size).sol
+    i0, i1 = np.searchsorted(sol.s, [0.0262, 0.0285])
+    loop = sim._ClosedLoop(case.problem, ctrl, 10**9)
+    ref = solve_ivp(lambda s, y: [2.0 * loop.accel(s, math.sqrt(max(y[0], 0.0)))],
+                    (sol.s[i0], sol.s[i1]), [sol.y[i0]], method="DOP853", rtol=1e-13,
+                    atol=1e-15, t_eval=sol.s[i0:i1 + 1])
+    assert np.max(np.abs(ref.y[0] - sol.y[i0:i1 + 1]) / sol.y[i0:i1 + 1]) < 1e-6
+
+
+def test_bounds_varying_like_a_pole_are_flagged():
+    """_bounds_vary: same mode and D or A changing by more than 10 % of the smaller
+    (1/M near a zero of M); not a sign change of a bound, not a change of mode."""
+    mode = np.array([[4, 4], [4, 4], [4, 5], [4, 4]])
+    D = np.array([[-1.0, -1.05], [-1.0, -1.0], [-1.0, -9.0], [-1.0, 1.0]])
+    A = np.array([[6200.0, 2500.0], [5.0, 5.2], [5.0, 5.0], [5.0, 5.0]])
+    assert _collocation._bounds_vary(mode, D, A).tolist() == [True, False, False, False]

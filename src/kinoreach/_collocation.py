@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,6 +68,10 @@ Y_VARIATION = 0.05
 #: ... and where Z_u² or Z_l² of the controller changes by more than this part of
 #: itself between the stages (Z = √(cubic) is steep where the cubic piece is near 0)
 Z_VARIATION = 0.05
+#: ... and where the active D or A changes by more than this part of itself between the
+#: stages (with the same active rows: the row's M, and so 1/M in D_i, A_i, is near a
+#: zero there, and F is far from the interval's polynomial)
+BOUND_VARIATION = 0.1
 #: bisections locating where the run leaves X inside an interval (to 2^-30 of it)
 BISECTIONS = 30
 #: a switch of mode is located by rounds of a search on this many points inside its
@@ -481,6 +486,7 @@ def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
     cut = s[k] + h[k] * th_hi
     ok = (cut > s[k]) & (cut < s[k + 1])
     fast_y = _fast(h, np.column_stack([sol.Y, sol.y[:-1], sol.y[1:]]), sol.F)
+    fast_y |= _bounds_vary(sol.mode, sol.D, sol.A)
     return cut[ok], fast_y
 
 
@@ -583,6 +589,42 @@ def _split_steep(field: _Field, s: Array) -> Array:
         s, fresh, _, _ = _split_grid(s, _even_cuts(s, bad))
         check = np.flatnonzero(fresh)
     return s
+
+
+def _bounds_vary(mode: NDArray[Any], D: Array, A: Array) -> NDArray[np.bool_]:
+    """Intervals (stage values (n, 2)) whose stages have the same mode but whose D or A
+    differ by more than BOUND_VARIATION of the smaller: a zero of the active row's M
+    is near, D_i or A_i ~ 1/M varies like a pole and a 2-stage rule misses it (seen:
+    ṡ² 1.6e-5 off in one interval of an xArm7 spline, t_final 1.7e-8)."""
+    bad = np.zeros(mode.shape[0], dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for B in (D, A):
+            bad |= ((np.abs(B[:, 1] - B[:, 0]) > BOUND_VARIATION * np.minimum(np.abs(B[:, 0]),
+                                                                               np.abs(B[:, 1])))
+                    & (B[:, 0] * B[:, 1] > 0.0))
+    return bad & (mode[:, 0] == mode[:, 1])
+
+
+def _split_bounds(field: _Field, s: Array, rows: _Rows, guess: Array,
+                  predict: Callable[[Array], Array]) -> tuple[Array, _Rows, Array]:
+    """The grid, its rows and the guess with the intervals where D or A vary fast
+    on the guess (:func:`_bounds_vary`) split evenly, at most KINK_LEVELS times,
+    before the solve (they depend on s much more than on y)."""
+    check = np.arange(s.size - 1)
+    r = rows
+    for _ in range(KINK_LEVELS):
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            _, _, mode, D, A = field.evaluate(r, guess[check].ravel())
+        vary = check[_bounds_vary(mode.reshape(-1, 2), D.reshape(-1, 2), A.reshape(-1, 2))]
+        if vary.size == 0:
+            break
+        bad = np.zeros(s.size - 1, dtype=bool)
+        bad[vary] = True
+        s, rows, fresh, _ = _insert(s, rows, _even_cuts(s, bad), field)
+        guess = predict(_stages(s).reshape(-1, 2))
+        check = np.flatnonzero(fresh)
+        r = rows.take((2 * check[:, None] + np.arange(2)).ravel())
+    return s, rows, guess
 
 
 def _split_fast(s: Array, predict: Callable[[Array], Array]) -> Array:
@@ -691,6 +733,7 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
         s = _split_fast(s, predict)
         rows = field.rows(_stages(s))
         guess = predict(_stages(s).reshape(-1, 2))
+        s, rows, guess = _split_bounds(field, s, rows, guess, predict)
         sol = _newton(field, s, rows, y0, guess)
         if sol is not None:
             rows = rows.slice(0, 2 * (sol.s.size - 1))
