@@ -66,6 +66,15 @@ default subset 72 runs, 72 ok; ``--only 1,10,13,19,22`` (the paths whose sets ch
 48 runs ("left_upper", every start on xarm7 path 19 target 0, rest and mid on panda path
 22): Z_u followed V^u over knot pieces where the full deceleration leaves X.
 
+Seed 4242 (2026-12-25; ``--seed 4242 --only 2,3,10,11,19,22``, 24 cases, 138 runs): on
+a390bdf 130 ok, 8 FAILED, all on xarm7 path 3: collocation's t_final 1.7e-8 - 3.2e-8 off
+the tight reference, which agrees with itself to 1e-10 (rtol 1e-12, 1e-13, 3e-14). Next
+to a zero of a row's inertia the active A fell 6200 -> 2500 inside one 2e-5 interval
+(A_i ~ 1/M_i) and the 2-stage rule put ṡ² 1.6e-5 off there. With such intervals split
+(``_collocation.BOUND_VARIATION``): 138 ok, 0 failed, 7 flagged (collocation 0.52-0.57 s
+on panda path 10, which slows below SD_FLOOR and integrates in time between, and two
+runs of 0.01 s, as long as the reference), 258 s.
+
 Usage::
 
     python benchmarks/stress_closed_loop.py                     # default: paths 4, 5, 6

@@ -605,26 +605,36 @@ def _bounds_vary(mode: NDArray[Any], D: Array, A: Array) -> NDArray[np.bool_]:
     return bad & (mode[:, 0] == mode[:, 1])
 
 
-def _split_bounds(field: _Field, s: Array, rows: _Rows, guess: Array,
-                  predict: Callable[[Array], Array]) -> tuple[Array, _Rows, Array]:
-    """The grid, its rows and the guess with the intervals where D or A vary fast
-    on the guess (:func:`_bounds_vary`) split evenly, at most KINK_LEVELS times,
-    before the solve (they depend on s much more than on y)."""
-    check = np.arange(s.size - 1)
-    r = rows
-    for _ in range(KINK_LEVELS):
-        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            _, _, mode, D, A = field.evaluate(r, guess[check].ravel())
-        vary = check[_bounds_vary(mode.reshape(-1, 2), D.reshape(-1, 2), A.reshape(-1, 2))]
-        if vary.size == 0:
+def _split_bounds(field: _Field, s: Array, rows: _Rows, predict: Callable[[Array], Array]
+                  ) -> tuple[Array, _Rows, Array]:
+    """The grid, its rows and the guess on it, with the intervals where D or A vary
+    fast on the guess (:func:`_bounds_vary`) split evenly, at most KINK_LEVELS times,
+    before the solve (they depend on s much more than on y); each level looks only at
+    the pieces of the last one's splits, the rows of the new grid are made once."""
+    guess = predict(_stages(s).reshape(-1, 2))
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        _, _, mode, D, A = field.evaluate(rows, guess.ravel())
+    k = np.flatnonzero(_bounds_vary(mode.reshape(-1, 2), D.reshape(-1, 2), A.reshape(-1, 2)))
+    if k.size == 0:
+        return s, rows, guess
+    a, b = s[k], s[k + 1]
+    frac = np.arange(KINK_SPLIT + 1) / KINK_SPLIT
+    cuts = []
+    for level in range(KINK_LEVELS):
+        edges = a[:, None] + (b - a)[:, None] * frac  # each split interval's pieces
+        cuts.append(edges[:, 1:-1].ravel())
+        if level == KINK_LEVELS - 1:
             break
-        bad = np.zeros(s.size - 1, dtype=bool)
-        bad[vary] = True
-        s, rows, fresh, _ = _insert(s, rows, _even_cuts(s, bad), field)
-        guess = predict(_stages(s).reshape(-1, 2))
-        check = np.flatnonzero(fresh)
-        r = rows.take((2 * check[:, None] + np.arange(2)).ravel())
-    return s, rows, guess
+        a, b = edges[:, :-1].ravel(), edges[:, 1:].ravel()
+        st = (a[:, None] + (b - a)[:, None] * _C).ravel()
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            _, _, mode, D, A = field.evaluate(field.rows(st), predict(st))
+        vary = _bounds_vary(mode.reshape(-1, 2), D.reshape(-1, 2), A.reshape(-1, 2))
+        if not vary.any():
+            break
+        a, b = a[vary], b[vary]
+    s, rows, _, _ = _insert(s, rows, np.concatenate(cuts), field)
+    return s, rows, predict(_stages(s).reshape(-1, 2))
 
 
 def _split_fast(s: Array, predict: Callable[[Array], Array]) -> Array:
@@ -732,8 +742,7 @@ def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: floa
         predict = _predictor(field, s, y0, slope)
         s = _split_fast(s, predict)
         rows = field.rows(_stages(s))
-        guess = predict(_stages(s).reshape(-1, 2))
-        s, rows, guess = _split_bounds(field, s, rows, guess, predict)
+        s, rows, guess = _split_bounds(field, s, rows, predict)
         sol = _newton(field, s, rows, y0, guess)
         if sol is not None:
             rows = rows.slice(0, 2 * (sol.s.size - 1))
