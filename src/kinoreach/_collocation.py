@@ -10,9 +10,10 @@ knots, the dynamics cache's panel ends and a largest spacing ``H_MAX``, so every
 interval is smooth but for switches of the active rows and of λ's clipping. Those are
 found after a solve (the mode, i.e. active rows and clipping, differs between
 neighbouring stages), located by a 16-section search on the collocation polynomial and made
-nodes of the grid; pieces where Z = √(cubic) is steep (Z_l leaving 0) or y varies
-fast are split evenly (``KINK_SPLIT``, at most ``KINK_LEVELS`` times; y on the first
-guess before the solve, then on the solution).
+nodes of the grid; pieces where Z = √(cubic) is steep (Z_l leaving 0), y varies
+fast, or the active D or A varies like a pole (next to a zero of a row's inertia,
+D_i, A_i ~ 1/M_i) are split evenly (``KINK_SPLIT``, at most ``KINK_LEVELS`` times; y,
+D and A on the first guess before the solve, then on the solution).
 
 On each interval the 2-stage Gauss method (order 4, A-stable) is solved for the whole
 grid at once by Newton's method: linearised at the current stage values, each interval
