@@ -1,0 +1,34 @@
+"""A backward extreme trajectory that crosses C_u and comes back between the frozen
+integrator's check points (known, not fixed: see the session-8 note of issue #13).
+
+On the stress corpus's UR5 spline (seed 777, path 0: 46 waypoints, uniform knots) the
+λ = 0 trajectory that is Z_u on [0.01405, 0.05383] runs 2.8e-4 of C_u² above C_u on
+[0.04617, 0.046305] (1.35e-4 of s), between two check points 4.15e-4 apart where it
+is 1.8e-3 and 3e-3 of C_u² below it; the boundary table's grid (5e-4) misses it too.
+R_ε then holds states outside X there, and ``fastest((0, 0))``'s verify raises
+("torque beyond its limit by 0.00037"). Checking between the check points wherever y is
+within 3e-3 of C_u² found it, at 15-30 % more time for every corpus set.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import kinoreach as kr
+
+
+@pytest.mark.xfail(strict=True, reason="narrow excursion above C_u between check points")
+def test_z_u_stays_below_c_u_on_a_narrow_near_tangency():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import stress_planner_paths as spp
+
+    case = next(c for c in spp.build_cases(777, 1, ("ur5", "ur10", "panda", "xarm7"))
+                if c.name.startswith("ur5/uniform/m=46/path0/target0") and c.eps == 0.01)
+    ras = kr.reach_avoid_set(case.problem, case.target, case.eps)
+    s = np.linspace(0.0455, 0.0470, 3001)
+    c_u = case.problem.velocity_limit(s)
+    assert np.all(ras.upper(s) <= c_u * (1.0 + 1e-9))
