@@ -322,7 +322,8 @@ def _first_exit_on_grid(problem: Problem, sol: OdeSolution, s0: float, s_end: fl
 
 
 def _singular_exit(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
-                   steps: Array, check_end: bool) -> tuple[str, float] | None:
+                   steps: Array, check_end: bool, tangents: Array | None = None
+                   ) -> tuple[str, float] | None:
     """First exit from X, going left from ``s0``, at a zero-inertia point between the
     segment's steps or (``check_end``) at its end ``s_end``: the side and the s where
     the dense output y meets that boundary (Brent's method), or None.
@@ -347,6 +348,11 @@ def _singular_exit(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
             checks.append((root, b))
     if check_end:
         checks.append((s_end, s0))
+    if tangents is not None:  # a crossing of V and back contains one (see integrate_backward)
+        inner = tangents[(tangents > s_end) & (tangents < s0)]
+        inner = inner[::-1]
+        right = np.concatenate([[s0], inner[:-1]])
+        checks += list(zip(inner.tolist(), right.tolist()))
     for s_chk, s_right in sorted(checks, key=lambda c: -c[0]):
         y = float(sol(s_chk)[0])
         sides: tuple[Side, Side] = ("upper", "lower")
@@ -383,11 +389,18 @@ def _knots_between(problem: Problem, s_lo: float, s_hi: float) -> list[float]:
 
 def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
                        s_stop: float = 0.0,
-                       options: IntegrationOptions = IntegrationOptions()) -> Trajectory:
+                       options: IntegrationOptions = IntegrationOptions(),
+                       tangents: Array | None = None) -> Trajectory:
     """Integrate T_b((s0, sd0), λ) towards smaller s until it leaves X or s = s_stop.
 
     The trajectory ends where it first meets V^u (ṡ = C_u(s)) or V^l (ṡ = C_l(s))
     from inside X, located by root finding on the integrator's dense output.
+    ``tangents`` (sorted s-values: the roots of S and the kinks of Definition 5 on
+    the boundary, the ends of its I_in / I_out) are checked exactly: where the
+    trajectory (λ = 0 along V^u, λ = 1 along V^l) crosses that boundary and comes
+    back, the flow's slope 2u and the boundary's d(C²)/ds swap order between the two
+    crossings, so S of condition (21) changes sign (or C kinks) between them, however
+    narrow the excursion (seen: 1.35e-4 of s between check points 4e-4 apart).
     """
     from scipy.integrate import OdeSolution, solve_ivp
 
@@ -480,7 +493,7 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
         # a dip of C_u at a zero-inertia point stepped over, or a switch into one
         exit_ = _singular_exit(problem, sol.sol, s_cur, s_seg,
                                sol.nodes if fast else np.asarray(seg_t, float),
-                               check_end=reason not in ("upper", "lower"))
+                               check_end=reason not in ("upper", "lower"), tangents=tangents)
         if exit_ is not None:
             reason, s_seg = exit_
         if reason == "switch" and s_seg <= s_stop:  # a switch at the end is no switch

@@ -141,6 +141,7 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
         return unextended(first, side)
     pieces: list[Piece] = [first]  # Alg. 2, l. 3 (Z = ∅, after T*)
     intervals = classify_boundary(problem, side, s_stop, first.s_end, n_scan)  # Def. 5
+    tangents = np.unique([e for iv in intervals for e in (iv.s_lo, iv.s_hi)])
     cur = first.s_end  # Alg. 2, l. 5: y = x_start on V
     for _ in range(max_pieces):  # Alg. 2, l. 6
         # Alg. 2, l. 7-9: y on V and I(i) in I_in: Z follows V over the run of I_in
@@ -157,7 +158,7 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
         # Alg. 2, l. 19-21: I(i) in I_out with y on V: step off V by δ = ∓ε (l. 1)
         sd_start, delta = _start_off_boundary(problem, side, q_eff, eps)  # Alg. 2, l. 21
         # Alg. 2, l. 22 (and l. 11, 18 for the I_in it crosses): T_b(y, λ)
-        traj = integrate_backward(problem, q_eff, sd_start, lam, s_stop, options)
+        traj = integrate_backward(problem, q_eff, sd_start, lam, s_stop, options, tangents)
         if traj.end == side and q_eff - traj.s_end < SAWTOOTH_LENGTH:
             # a tooth of a sawtooth: follow C ∓ δ where it is viable (departure 17)
             s_off = _offset_extent(problem, side, _out_start(intervals, q_eff), q_eff, delta,
@@ -166,7 +167,7 @@ def extend(problem: Problem, side: Side, first: Trajectory, s_stop: float, eps: 
                 pieces.append(BoundaryStretch(side, s_off, q_eff, delta))
                 c_off = float(np.sqrt(max(float(problem.boundary_sq(side, [s_off])[0]), 0.0)))
                 traj = integrate_backward(problem, s_off, inward(c_off, side, delta), lam,
-                                          s_stop, options)
+                                          s_stop, options, tangents)
         pieces.append(traj)  # Alg. 2, l. 23 (l. 16: T_int, l. 18)
         if traj.end != side:  # left X through the other boundary, or reached s_stop
             return Sweep(side=side, pieces=tuple(pieces), first=first,
