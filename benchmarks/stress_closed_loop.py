@@ -75,6 +75,15 @@ to a zero of a row's inertia the active A fell 6200 -> 2500 inside one 2e-5 inte
 on panda path 10, which slows below SD_FLOOR and integrates in time between, and two
 runs of 0.01 s, as long as the reference), 258 s.
 
+Seed 777 (2026-12-25, ``--seed 777 --paths 8``, on ef334b9; 32 cases, 188 runs, 2131 s):
+184 ok, 4 FAILED, 3 flagged, both left open. 3 runs on ur5 chord path 4 (eps 1e-3) where
+collocation does not apply (``frozen.applies`` is false on that path): the default
+DOP853 run reaches the target but takes 38-74 s, and the reference at rtol 1e-12 times
+out at 120 s. xarm7 chord path 7 target 1, up@0.7 start: collocation's t_final is
+2.6e-8 off DOP853, which agrees with itself to 1e-9 at rtol 1e-12, 1e-13 and 3e-14;
+with H_MAX = 1e-5 collocation is 1.2e-9 off, so some feature of that run is not split
+finely enough.
+
 Usage::
 
     python benchmarks/stress_closed_loop.py                     # default: paths 4, 5, 6
