@@ -575,21 +575,29 @@ def _fast(h: Array, Y: Array, F: Array) -> NDArray[np.bool_]:
     return h * fmax > Y_VARIATION * np.maximum(ymin, 1e-300)
 
 
-def _split_steep(field: _Field, s: Array) -> Array:
-    """The grid with the intervals where λ's boundaries are steep (:func:`_steep`)
-    split evenly, at most KINK_LEVELS times (the controller's table alone: no rows)."""
-    if field.constant:
-        return s
+def _split_levels(s: Array, flagged: Callable[[Array, NDArray[np.intp]], NDArray[np.bool_]]
+                  ) -> Array:
+    """The grid with the intervals ``flagged(s, check)`` marks among the intervals
+    ``check`` split evenly, at most KINK_LEVELS times, each time looking only at the
+    pieces of the last splits."""
     check = np.arange(s.size - 1)
     for _ in range(KINK_LEVELS):
-        zu, zl = field.controller.inner_boundaries(_stages(s, check))
         bad = np.zeros(s.size - 1, dtype=bool)
-        bad[check[_steep(zu, zl)]] = True
+        bad[check[flagged(s, check)]] = True
         if not bad.any():
             break
         s, fresh, _, _ = _split_grid(s, _even_cuts(s, bad))
         check = np.flatnonzero(fresh)
     return s
+
+
+def _split_steep(field: _Field, s: Array) -> Array:
+    """The grid with the intervals where λ's boundaries are steep (:func:`_steep`)
+    split evenly, at most KINK_LEVELS times (the controller's table alone: no rows)."""
+    if field.constant:
+        return s
+    return _split_levels(s, lambda s, check: _steep(
+        *field.controller.inner_boundaries(_stages(s, check))))
 
 
 def _bounds_vary(mode: NDArray[Any], D: Array, A: Array) -> NDArray[np.bool_]:
@@ -642,20 +650,14 @@ def _split_fast(s: Array, predict: Callable[[Array], Array]) -> Array:
     """The grid with the intervals where y varies fast on the guess (its slope between
     the stages) split evenly, at most KINK_LEVELS times, before the solve: each split
     found only after a solve costs a solve of the rest of the window."""
-    check = np.arange(s.size - 1)
-    for _ in range(KINK_LEVELS):
+    def fast(s: Array, check: NDArray[np.intp]) -> NDArray[np.bool_]:
         h = np.diff(s)[check]
         g = predict(_stages(s, check).reshape(-1, 2))
         with np.errstate(invalid="ignore", divide="ignore"):
             slope = np.abs(g[:, 1] - g[:, 0]) / (h * (_C[1] - _C[0]))
-        fast = check[_fast(h, g, slope[:, None])]
-        if fast.size == 0:
-            break
-        bad = np.zeros(s.size - 1, dtype=bool)
-        bad[fast] = True
-        s, fresh, _, _ = _split_grid(s, _even_cuts(s, bad))
-        check = np.flatnonzero(fresh)
-    return s
+        return _fast(h, g, slope[:, None])
+
+    return _split_levels(s, fast)
 
 
 def _join(parts: list[_Solution]) -> _Solution:
