@@ -237,7 +237,7 @@ def test_the_rows_settle_inside_x_only_inside(name):
     def settled(sd):
         smp = problem.sample(s)
         D_i, A_i = problem.accel_candidates_at(smp, sd)
-        return sim._inside_by_rows(problem, smp, sd, D_i, A_i, D_i.max(axis=1), A_i.min(axis=1))
+        return sim._inside_by_rows(problem, smp, sd, D_i, A_i)
 
     for sd in (c_u * (1.0 + 1e-9), c_l * (1.0 - 1e-9) - 1e-12, -c_u):
         assert not settled(sd).any()

@@ -582,8 +582,8 @@ def _arc(loop: _ClosedLoop, start: tuple[float, float, float], c: float, target:
     return _ArcPhase(sol, s, sd, t), status
 
 
-def _inside_by_rows(problem: Problem, smp, sd: Array, D_i: Array, A_i: Array, D: Array,
-                    A: Array) -> NDArray[np.bool_]:
+def _inside_by_rows(problem: Problem, smp, sd: Array, D_i: Array, A_i: Array
+                    ) -> NDArray[np.bool_]:
     """Samples that the rows alone show inside X (``D_i``, ``A_i``: the candidates of
     eqs. (2)–(3), −inf / inf on rows without inertia). For constant torque limits X(s)
     is an interval of ṡ² (every row and pair is affine in ṡ², eqs. (2)–(7)), so a state
@@ -592,6 +592,7 @@ def _inside_by_rows(problem: Problem, smp, sd: Array, D_i: Array, A_i: Array, D:
     s̈ ∈ [D, A] included) and no state limit is within 1e-6 of its bound."""
     if not isinstance(problem.xset, ClosedForm):
         return np.zeros(sd.size, dtype=bool)
+    D, A = row_max(D_i), row_min(A_i)  # eqs. (3), (2)
     with np.errstate(invalid="ignore"):
         inside = (D < A - 1e-6 * (np.abs(D) + np.abs(A) + 1.0)) & (sd >= 0.0)
         zero = np.isneginf(D_i)
@@ -610,13 +611,15 @@ def _inside_by_rows(problem: Problem, smp, sd: Array, D_i: Array, A_i: Array, D:
 
 
 def _first_violation(problem: Problem, smp, s: Array, sd: Array, tau: Array, tau_min: Array,
-                     tau_max: Array, leave_tol: float) -> tuple[int, str] | None:
+                     tau_max: Array, leave_tol: float,
+                     candidates: tuple[Array, Array] | None = None) -> tuple[int, str] | None:
     """The first sample outside X (as the integrator's events define it; C_l, C_u are
     evaluated where the rows do not already show the state inside, see
     :func:`_inside_by_rows`) or with a torque outside the limits, and the status it
-    means; None if there is none."""
-    D_i, A_i = problem.accel_candidates_at(smp, sd)
-    inside = _inside_by_rows(problem, smp, sd, D_i, A_i, row_max(D_i), row_min(A_i))
+    means; None if there is none. ``candidates``: the rows' (D_i, A_i) at the samples,
+    if the caller has them."""
+    D_i, A_i = problem.accel_candidates_at(smp, sd) if candidates is None else candidates
+    inside = _inside_by_rows(problem, smp, sd, D_i, A_i)
     c_l, c_u = np.zeros(s.size), np.full(s.size, np.inf)
     check = np.flatnonzero(~inside)
     if check.size:
@@ -649,14 +652,15 @@ def _sampled(problem: Problem, controller: Controller, phases: list, status: str
             s[m], sd[m] = ph.state(t[m])
         lo = ph.t_end
     smp = problem.sample(s)
-    D, A = problem.accel_bounds_at(smp, sd)
+    D_i, A_i = problem.accel_candidates_at(smp, sd)
+    D, A = row_max(D_i), row_min(A_i)  # accel_bounds_at's, from the candidates the check uses
     lam = _checked_lambdas(controller(s, sd), s, sd)
     sdd = D + lam * (A - D)
     tau = problem.torques(smp, sd, sdd)
     tau_min, tau_max = problem.torque.bounds(smp.q, smp.dq * sd[:, None])
     tau_min, tau_max = np.array(tau_min, dtype=float), np.array(tau_max, dtype=float)
     tau_min, tau_max = np.broadcast_to(tau_min, tau.shape), np.broadcast_to(tau_max, tau.shape)
-    bad = _first_violation(problem, smp, s, sd, tau, tau_min, tau_max, leave_tol)
+    bad = _first_violation(problem, smp, s, sd, tau, tau_min, tau_max, leave_tol, (D_i, A_i))
     n = t.size
     if bad is not None and not (bad[0] == n - 1 and status.startswith("left_")):
         n, status = bad[0] + 1, bad[1]
