@@ -335,7 +335,8 @@ def _singular_exit(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
     neither the events nor :func:`_first_exit_on_grid` see it (issue #10, item 6). The
     integrator's steps bracket each sign change of some M_m; the state is checked at
     its root s* (the vertex) and at ``s_end``, where a switch of the active joint into
-    a dip is found.
+    a dip is found; and at the ``tangents`` inside the segment (see
+    :func:`integrate_backward`).
     """
     pts = np.unique(np.concatenate([steps[(steps > s_end) & (steps < s0)], [s_end, s0]]))[::-1]
     checks: list[tuple[float, float]] = []  # (point to check, an inside point right of it)
