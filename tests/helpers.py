@@ -129,3 +129,16 @@ eps = 0.01
 x0 = [0.1, 3.0]
 rate = 200
 """
+
+
+def stress_case(seed, n_paths, prefix, eps):
+    """The case of ``benchmarks/stress_planner_paths.py`` (all four robots) whose name
+    starts with ``prefix``, at ``eps``."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import stress_planner_paths as spp
+
+    return next(c for c in spp.build_cases(seed, n_paths, ("ur5", "ur10", "panda", "xarm7"))
+                if c.name.startswith(prefix) and c.eps == eps)

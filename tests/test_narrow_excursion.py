@@ -14,20 +14,14 @@ I_out): the trajectories of Algorithm 2 are now checked exactly at those ends
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 
 import kinoreach as kr
+from helpers import stress_case
 
 
 def test_z_u_stays_below_c_u_on_a_narrow_near_tangency():
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    import stress_planner_paths as spp
-
-    case = next(c for c in spp.build_cases(777, 1, ("ur5", "ur10", "panda", "xarm7"))
-                if c.name.startswith("ur5/uniform/m=46/path0/target0") and c.eps == 0.01)
+    case = stress_case(777, 1, "ur5/uniform/m=46/path0/target0", 0.01)
     ras = kr.reach_avoid_set(case.problem, case.target, case.eps)
     s = np.linspace(0.0455, 0.0470, 3001)
     c_u = case.problem.velocity_limit(s)

@@ -283,17 +283,13 @@ def test_a_bound_with_a_pole_inside_an_interval_is_resolved(monkeypatch):
     the dip after it, where y ~ 0.26 and F changes 30 % in one interval; t_final is then
     6e-11 off a DOP853 run at rtol 3e-14)."""
     import importlib
-    import sys
-    from pathlib import Path
 
     from scipy.integrate import solve_ivp
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    import stress_planner_paths as spp
+    from helpers import stress_case
 
     sim = importlib.import_module("kinoreach.simulate")
-    case = next(c for c in spp.build_cases(4242, 4, ("ur5", "ur10", "panda", "xarm7"))
-                if c.name.startswith("xarm7/uniform/m=18/path3/target0") and c.eps == 0.01)
+    case = stress_case(4242, 4, "xarm7/uniform/m=18/path3/target0", 0.01)
     ctrl = kr.reach_avoid_set(case.problem, case.target, case.eps).controller()
     phases = []
     run = _collocation.run
