@@ -7,7 +7,7 @@ Run: python benchmarks/bench_batch.py [--jobs 200] [--workers 1,2]
 Each cluster is started and warmed (its job processes started, the robot built)
 before the timed batch, so the times below are the steady state of a batch; the
 start-up is printed on its own. The plain loop calls the function the workers run
-(:func:`kinoreach.batch.solve_table`) with the same problem cache, in this process,
+(:func:`kinoreach.app.batch.solve_table`) with the same problem cache, in this process,
 and writes nothing; "fresh" builds a new problem for every job (what separate
 ``kinoreach solve`` runs would compute, without their file output). The overhead
 per job is (wall time on 1 worker - plain loop) / jobs: task scheduling, the pipe to

@@ -449,7 +449,7 @@ def trajectory_costs(built: corpus.Built, eps: float) -> dict[str, float]:
 
     # (the package re-exports the function extend, which hides the module's name)
     algorithm1 = importlib.import_module("kinoreach.reachavoid.algorithm1")
-    extend = importlib.import_module("kinoreach.reachavoid.extend")
+    extend = importlib.import_module("kinoreach.reachavoid.algorithm2")
 
     rows: list[tuple[str, float, float, int, float]] = []
     originals = (algorithm1.integrate_backward, extend.integrate_backward)

@@ -16,7 +16,7 @@ Each start runs twice: ``method="collocation"`` (default options; the run under
 test, wall time measured) and ``method="time"`` with rtol 1e-12, atol 1e-14,
 max_evaluations 1e7 (the reference; where the two disagree, a second reference at
 rtol 1e-13, atol 1e-15 decides). The phases of each run are counted by wrapping
-``kinoreach._collocation.run`` (S, with how it ended), ``simulate._time_phase`` (T)
+``kinoreach.motion._collocation.run`` (S, with how it ended), ``simulate._time_phase`` (T)
 and ``simulate._arc`` (A, the last stretch in s).
 
 A run **fails** when it raises or passes the time limit, when its status is not
@@ -107,13 +107,13 @@ from pathlib import Path
 import numpy as np
 
 import kinoreach as kr
-import kinoreach._collocation as colloc
+import kinoreach.motion._collocation as colloc
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import stress_planner_paths as spp
 
-sim = importlib.import_module("kinoreach.simulate")  # kr.simulate is the function
+sim = importlib.import_module("kinoreach.motion.closed_loop")  # kr.simulate is the function
 
 EPS = (1e-2, 1e-3)
 FRACTIONS = (0.3, 0.7)

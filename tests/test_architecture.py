@@ -3,8 +3,9 @@
 Every module of ``kinoreach`` has a rank in :data:`LAYERS` (a package's modules share
 the package's rank). A module may import a module of a lower rank, or of its own
 package when the package's internal imports form no cycle. Imports under
-``if TYPE_CHECKING:`` are type hints only and are not counted; imports inside
-functions are (a lazy import is how a cycle hides).
+``if TYPE_CHECKING:`` count like any other (a type hint on a later layer is still a
+dependency on it), and so do imports inside functions (a lazy import is how a cycle
+hides).
 """
 
 from __future__ import annotations
@@ -18,14 +19,12 @@ import kinoreach
 
 ROOT = Path(kinoreach.__file__).parent
 
-#: lowest layer first: robot model -> path -> path dynamics -> constraints -> problem
-#: -> flow -> controller / reach-avoid set -> simulation -> outputs
+#: lowest layer first: core -> model (robot, path, dynamics, limits) -> X and X_T ->
+#: extreme trajectories -> controller, trajectories, closed loop -> reach-avoid set ->
+#: plans -> files and figures -> applications
 LAYERS = [
-    "_version", "errors", "tolerances", "_stderr", "_validation", "_files", "_rows", "roots",
-    "robot", "robots", "path", "dynamics", "limits", "xset",
-    "problem", "target", "frozen", "flow", "control", "trajectory", "reachavoid", "retime",
-    "_collocation", "simulate",
-    "chain", "plot", "io", "batch", "cli", "__main__",
+    "_version", "errors", "tolerances", "_util", "engine",
+    "model", "xset", "flow", "motion", "reachavoid", "plan", "io", "app", "__main__",
 ]
 
 
@@ -45,23 +44,13 @@ def _rank(module: str) -> int:
     return LAYERS.index(head)
 
 
-def _is_type_checking(node: ast.If) -> bool:
-    t = node.test
-    return (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
-        isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING")
-
-
 def _imports(module: str, path: Path) -> set[str]:
-    """kinoreach modules imported by ``module`` (outside TYPE_CHECKING blocks)."""
+    """kinoreach modules imported by ``module``, TYPE_CHECKING blocks included."""
     tree = ast.parse(path.read_text())
     package = module.split(".") if path.name == "__init__.py" else module.split(".")[:-1]
     found: set[str] = set()
 
     def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node):
-            for child in node.orelse:
-                visit(child)
-            return
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package[: len(package) - (node.level - 1)] if node.level > 1 else package
@@ -125,6 +114,7 @@ def test_no_import_cycle():
 def test_checker_catches_a_back_import(tmp_path):
     """The check itself can fail: a control module importing the algorithm is flagged."""
     f = tmp_path / "control.py"
-    f.write_text("from .reachavoid import ReachAvoidSet\n")
-    assert "reachavoid" in _imports("control", f)
-    assert _rank("reachavoid") > _rank("control")
+    f.write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+                 "    from ..reachavoid import ReachAvoidSet\n")
+    assert "reachavoid" in _imports("motion.control", f)
+    assert _rank("reachavoid") > _rank("motion.control")

@@ -40,7 +40,7 @@ def _refused(fn, field: str, *, match: str | None = None):
 
 
 def test_bounds_are_the_cli_bounds():
-    from kinoreach import _validation as v
+    from kinoreach._util import validation as v
 
     assert v.MAX_MAGNITUDE == problem_file.MAX_MAGNITUDE
     assert v.EPS_MIN == problem_file.EPS_MIN

@@ -10,7 +10,7 @@ import warnings
 import pytest
 
 from helpers import PLANAR2R_PROBLEM
-from kinoreach.cli import main
+from kinoreach.app.cli import main
 
 GOOD = PLANAR2R_PROBLEM
 NO_X0 = GOOD.replace("x0 = [0.1, 3.0]\n", "")
@@ -208,7 +208,7 @@ def test_broken_urdf_one_line_with_urdfdom_text(problem, tmp_path):
 
 
 def test_capture_restores_fd2(capfd):
-    from kinoreach._stderr import CapturedStderr
+    from kinoreach._util.stderr import CapturedStderr
 
     cap = CapturedStderr()
     with cap:
@@ -264,7 +264,7 @@ def test_closed_loop_timeout_exit_4(problem, tmp_path, capsys):
 def test_closed_loop_missed_exit_4(problem, tmp_path, capsys, monkeypatch):
     import importlib
 
-    sim = importlib.import_module("kinoreach.simulate")
+    sim = importlib.import_module("kinoreach.motion.closed_loop")
     real = sim.simulate
 
     def missed(*a, **k):
@@ -290,7 +290,7 @@ def test_library_warnings_do_not_reach_stderr(problem, tmp_path):
 def test_warning_filter_is_not_global_at_import(problem, tmp_path):
     # importing kinoreach installs no blanket filter (NumPy and SciPy add their own
     # message-specific ones); running main restores the filters it found
-    probe = ("import warnings, kinoreach.cli, kinoreach.io, sys;"
+    probe = ("import warnings, kinoreach.app.cli, kinoreach.io, sys;"
              "sys.exit(any(f[0] == 'ignore' and f[1] is None and f[2] in (Warning, UserWarning, "
              "RuntimeWarning) for f in warnings.filters))")
     assert subprocess.run([sys.executable, "-c", probe]).returncode == 0

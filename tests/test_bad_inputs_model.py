@@ -9,8 +9,8 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 import kinoreach as kr
-from kinoreach.dynamics import DynamicsCache, project
-from kinoreach.path import Path
+from kinoreach.model.dynamics import DynamicsCache, project
+from kinoreach.model.path import Path
 
 # ----------------------------------------------------------------- 7: Assumption 1
 
@@ -191,7 +191,7 @@ def _unbounded_case(kind, tmp_path, ur5):
 
 @pytest.mark.parametrize("kind", ["pendulum", "ur5_wrist3", "planar2r_no_gravity"])
 def test_figures_with_unbounded_upper_limit(kind, tmp_path, ur5):
-    from kinoreach import plot
+    from kinoreach.io import plot
 
     problem = _unbounded_case(kind, tmp_path, ur5)
     _, c_u = problem.constraint_bounds(np.linspace(0.0, 1.0, 101))

@@ -1,4 +1,4 @@
-"""kinoreach.batch: many problems on a Dask cluster, resumable, equal to single runs.
+"""kinoreach.app.batch: many problems on a Dask cluster, resumable, equal to single runs.
 
 The engine tests share one 2-worker LocalCluster. Every job result is compared with
 an independent single run (parse, build a fresh problem, ``reach_avoid_set``) to

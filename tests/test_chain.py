@@ -1,4 +1,4 @@
-"""kinoreach.chain: sets composed backward along segments and roadmaps.
+"""kinoreach.plan.chain: sets composed backward along segments and roadmaps.
 
 Planar 2R arm, joint-space lines. The collinear pieces q_a -> q_b -> q_c give closed
 forms: the tangent ratio is |q_c - q_b| / |q_b - q_a|, and the two pieces together are
@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 
 import kinoreach as kr
-from kinoreach.chain import Roadmap, simulate_chain
+from kinoreach.plan.chain import Roadmap, simulate_chain
 
 QA, QC, QD = np.array([0.3, 0.2]), np.array([1.4, -0.9]), np.array([0.6, -1.5])
 FRAC = 0.4

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import kinoreach as kr
 from helpers import PLANAR2R_PROBLEM
-from kinoreach.cli import main
+from kinoreach.app.cli import main
 
 GOOD = PLANAR2R_PROBLEM
 

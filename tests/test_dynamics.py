@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import kinoreach as kr
-from kinoreach.dynamics import _stack, project
+from kinoreach.model.dynamics import _stack, project
 from oracle.toppra_oracle import ToppraPath, torque_constraint
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import kinoreach as kr
-from kinoreach._files import json_text
+from kinoreach._util.files import json_text
 from kinoreach.io import export
 
 ODD = [0.1, -1e-17, 3.0, math.inf, -math.inf, math.nan, 1e17, -0.0, 0.0, 5e-324, 1e16,

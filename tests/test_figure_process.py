@@ -83,7 +83,7 @@ def test_a_figure_process_that_fails_or_hangs_is_redone_here(tmp_path, run, monk
 
 def test_a_figure_process_is_stopped_when_the_run_fails(tmp_path, monkeypatch, capsys):
     import kinoreach.reachavoid as ra
-    from kinoreach.cli import main
+    from kinoreach.app.cli import main
 
     started = []
     start = export.FigureProcess.start.__func__  # type: ignore[attr-defined]
@@ -115,9 +115,9 @@ def test_a_figure_process_sent_nothing_exits_on_its_own():
 
 
 def test_plot_imports_matplotlib_only_to_draw():
-    probe = ("import sys, json\nimport kinoreach.plot\n"
+    probe = ("import sys, json\nimport kinoreach.io.plot\n"
              "before = 'matplotlib' in sys.modules\n"
-             "import kinoreach.plot as p\np.load_matplotlib(three_d=False)\n"
+             "import kinoreach.io.plot as p\np.load_matplotlib(three_d=False)\n"
              "print(json.dumps([before, 'matplotlib.figure' in sys.modules]))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                          check=True, timeout=120, env={**os.environ, "MPLBACKEND": "Agg"})
@@ -150,10 +150,10 @@ def _module_run(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_the_command_leaves_without_the_interpreters_teardown(tmp_path):
-    """kinoreach.cli.run (python -m kinoreach, the console script) flushes its output
+    """kinoreach.app.cli.run (python -m kinoreach, the console script) flushes its output
     and exits with main's code, skipping the interpreter's teardown; batch keeps the
     ordinary exit."""
-    from kinoreach.robots import available
+    from kinoreach.model.catalog import available
 
     listed = _module_run("robots")
     assert listed.returncode == 0 and listed.stdout.split() == available()

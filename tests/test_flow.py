@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import kinoreach as kr
-from kinoreach.flow import integrate_backward
+from kinoreach.flow.backward import integrate_backward
 from kinoreach.xset.candidates import accel_candidates
 
 

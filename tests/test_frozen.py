@@ -1,4 +1,4 @@
-"""The exact integration of frozen-row segments (kinoreach.frozen, issue #13).
+"""The exact integration of frozen-row segments (kinoreach.flow._exact, issue #13).
 
 Oracles: the closed-form solution of the linear equation y' = a y + b(s) on a path
 where a is constant and b a cosine (the planar 2R arm with its shoulder moving and the
@@ -19,7 +19,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import kinoreach as kr
-from kinoreach import flow, frozen
+from kinoreach.flow import _exact as frozen
+from kinoreach.flow import backward as flow
 
 TAU = 12.0  # the elbow's limit; the shoulder's is so large that the elbow row binds
 Q_START, Q_END, ELBOW = 0.3, 1.5, 0.8

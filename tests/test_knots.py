@@ -16,7 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import kinoreach as kr
-from kinoreach.dynamics import project
+from kinoreach.model.dynamics import project
 from kinoreach.reachavoid import BoundaryStretch
 from kinoreach.xset.candidates import accel_bound
 

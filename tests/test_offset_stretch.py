@@ -27,8 +27,8 @@ from scipy.integrate import solve_ivp
 
 import kinoreach as kr
 from kinoreach.reachavoid import BoundaryStretch
+from kinoreach.reachavoid.algorithm2 import _offset_viable
 from kinoreach.reachavoid.condition import classify_boundary
-from kinoreach.reachavoid.extend import _offset_viable
 
 WAYPOINTS = Path(__file__).resolve().parent / "data" / "xarm7_sawtooth_30_waypoints.csv"
 TARGET = kr.Target(s=1.0, sd_min=0.0, sd_max=0.042347471959082554)
@@ -39,7 +39,7 @@ EPS = 1e-4
 def unsplit():
     """Algorithm 2 on the labels of Definition 5 not split at the path's knots."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(importlib.import_module("kinoreach.reachavoid.extend"), "classify_boundary",
+        mp.setattr(importlib.import_module("kinoreach.reachavoid.algorithm2"), "classify_boundary",
                    functools.partial(classify_boundary, at_breakpoints=False))
         yield
 

@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import corpus
 
 import kinoreach as kr
-from kinoreach.flow import Trajectory
+from kinoreach.flow.extreme import ExtremeTrajectory
 
 #: fixed RK4 step in s of the independent integration
 STEP = 2e-6
@@ -112,7 +112,7 @@ def panda():
 def test_upper_trajectories_not_above_max_deceleration(panda):
     built, _, ras = panda
     brake = PinocchioBrake(built)
-    pieces = [p for p in ras.pieces("upper") if isinstance(p, Trajectory)]
+    pieces = [p for p in ras.pieces("upper") if isinstance(p, ExtremeTrajectory)]
     assert len(pieces) >= 5, "Z_u is extended along V^u across several I_out"
     worst = (-np.inf, np.nan)
     for p in pieces:

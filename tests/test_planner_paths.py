@@ -27,8 +27,9 @@ from scipy.optimize import brentq
 
 import kinoreach as kr
 from helpers import BOUNDARY_INSET
-from kinoreach import flow
-from kinoreach.reachavoid.extend import _start_off_boundary
+from kinoreach.flow import backward as flow
+from kinoreach.flow.extreme import ExtremeTrajectory
+from kinoreach.reachavoid.algorithm2 import _start_off_boundary
 from kinoreach.tolerances import LEFT_LIMIT_STEP
 
 UR10_CSV = FsPath(__file__).resolve().parents[1] / "examples" / "ur10_50_waypoints.csv"
@@ -104,7 +105,7 @@ def assert_trajectories_inside(problem: kr.Problem, ras: kr.ReachAvoidSet,
     ``extra`` it spans and on a dense grid (a dip stepped over would show here)."""
     for side in ("upper", "lower"):
         for p in ras.pieces(side):
-            if not isinstance(p, flow.Trajectory) or p.s_hi - p.s_lo < 1e-12:
+            if not isinstance(p, ExtremeTrajectory) or p.s_hi - p.s_lo < 1e-12:
                 continue
             s = np.concatenate([np.linspace(p.s_lo, p.s_hi, 401),
                                 extra[(extra > p.s_lo) & (extra < p.s_hi)]])
@@ -136,7 +137,7 @@ def test_ur10_csv_solves(ur10_problem, ur10_sets, eps):
     # the eps offset of Algorithm 2 at the first stall point: Z_u starts eps below C_u
     s_star = 0.8249479274550449
     if eps == 1e-3:
-        piece = next(p for p in ras.pieces("upper") if isinstance(p, flow.Trajectory)
+        piece = next(p for p in ras.pieces("upper") if isinstance(p, ExtremeTrajectory)
                      and abs(p.s_hi - s_star) < 1e-9)
         c_up = float(np.sqrt(ur10_problem.boundary_sq("upper", [piece.s_hi])[0]))
         assert piece.sd_start == pytest.approx(c_up - eps, abs=1e-12)
@@ -190,7 +191,7 @@ def test_xarm7_stub_path_does_not_step_over_a_dip():
     assert_trajectories_inside(problem, ras, zeros)
     # Z_u ends on V^u right of that dip (Algorithm 2 takes over there), not beyond it
     first = ras.pieces("upper")[0]
-    assert isinstance(first, flow.Trajectory) and first.end == "upper"
+    assert isinstance(first, ExtremeTrajectory) and first.end == "upper"
 
 
 @needs_csv

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 import kinoreach as kr
-from kinoreach.dynamics import project
+from kinoreach.model.dynamics import project
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
 
@@ -159,7 +159,7 @@ def test_continuous_and_revolute_double_pendulums_have_the_same_path_dynamics():
                                rates[0].tip_speed_rate(rev.model, rev.model.createData(), a),
                                rtol=1e-12, atol=1e-13)
     # and the plotted stick figures (forward kinematics) agree
-    from kinoreach.plot import _frame_positions
+    from kinoreach.io.plot import _frame_positions
 
     for qk in path.q([0.0, 0.4, 1.0]):
         np.testing.assert_allclose(_frame_positions(cont.model, qk),

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from kinoreach.roots import illinois
+from kinoreach._util.roots import illinois
 
 
 def counted(f):

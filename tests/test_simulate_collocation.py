@@ -12,7 +12,7 @@ import pytest
 
 import kinoreach as kr
 from helpers import BOUNDARY_INSET, arm2r
-from kinoreach import _collocation
+from kinoreach.motion import _collocation
 
 README = kr.Target(s=0.9, sd_min=2.0, sd_max=4.0)
 REST = kr.Target(s=0.9, sd_min=0.0, sd_max=0.0)
@@ -192,7 +192,7 @@ def test_from_rest_the_time_phase_hands_over_to_s(monkeypatch):
     at once, 63 times, and the whole motion was integrated in time."""
     import importlib
 
-    sim = importlib.import_module("kinoreach.simulate")
+    sim = importlib.import_module("kinoreach.motion.closed_loop")
     problem, ctrl, target = _corpus_controller("ur10_chord")
     calls = {"time": 0, "s": 0}
     real_time, real_s = sim._time_phase, _collocation.run
@@ -223,7 +223,7 @@ def test_an_s_phase_ending_before_its_first_interval_keeps_its_start_time(ur5_pr
     its own start (t0, s0, ṡ0), not t = 0."""
     import importlib
 
-    sim = importlib.import_module("kinoreach.simulate")
+    sim = importlib.import_module("kinoreach.motion.closed_loop")
     loop = sim._ClosedLoop(ur5_problem, readme, 10**6)
     sd0 = 0.5 * _collocation.SD_FLOOR
     phase, out = _collocation.run(ur5_problem, readme, loop, 3.25, 0.5, sd0, 0.9, 60.0,
@@ -239,7 +239,7 @@ def test_rows_from_the_cache_equal_the_sampled_rows(name):
     AffineRows.sample bit for bit, zero-inertia masks included."""
     import importlib
 
-    sim = importlib.import_module("kinoreach.simulate")
+    sim = importlib.import_module("kinoreach.motion.closed_loop")
     problem, ctrl, _ = _corpus_controller(name)
     field = _collocation._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
     assert field._mcg is not None
@@ -262,7 +262,7 @@ def test_a_guess_past_a_coarse_end_below_zero_is_finite(monkeypatch):
     coarse grid reaches the target as the default one does."""
     import importlib
 
-    sim = importlib.import_module("kinoreach.simulate")
+    sim = importlib.import_module("kinoreach.motion.closed_loop")
     problem, ctrl, target = _corpus_controller("ur10_uniform")
     field = _collocation._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
     guess = _collocation._band_guess(field, np.linspace(0.5, 0.6, 101), 0.5, -1e-3, -0.2)
@@ -288,7 +288,7 @@ def test_a_bound_with_a_pole_inside_an_interval_is_resolved(monkeypatch):
 
     from helpers import stress_case
 
-    sim = importlib.import_module("kinoreach.simulate")
+    sim = importlib.import_module("kinoreach.motion.closed_loop")
     case = stress_case(4242, 4, "xarm7/uniform/m=18/path3/target0", 0.01)
     ctrl = kr.reach_avoid_set(case.problem, case.target, case.eps).controller()
     phases = []

@@ -196,7 +196,7 @@ def test_reached_means_every_sample_in_x_within_the_torque_limits(ur5_problem, r
 def test_the_sample_check_flags_the_first_sample_outside_x(ur5_problem, readme_ctrl):
     """The after-the-fact check (the backstop of the events) on a reached run's samples
     perturbed once: above C_u, below C_l, a torque past its limit."""
-    from kinoreach.simulate import _first_violation
+    from kinoreach.motion.closed_loop import _first_violation
     run = kr.simulate(ur5_problem, readme_ctrl, [0.1, 2.0], README)
     smp = ur5_problem.sample(run.s)
     args = (run.tau, run.tau_min, run.tau_max, 1e-6)
@@ -228,7 +228,7 @@ def test_the_rows_settle_inside_x_only_inside(name):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     import corpus
 
-    sim = importlib.import_module("kinoreach.simulate")
+    sim = importlib.import_module("kinoreach.motion.closed_loop")
     problem = corpus.build(corpus.case_by_name(name)).problem()
     rng = np.random.default_rng(3)
     s = np.concatenate([np.linspace(0.0, 1.0, 100001), rng.uniform(0.0, 1.0, 20000)])

@@ -36,11 +36,11 @@ def test_import_kinoreach_loads_no_heavy_dependency():
 
 
 def test_cli_help_and_robots_load_no_scipy_or_matplotlib():
-    helped = _loaded_after("from kinoreach.cli import main\n"
+    helped = _loaded_after("from kinoreach.app.cli import main\n"
                            "import contextlib, io\n"
                            "with contextlib.redirect_stdout(io.StringIO()): main(['--help'])")
     assert not helped & {"numpy", *HEAVY}
-    listed = _loaded_after("from kinoreach.cli import main\n"
+    listed = _loaded_after("from kinoreach.app.cli import main\n"
                            "import contextlib, io\n"
                            "with contextlib.redirect_stdout(io.StringIO()) as f:\n"
                            "    assert main(['robots']) == 0\n"
@@ -53,7 +53,7 @@ def test_solve_without_figures_loads_no_matplotlib(tmp_path):
     problem.write_text('[robot]\nname = "planar2r"\n[path]\nkind = "line"\nstart = [0.0, 0.0]\n'
                        'end = [1.0, 0.5]\n[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 0.5\n'
                        '[simulate]\nx0 = [0.0, 0.0]\n')
-    loaded = _loaded_after("from kinoreach.cli import main\n"
+    loaded = _loaded_after("from kinoreach.app.cli import main\n"
                            f"assert main(['solve', {str(problem)!r}, '--out', "
                            f"{str(tmp_path / 'o')!r}, '--quiet', '--no-figures']) == 0",
                            top=False)
@@ -71,7 +71,7 @@ def test_check_loads_no_integrator_or_matplotlib(tmp_path):
     problem = tmp_path / "p.toml"
     problem.write_text('[robot]\nname = "planar2r"\n[path]\nkind = "line"\nstart = [0.0, 0.0]\n'
                        'end = [1.0, 0.5]\n[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 0.5\n')
-    code = ("from kinoreach.cli import main\nimport contextlib, io, sys\n"
+    code = ("from kinoreach.app.cli import main\nimport contextlib, io, sys\n"
             "with contextlib.redirect_stdout(io.StringIO()):\n"
             f"    assert main(['check', {str(problem)!r}]) == 0\n"
             "print('integrate' if 'scipy.integrate' in sys.modules else 'none')")
@@ -83,10 +83,10 @@ def test_check_loads_no_integrator_or_matplotlib(tmp_path):
 
 
 def test_public_names_resolve_lazily_to_the_defining_objects():
+    import kinoreach.motion.closed_loop  # binding the submodule must not hide the function
     import kinoreach.reachavoid
-    import kinoreach.simulate  # binding the submodule must not hide the function
 
-    assert kr.simulate is sys.modules["kinoreach.simulate"].simulate  # as before: eager
+    assert kr.simulate is sys.modules["kinoreach.motion.closed_loop"].simulate  # as before: eager
     assert kr.reach_avoid_set is kinoreach.reachavoid.reach_avoid_set
     for name in kr.__all__:
         assert getattr(kr, name) is not None, name
@@ -99,7 +99,7 @@ def test_public_names_resolve_lazily_to_the_defining_objects():
 def test_model_without_meshes_equals_example_robot_data(name):
     import example_robot_data as erd
 
-    from kinoreach.robots import _erd_model
+    from kinoreach.model.catalog import _erd_model
 
     model = _erd_model(name)
     assert model.saveToString() == erd.load(name).model.saveToString()
@@ -119,7 +119,7 @@ def test_yaml_text_is_pyyaml_safe_dump():
 
 
 def test_decimate_keeps_every_pixel_columns_extremes_and_ends():
-    from kinoreach.plot import decimate
+    from kinoreach.io.plot import decimate
 
     rng = np.random.default_rng(1)
     x = np.sort(rng.uniform(0.0, 3.0, 20_000))
@@ -149,7 +149,7 @@ def test_figures_draw_the_sets_boundary_points(ur5_problem):
     """Phase plane and triptych still draw every vertex of R_eps's upper and lower
     polylines (as result.json stores them), and x_a, x_d; the time histories draw
     every local extreme of s-dot."""
-    from kinoreach import plot
+    from kinoreach.io import plot
 
     target = kr.Target(0.9, 2.0, 4.0)
     ras = kr.reach_avoid_set(ur5_problem, target, 0.01)

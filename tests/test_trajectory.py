@@ -13,7 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import kinoreach as kr
-import kinoreach.trajectory as trj
+import kinoreach.motion.trajectory as trj
 from oracle.toppra_oracle import instance
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]

@@ -9,7 +9,7 @@ import pytest
 
 import kinoreach as kr
 from helpers import PLANAR2R_PROBLEM
-from kinoreach.cli import main
+from kinoreach.app.cli import main
 from kinoreach.io.problem_file import build, parse_problem
 
 GOOD = PLANAR2R_PROBLEM
@@ -50,7 +50,7 @@ def times_of(path):
 
 # ------------------------------------------------------------------ the set's methods
 def test_set_methods_are_the_trajectory_functions(ras, fastest):
-    import kinoreach.trajectory as trj
+    import kinoreach.motion.trajectory as trj
 
     assert fastest.duration == trj.fastest(ras, X0).duration
     lo, hi = ras.duration_range(X0)
@@ -230,7 +230,7 @@ def test_a_users_joint_trajectory_file_is_refused(tmp_path, capsys):
 
 
 def test_figures_show_the_chosen_trajectory(tmp_path, fastest, ras):
-    from kinoreach import plot
+    from kinoreach.io import plot
 
     fig = plot.time_histories(fastest)
     t_line = fig.axes[0].lines[0].get_xdata()
@@ -249,7 +249,7 @@ def test_limit_curves_do_not_rename_the_trajectory():
     legend label: the curves' labels once reused the name of the ``label`` argument."""
     from importlib import resources
 
-    from kinoreach import plot
+    from kinoreach.io import plot
     from kinoreach.io.problem_file import load_problem_file
 
     with resources.as_file(resources.files("kinoreach") / "data" / "planar2r.toml") as f:

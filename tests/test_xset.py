@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import kinoreach as kr
-from kinoreach.limits import KineticEnergyLimit
+from kinoreach.model.limits import KineticEnergyLimit
 from kinoreach.xset import ClosedForm, Numeric
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]

@@ -12,8 +12,6 @@ pays for SciPy, Pinocchio, matplotlib or Dask it does not use.
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
@@ -27,11 +25,11 @@ from .errors import (
 )
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers
-    from . import batch, limits, robots
-    from .chain import ChainSet, Roadmap, chain, simulate_chain
-    from .control import ActuationController, ConstantController
-    from .flow import IntegrationOptions
-    from .limits import (
+    from .app import batch
+    from .flow.options import IntegrationOptions
+    from .model import catalog as robots
+    from .model import limits
+    from .model.limits import (
         CallableTorqueLimit,
         ConstantTorqueLimit,
         EndEffectorSpeedLimit,
@@ -41,51 +39,53 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers
         TorqueSpeedCurve,
         VelocityCurve,
     )
-    from .path import JointLine, JointSpline, MappedPath, Path, PlanarArc, path_from
-    from .problem import Problem
+    from .model.path import JointLine, JointSpline, MappedPath, Path, PlanarArc, path_from
+    from .model.robot import Robot
+    from .motion.closed_loop import ClosedLoopTrajectory, simulate
+    from .motion.control import ActuationController, ConstantController
+    from .motion.trajectory import PathTrajectory, fastest, read_joint_trajectory
+    from .plan.chain import ChainSet, Roadmap, chain, simulate_chain
+    from .plan.retime import time_optimal
     from .reachavoid import BoundaryInterval, ReachAvoidSet, reach_avoid_set
-    from .retime import time_optimal
-    from .robot import Robot
-    from .simulate import ClosedLoopTrajectory, simulate
-    from .target import Target
-    from .trajectory import PathTrajectory, fastest, read_joint_trajectory
+    from .xset.problem import Problem
+    from .xset.target import Target
 
-#: public name -> the submodule defining it (imported when the name is first used)
+#: public name -> the module defining it (imported when the name is first used)
 _LAZY = {
-    "ActuationController": "control", "ConstantController": "control",
-    "IntegrationOptions": "flow",
-    "CallableTorqueLimit": "limits", "ConstantTorqueLimit": "limits",
-    "EndEffectorSpeedLimit": "limits", "JointAccelerationLimit": "limits",
-    "JointVelocityLimit": "limits",
-    "KineticEnergyLimit": "limits", "TorqueSpeedCurve": "limits", "VelocityCurve": "limits",
-    "JointLine": "path", "JointSpline": "path", "MappedPath": "path", "Path": "path",
-    "PlanarArc": "path", "path_from": "path",
-    "Problem": "problem",
-    "ChainSet": "chain", "Roadmap": "chain", "chain": "chain", "simulate_chain": "chain",
+    "ActuationController": "motion.control", "ConstantController": "motion.control",
+    "IntegrationOptions": "flow.options",
+    "CallableTorqueLimit": "model.limits", "ConstantTorqueLimit": "model.limits",
+    "EndEffectorSpeedLimit": "model.limits", "JointAccelerationLimit": "model.limits",
+    "JointVelocityLimit": "model.limits", "KineticEnergyLimit": "model.limits",
+    "TorqueSpeedCurve": "model.limits", "VelocityCurve": "model.limits",
+    "JointLine": "model.path", "JointSpline": "model.path", "MappedPath": "model.path",
+    "Path": "model.path", "PlanarArc": "model.path", "path_from": "model.path",
+    "Robot": "model.robot",
+    "Problem": "xset.problem", "Target": "xset.target",
+    "ClosedLoopTrajectory": "motion.closed_loop", "simulate": "motion.closed_loop",
+    "PathTrajectory": "motion.trajectory", "fastest": "motion.trajectory",
+    "read_joint_trajectory": "motion.trajectory",
     "BoundaryInterval": "reachavoid", "ReachAvoidSet": "reachavoid",
     "reach_avoid_set": "reachavoid",
-    "Robot": "robot",
-    "ClosedLoopTrajectory": "simulate", "simulate": "simulate",
-    "Target": "target",
-    "time_optimal": "retime",
-    "PathTrajectory": "trajectory", "fastest": "trajectory",
-    "read_joint_trajectory": "trajectory",
+    "ChainSet": "plan.chain", "Roadmap": "plan.chain", "chain": "plan.chain",
+    "simulate_chain": "plan.chain",
+    "time_optimal": "plan.retime",
 }
 
-#: submodules reachable as attributes before anyone imported them (``kr.robots``)
-_SUBMODULES = frozenset({
-    "batch", "cli", "control", "dynamics", "flow", "io", "limits", "path", "plot",
-    "problem", "reachavoid", "retime", "robot", "robots", "roots", "simulate", "target",
-    "tolerances", "trajectory", "xset",
-})
+#: modules reachable as attributes before anyone imported them (``kr.robots``)
+_MODULES = {
+    "batch": "app.batch", "limits": "model.limits", "robots": "model.catalog",
+    **{name: name for name in ("app", "engine", "flow", "io", "model", "motion", "plan",
+                               "reachavoid", "tolerances", "xset")},
+}
 
 
 def __getattr__(name: str) -> Any:
-    """Import a public name's submodule on first use (PEP 562)."""
+    """Import a public name's module on first use (PEP 562)."""
     if name in _LAZY:
         value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    elif name in _SUBMODULES:
-        value = importlib.import_module(f".{name}", __name__)
+    elif name in _MODULES:
+        value = importlib.import_module(f".{_MODULES[name]}", __name__)
     else:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     globals()[name] = value  # later look-ups skip __getattr__
@@ -93,21 +93,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY) | _SUBMODULES)
-
-
-class _Package(types.ModuleType):
-    """The package module: importing the submodule ``kinoreach.simulate`` binds it
-    as an attribute of the package, which would hide the function ``kr.simulate``;
-    the function is kept (as with the eager ``from .simulate import simulate``)."""
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in _LAZY and _LAZY[name] == name and isinstance(value, types.ModuleType):
-            value = getattr(value, name, value)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
+    return sorted(set(globals()) | set(_LAZY) | set(_MODULES))
 
 
 __all__ = [

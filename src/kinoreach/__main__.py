@@ -1,5 +1,5 @@
 """``python -m kinoreach`` runs the command line."""
 
-from .cli import run
+from .app.cli import run
 
 run()

@@ -32,15 +32,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._files import atomic_write, json_text
+from .._util.files import atomic_write, json_text
 from ..errors import InvalidInputError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from ..motion.closed_loop import ClosedLoopTrajectory
+    from ..motion.trajectory import PathTrajectory
     from ..reachavoid import ReachAvoidSet
-    from ..simulate import ClosedLoopTrajectory
-    from ..trajectory import PathTrajectory
 
 MANIFEST = ".kinoreach-manifest.json"
 
@@ -188,13 +188,13 @@ def _fork_png(job: FigureJob) -> tuple[int, int] | None:
 #: and draws the figure itself (a child that hangs must not hang the command)
 FIGURE_CHILD_TIMEOUT = 120.0
 
-#: a figure as its data (:mod:`kinoreach.plot`): file name, kind, data, dpi
+#: a figure as its data (:mod:`kinoreach.io.plot`): file name, kind, data, dpi
 FigureSpec = tuple[str, str, dict[str, Any], int]
 
 
 def figure_jobs(specs: list[FigureSpec]) -> list[FigureJob]:
-    """The :data:`FigureJob` drawing each spec (:func:`kinoreach.plot.draw_figure`)."""
-    from .. import plot
+    """The :data:`FigureJob` drawing each spec (:func:`kinoreach.io.plot.draw_figure`)."""
+    from . import plot
 
     return [(name, functools.partial(plot.draw_figure, kind, data, dpi), dpi)
             for name, kind, data, dpi in specs]
@@ -293,7 +293,7 @@ class FigureProcess:
 def _serve_figures(jobs: int, results: int, three_d: bool) -> None:
     """The body of a :class:`FigureProcess` child: import matplotlib, read the specs
     (end-of-file without any: nothing to draw), draw them, write the PNGs back."""
-    from .. import plot
+    from . import plot
 
     plot.load_matplotlib(three_d)
     with os.fdopen(jobs, "rb") as pipe:
@@ -479,7 +479,7 @@ def trajectory_csv(trajectory: ClosedLoopTrajectory | PathTrajectory,
     :class:`~kinoreach.PathTrajectory` is sampled every ``dt`` seconds and at its end
     (λ its actuation level, :meth:`~kinoreach.PathTrajectory.sample`).
     """
-    from ..trajectory import PathTrajectory
+    from ..motion.trajectory import PathTrajectory
 
     if isinstance(trajectory, PathTrajectory):
         if dt is None:
@@ -579,7 +579,7 @@ def _figure_specs(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
                   info: dict[str, Any] | None, polylines: dict[str, Any]) -> list[FigureSpec]:
     """The figures of :func:`write_outputs` as data: the phase plane, the triptych
     and, with a trajectory to show, its time histories."""
-    from .. import plot  # no matplotlib: that is imported by the drawing
+    from . import plot  # no matplotlib: that is imported by the drawing
 
     shown = trajectory if trajectory is not None else chosen
     label = None if info is None or trajectory is not None else str(info.get("kind"))
@@ -609,7 +609,7 @@ def joint_trajectory_texts(doc: dict[str, Any]) -> tuple[str, str]:
     (joint names, points of four equally long lists of finite floats and a
     ``time_from_start`` of two ints) is written from one template per file filled
     with one repr per number, shared by both; any other document by
-    :func:`~kinoreach._files.json_text` and :func:`_yaml`.
+    :func:`~kinoreach._util.files.json_text` and :func:`_yaml`.
     """
     texts = _joint_trajectory_texts(doc)
     return texts if texts is not None else (json_text(doc), _yaml(doc))

@@ -62,16 +62,22 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from .. import robots
 from ..errors import InvalidInputError
-from ..limits import EndEffectorSpeedLimit, KineticEnergyLimit, StateLimit, TorqueSpeedCurve, VelocityCurve
-from ..path import JointLine, JointSpline, Path, PlanarArc
-from ..problem import Problem
-from ..robot import Robot
-from ..target import Target
+from ..model import catalog as robots
+from ..model.limits import (
+    EndEffectorSpeedLimit,
+    KineticEnergyLimit,
+    StateLimit,
+    TorqueSpeedCurve,
+    VelocityCurve,
+)
+from ..model.path import JointLine, JointSpline, Path, PlanarArc
+from ..model.robot import Robot
+from ..xset.problem import Problem
+from ..xset.target import Target
 
 if TYPE_CHECKING:  # flow loads SciPy's integrators: only build() needs them
-    from ..flow import IntegrationOptions
+    from ..flow.options import IntegrationOptions
 
 #: largest problem file read (bytes): a hand-written problem is a few kB; the bound
 #: stops ``solve /dev/zero`` or a mistaken multi-GB file from filling the memory
@@ -580,9 +586,9 @@ class BuiltProblem:
 
     @property
     def options(self) -> IntegrationOptions:
-        """The solver tolerances as :class:`~kinoreach.flow.IntegrationOptions` (made on
+        """The solver tolerances as :class:`~kinoreach.flow.options.IntegrationOptions` (made on
         use: the flow module loads SciPy's integrators, which ``check`` never needs)."""
-        from ..flow import IntegrationOptions
+        from ..flow.options import IntegrationOptions
 
         return IntegrationOptions(rtol=self.tolerances[0], atol=self.tolerances[1])
 

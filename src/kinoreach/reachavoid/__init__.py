@@ -13,10 +13,12 @@ docs/paper_map.md maps each equation and algorithm line to its function and list
 where kinoreach reads the paper differently from its text.
 """
 
-from .algorithm1 import SITUATIONS, Situation, extend_boundaries, reach_avoid_set
+from ..flow.pieces import BoundaryStretch, Piece, eval_pieces
+from .algorithm1 import extend_boundaries, reach_avoid_set
+from .algorithm2 import Sweep, extend, unextended
 from .condition import BoundaryInterval, classify_boundary, condition_s
-from .extend import BoundaryStretch, Piece, Sweep, eval_pieces, extend, unextended
-from .set import BoundaryLabel, ReachAvoidSet, boundary_label
+from .set import ReachAvoidSet
+from .situations import SITUATIONS, BoundaryLabel, Situation, boundary_label
 
 __all__ = [
     "SITUATIONS", "BoundaryInterval", "BoundaryLabel", "BoundaryStretch", "Piece",

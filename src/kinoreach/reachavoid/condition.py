@@ -16,12 +16,12 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_s_array
-from ..dynamics import PathSample
-from ..problem import SCAN_POINTS, Problem, Side
-from ..roots import illinois
+from .._util.roots import illinois
+from .._util.validation import as_s_array
+from ..model.dynamics import PathSample
 from ..tolerances import END_PROBE, ZERO_INERTIA_RTOL
 from ..xset.candidates import accel_bound, active, inertia_scale
+from ..xset.problem import SCAN_POINTS, Problem, Side
 
 Array = NDArray[np.float64]
 

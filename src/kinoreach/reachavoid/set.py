@@ -12,35 +12,28 @@ Z_l from T_l* = T_b(x_l*, λ = 1) along V^l with λ = 1 (typo 1).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .. import trajectory as _trajectory
-from .._validation import SPACING_MIN, as_choice, as_s_array, as_scalar, as_states
-from ..flow import IntegrationOptions, Trajectory
-from ..problem import Problem, Side
-from ..target import Target
+from .._util.validation import SPACING_MIN, as_choice, as_s_array, as_scalar, as_states
+from ..flow.extreme import ExtremeTrajectory
+from ..flow.options import IntegrationOptions
+from ..flow.pieces import Piece, eval_pieces, slope_pieces_sq
+from ..motion import trajectory as _trajectory
 from ..tolerances import JUMP_WIDTH
+from ..xset.problem import Problem, Side
+from ..xset.target import Target
+from .algorithm2 import Sweep
 from .condition import BoundaryInterval
-from .extend import Piece, Sweep, eval_pieces, slope_pieces_sq
+from .situations import BoundaryLabel, Situation, boundary_label
 
 if TYPE_CHECKING:
-    from ..control import ActuationController
-    from ..trajectory import PathTrajectory
-    from .algorithm1 import Situation
+    from ..motion.control import ActuationController
+    from ..motion.trajectory import PathTrajectory
 
 Array = NDArray[np.float64]
-BoundaryLabel = Literal["lower", "upper", "start"]
-
-
-def boundary_label(end: str) -> BoundaryLabel:
-    """Where a trajectory's left end lies: ``"upper"`` (V^u), ``"lower"`` (V^l) or
-    ``"start"`` (s = 0, or the s_stop it was asked to stop at)."""
-    return "start" if end in ("start", "stop") else end  # type: ignore[return-value]
-
-
 @dataclass(frozen=True)
 class ReachAvoidSet:
     """R_ε(X_T), the result of :func:`reach_avoid_set`.
@@ -68,12 +61,12 @@ class ReachAvoidSet:
 
     # --- the paper's named points
     @property
-    def T_u_star(self) -> Trajectory:
+    def T_u_star(self) -> ExtremeTrajectory:
         """T_u* = T_b(x_u*, 0), from the top of X_T (Algorithm 1, line 3)."""
         return self.upper_sweep.first
 
     @property
-    def T_l_star(self) -> Trajectory:
+    def T_l_star(self) -> ExtremeTrajectory:
         """T_l* = T_b(x_l*, 1), from the bottom of X_T (Algorithm 1, line 5)."""
         return self.lower_sweep.first
 
@@ -181,7 +174,7 @@ class ReachAvoidSet:
         pts = [np.linspace(lo, hi, max(int((hi - lo) / spacing), 2) + 1), self.breaks()]
         for side in ("upper", "lower"):
             for piece in self.pieces(side):
-                if isinstance(piece, Trajectory):
+                if isinstance(piece, ExtremeTrajectory):
                     pts.append(piece.knots())
         return np.unique(np.clip(np.concatenate(pts), lo, hi))
 
@@ -200,17 +193,17 @@ class ReachAvoidSet:
 
     def controller(self, spacing: float = 2e-4) -> ActuationController:
         """The Theorem 1 controller λ(x) (docs/paper_map.md, typo 6); see
-        :mod:`kinoreach.control`."""
-        from ..control import ActuationController
+        :mod:`kinoreach.motion.control`."""
+        from ..motion.control import ActuationController
 
         return ActuationController.from_set(self, spacing)
 
-    # --- trajectories through the set (kinoreach additions, :mod:`kinoreach.trajectory`)
+    # --- trajectories through the set (kinoreach additions, :mod:`kinoreach.motion.trajectory`)
     def fastest(self, x0: ArrayLike, *, options: IntegrationOptions | None = None,
                 check: bool = True) -> PathTrajectory:
         """The time-optimal trajectory from ``x0 = (s0, sd0)`` in R_ε into X_T inside
         R_ε: λ = 1 below Z_u, along Z_u where it is met
-        (:func:`kinoreach.trajectory.fastest`, which lists what it raises)."""
+        (:func:`kinoreach.motion.trajectory.fastest`, which lists what it raises)."""
         return _trajectory.fastest(self, x0, options=options, check=check)
 
     def trajectory(self, x0: ArrayLike, *, duration: float,
@@ -218,7 +211,7 @@ class ReachAvoidSet:
                    ) -> PathTrajectory:
         """A trajectory from ``x0`` into X_T inside R_ε taking ``duration`` seconds, a
         blend of the slowest and the fastest profile
-        (:func:`kinoreach.trajectory.trajectory`; raises
+        (:func:`kinoreach.motion.trajectory.trajectory`; raises
         :class:`~kinoreach.errors.InfeasibleError` outside :meth:`duration_range`)."""
         return _trajectory.trajectory(self, x0, duration=duration, options=options,
                                       check=check)
@@ -227,7 +220,7 @@ class ReachAvoidSet:
                        ) -> tuple[float, float]:
         """(shortest, longest) duration of a trajectory from ``x0`` into X_T inside
         R_ε; the longest is ``inf`` when the set lets the motion stop
-        (:func:`kinoreach.trajectory.duration_range`)."""
+        (:func:`kinoreach.motion.trajectory.duration_range`)."""
         return _trajectory.duration_range(self, x0, options=options)
 
     def summary(self) -> dict[str, object]:

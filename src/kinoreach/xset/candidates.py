@@ -39,16 +39,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .._rows import row_any, row_max, row_min
-from ..dynamics import DynamicsSlope, PathSample
-from ..limits import ConstantTorqueLimit, JointAccelerationLimit, StateLimit, TorqueLimit
-from ..tolerances import (
-    ALPHA_RTOL,
-    BETA_SAMPLE_RTOL,
-    TIE_FLOOR,
-    TIE_RTOL,
-    ZERO_INERTIA_RTOL,
-)
+from .._util.rows import row_any, row_max, row_min
+from ..model.dynamics import DynamicsSlope, PathSample
+from ..model.limits import ConstantTorqueLimit, JointAccelerationLimit, StateLimit, TorqueLimit
+from ..tolerances import ALPHA_RTOL, BETA_SAMPLE_RTOL, TIE_FLOOR, TIE_RTOL, ZERO_INERTIA_RTOL
 
 Array = NDArray[np.float64]
 Side = Literal["upper", "lower"]
@@ -58,7 +52,7 @@ class AffineRows(TorqueLimit):
     """The rows lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k of eq. (1), k = 0 … K − 1.
 
     Rows 0 … nv − 1 are the torque rows (the path dynamics and ``torque``); each
-    :class:`~kinoreach.limits.JointAccelerationLimit` of ``accel`` adds nv rows
+    :class:`~kinoreach.model.limits.JointAccelerationLimit` of ``accel`` adds nv rows
     (q'_i, q''_i, 0) with bounds [a_min,i, a_max,i]. :meth:`sample` gives the K rows
     of a path sample (its ``M``, ``C``, ``g`` are ``(n, K)``; ``q``, ``dq`` stay the
     joints'), :meth:`bounds` their bounds, so that every function of this module taking

@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dynamics import DynamicsCache, DynamicsSlope, PathSample, _horner
-from ..limits import ConstantTorqueLimit
-from ..roots import illinois
+from .._util.roots import illinois
+from ..model.dynamics import DynamicsCache, DynamicsSlope, PathSample, _horner
+from ..model.limits import ConstantTorqueLimit
 from ..tolerances import KINK_XTOL, SLOPE_SPREAD_RTOL, SLOPE_STEP, ZERO_INERTIA_RTOL
 from .candidates import (
     BoundaryColumns,
@@ -59,6 +59,9 @@ class Numeric:
     sample
         ``sample(s)``: the path sample at an array of s (cache or RNEA).
     """
+
+    #: X(s) is not known in closed form: no exact segments, no screens by the rows
+    closed_form: bool = False
 
     def __init__(self, candidates: Candidates, sample: Sampler) -> None:
         self.candidates = candidates
@@ -206,11 +209,16 @@ class ClosedForm(Numeric):
     candidates, sample
         As for :class:`Numeric`.
     cache
-        Returns the problem's :class:`~kinoreach.dynamics.DynamicsCache` (built on
+        Returns the problem's :class:`~kinoreach.model.dynamics.DynamicsCache` (built on
         first use).
     beta_floor
         Returns the problem's floor on |β_ij|.
     """
+
+    #: every row is affine in ṡ² with constant bounds and the dynamics cache met its
+    #: tolerance: X(s) is an interval of ṡ² in closed form, and a segment with fixed
+    #: active rows is a linear equation in ṡ² (kinoreach.flow._exact)
+    closed_form: bool = True
 
     def __init__(self, candidates: Candidates, sample: Sampler,
                  cache: Callable[[], DynamicsCache], beta_floor: Callable[[], float]) -> None:
@@ -294,7 +302,7 @@ class ClosedForm(Numeric):
         joint's M, C, g in plain floats (the frozen right-hand side of the integrators).
         The zero-inertia test |M_i| ≤ ZERO_INERTIA_RTOL · max_j |M_j(s)| needs every
         M_j only where |M_i| is below that tolerance times the panel's bound of
-        max_j |M_j| (:meth:`~kinoreach.dynamics.DynamicsCache.inertia_bound`)."""
+        max_j |M_j| (:meth:`~kinoreach.model.dynamics.DynamicsCache.inertia_bound`)."""
         cache = self._built or self.cache
         if not cache.s_lo <= s <= cache.s_hi:
             return super().joint_accel_point(s, y, joint)

@@ -8,11 +8,11 @@ from typing import Literal, overload
 import numpy as np
 from numpy.typing import NDArray
 
-from ..limits import StateLimit
-from ..roots import illinois
+from .._util.roots import illinois
+from ..model.limits import StateLimit
 from ..tolerances import KINK_XTOL
 from .candidates import Side, active
-from .closed_form import Numeric
+from .evaluator import Evaluator
 from .table import BoundaryTable
 
 Array = NDArray[np.float64]
@@ -33,7 +33,7 @@ _KINK_PROBE = 4 * KINK_XTOL
 _MAX_CHAIN = 64
 
 
-def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit], side: Side,
+def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimit], side: Side,
                lo: float, hi: float) -> Array:
     """s-values in (lo, hi) where the active candidate of C_u (or C_l) changes.
 
@@ -90,7 +90,7 @@ def find_kinks(xset: Numeric, table: BoundaryTable, limits: Sequence[StateLimit]
     return np.unique(np.asarray(out, dtype=float))
 
 
-def _switch_kinks(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
+def _switch_kinks(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp],
                   cols: Callable[[NDArray[np.intp]], Array], depth: int = 0) -> list[float]:
     """The changes of the active candidate ``act`` between the points of ``grid``
     (``cols(i)``: the candidates at grid points ``i``), each cell with a change checked
@@ -138,7 +138,7 @@ def _switch_kinks(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
     return out
 
 
-def _missed_switches(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
+def _missed_switches(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp],
                      kinks: Sequence[float]) -> list[float]:
     """Switches of the active candidate that the search of :func:`_switch_kinks` left
     out: the candidate just right of each kink found (:data:`_KINK_PROBE` away) must
@@ -178,7 +178,7 @@ def _missed_switches(xset: Numeric, side: Side, grid: Array, act: NDArray[np.int
     return out
 
 
-def _chain(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def _chain(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
            kb: NDArray[np.intp]) -> list[float]:
     """The switches from ``ka`` (active at a) to ``kb`` (active at b) in each [a, b]:
     where ka stops being active (:func:`bisect_switch`), then where the candidate
@@ -195,7 +195,7 @@ def _chain(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
     return out
 
 
-def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.intp],
+def hidden_zero_inertia(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp],
                         M_grid: Array) -> Array:
     """Zeros of M_i or M_j inside grid cells whose ends have the same active torque
     pair (i, j) of C_u (rows i, j of :class:`~kinoreach.xset.candidates.AffineRows`:
@@ -226,12 +226,12 @@ def hidden_zero_inertia(xset: Numeric, side: Side, grid: Array, act: NDArray[np.
 
 
 @overload
-def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def bisect_switch(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
                   bracket: Literal[False] = ...) -> Array: ...
 @overload
-def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def bisect_switch(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
                   bracket: Literal[True]) -> tuple[Array, Array]: ...
-def bisect_switch(xset: Numeric, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def bisect_switch(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
                   bracket: bool = False) -> Array | tuple[Array, Array]:
     """Where candidate ``ka`` stops being the active one in each [a, b] (vectorised):
     rounds of 65-point sub-grids, each shrinking the bracket 64-fold, to :data:`KINK_XTOL`;

@@ -7,21 +7,29 @@ S of the reach-avoid set read its candidates, active columns and slopes.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, TypeVar
+from typing import Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .._rows import row_max, row_min
-from ..dynamics import DynamicsSlope, PathSample
+from .._util.rows import row_max, row_min
+from ..model.dynamics import DynamicsSlope, PathSample
 from ..tolerances import SCAN_GAP_RTOL
-from .candidates import BoundaryColumns, Side, active
-
-if TYPE_CHECKING:
-    from .closed_form import Numeric
+from .candidates import BoundaryColumns, Candidates, Side, active
 
 Array = NDArray[np.float64]
 _A = TypeVar("_A", bound=np.ndarray)
+
+
+class TableSource(Protocol):
+    """What a table needs from the problem's evaluator
+    (:class:`~kinoreach.xset.evaluator.Evaluator`)."""
+
+    candidates: Candidates
+
+    def sample(self, s: Array) -> PathSample: ...
+    def table_slopes(self, side: Side, table: BoundaryTable
+                     ) -> tuple[PathSample, Array, Array]: ...
 
 
 def _read_only(a: _A) -> _A:
@@ -41,7 +49,7 @@ class BoundaryTable:
         Number of points.
     """
 
-    def __init__(self, xset: Numeric, n: int) -> None:
+    def __init__(self, xset: TableSource, n: int) -> None:
         self.xset = xset
         self.n = n
         #: the path sample at the table's points

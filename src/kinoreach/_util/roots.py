@@ -14,8 +14,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import IntegrationError
-from .tolerances import ROOT_XTOL
+from ..errors import IntegrationError
+from ..tolerances import ROOT_XTOL
 
 Array = NDArray[np.float64]
 

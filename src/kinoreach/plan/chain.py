@@ -19,7 +19,7 @@ segment k's closed loop ends in its window, which maps into R_ε,k+1 at s = 0.
 :class:`Roadmap` does the same on a graph whose edges are paths: from the goal
 backward along every route (edge sequence) to the goal.
 
-Only the public API is used (problems, targets, sets, :func:`~kinoreach.simulate`).
+Only the public API is used (problems, targets, sets, :func:`~kinoreach.motion.closed_loop`).
 """
 
 from __future__ import annotations
@@ -32,17 +32,17 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_scalar, as_vector
-from .errors import InfeasibleError, InvalidInputError
-from .flow import IntegrationOptions
-from .path import Path
-from .problem import Problem
-from .reachavoid import ReachAvoidSet, reach_avoid_set
-from .robot import Robot
-from .simulate import ClosedLoopTrajectory, simulate
-from .target import Target
-from .tolerances import JUNCTION_POSITION_ATOL, JUNCTION_SPEED_RTOL, TANGENT_PARALLEL_ATOL
-from .trajectory import PathTrajectory
+from .._util.validation import as_scalar, as_vector
+from ..errors import InfeasibleError, InvalidInputError
+from ..flow.options import IntegrationOptions
+from ..model.path import Path
+from ..model.robot import Robot
+from ..motion.closed_loop import ClosedLoopTrajectory, simulate
+from ..motion.trajectory import PathTrajectory
+from ..reachavoid import ReachAvoidSet, reach_avoid_set
+from ..tolerances import JUNCTION_POSITION_ATOL, JUNCTION_SPEED_RTOL, TANGENT_PARALLEL_ATOL
+from ..xset.problem import Problem
+from ..xset.target import Target
 
 __all__ = ["ChainController", "ChainRun", "ChainSet", "ChainTrajectory", "Junction",
            "Roadmap", "RoadmapPlan", "Route", "RouteReport", "chain", "simulate_chain"]
@@ -138,7 +138,7 @@ class ChainController:
     """The chained controller: segment k's Theorem 1 controller λ_k(s, ṡ).
 
     ``controller(k, s, sd)`` is λ on segment k; ``segment(k)`` the callable of
-    :func:`~kinoreach.simulate`; ``to_next(k, sd)`` the speed map of junction k.
+    :func:`~kinoreach.motion.closed_loop`; ``to_next(k, sd)`` the speed map of junction k.
     """
 
     controllers: tuple[Callable, ...]
@@ -327,7 +327,7 @@ def simulate_chain(chainset: ChainSet, x0: ArrayLike, **kwargs: object) -> Chain
     junction window, or the final target); its end state (1, ṡ) is mapped to
     (0, ṡ / r) of segment k+1 (0 after a corner), clipped into the next set's start
     slice within :data:`~kinoreach.tolerances.JUNCTION_SPEED_RTOL`. ``kwargs`` go to
-    :func:`~kinoreach.simulate`. The run stops at the first segment that does not
+    :func:`~kinoreach.motion.closed_loop`. The run stops at the first segment that does not
     reach its target.
     """
     if not isinstance(chainset, ChainSet):

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path as FsPath
 from typing import Any, TextIO
 
-from .errors import InfeasibleError, InvalidInputError, KinoreachError
+from ..errors import InfeasibleError, InvalidInputError, KinoreachError
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_NOT_REACHED = 0, 1, 2, 3, 4
 DEMOS = ("ur5", "planar2r")
@@ -54,7 +54,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="kinoreach",
         description="Reach-avoid sets and safe velocity control of manipulators along a path.")
-    from ._version import __version__
+    from .._version import __version__
     parser.add_argument("--version", action="version", version=f"kinoreach {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     demo = sub.add_parser("demo", parents=[common], help="run a built-in example (default: the "
@@ -75,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("problem", help="PROBLEM.toml")
     sub.add_parser("robots", parents=[common], help="list the robot names kinoreach can load",
                    description="List the robot names accepted by robot.name and kr.robots.load.")
-    # parsed by kinoreach.batch itself (main hands it the rest of the command line)
+    # parsed by kinoreach.app.batch itself (main hands it the rest of the command line)
     sub.add_parser("batch", add_help=False, help="solve many problem files on Dask "
                    "(kinoreach batch --help)")
     return parser
@@ -132,7 +132,7 @@ def _run(args: argparse.Namespace) -> int:
     # robots` load neither SciPy nor matplotlib, `check` no matplotlib
     if args.command == "robots":
         return _robots(args)
-    from .io.problem_file import load_problem_file
+    from ..io.problem_file import load_problem_file
 
     if args.command == "demo":
         from importlib import resources
@@ -151,7 +151,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _robots(args: argparse.Namespace) -> int:
     """``kinoreach robots``: the names ``robot.name`` accepts, one per line."""
-    from .robots import available
+    from ..model.catalog import available
 
     names = available()
     if args.json:
@@ -162,8 +162,8 @@ def _robots(args: argparse.Namespace) -> int:
 
 
 def _check(spec, args) -> int:
-    from .io.export import json_safe
-    from .io.problem_file import build
+    from ..io.export import json_safe
+    from ..io.problem_file import build
 
     built = build(spec)
     problem = built.problem
@@ -205,7 +205,7 @@ def _unenforced_velocity(problem: Any, trajectory: Any) -> list[dict[str, Any]]:
     trajectory exceeds: joint, limit, peak |q̇| (rad/s or m/s) and the excess in %."""
     import numpy as np
 
-    from .limits import JointVelocityLimit
+    from ..model.limits import JointVelocityLimit
 
     v = problem.robot.velocity_limits
     if any(isinstance(lim, JointVelocityLimit) for lim in problem.limits) \
@@ -219,8 +219,8 @@ def _unenforced_velocity(problem: Any, trajectory: Any) -> list[dict[str, Any]]:
 
 
 def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
-    from .io.export import FigureProcess, check_output_folder
-    from .io.problem_file import build
+    from ..io.export import FigureProcess, check_output_folder
+    from ..io.problem_file import build
 
     check_output_folder(out)  # before any work: e.g. --out naming the problem file
     progress = Progress(not args.quiet)
@@ -232,7 +232,7 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
     if not getattr(args, "no_figures", False) and (os.cpu_count() or 1) > 1:
         # the figures' child imports matplotlib while this process computes (two cores);
         # plot (no matplotlib) makes the figures' data here and draws them there
-        from . import plot  # noqa: F401
+        from ..io import plot  # noqa: F401
 
         drawer = FigureProcess.start(three_d=built.problem.robot.nv != 2)
     try:
@@ -244,8 +244,8 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
 
 def _solve_built(spec, built, out: FsPath, args, progress: Progress, build_time: float,
                  with_fastest: bool, drawer) -> int:
-    from .io.export import json_safe, write_outputs
-    from .reachavoid import reach_avoid_set
+    from ..io.export import json_safe, write_outputs
+    from ..reachavoid import reach_avoid_set
 
     t1 = time.perf_counter()
     progress.step("computing the reach-avoid set")
@@ -259,7 +259,7 @@ def _solve_built(spec, built, out: FsPath, args, progress: Progress, build_time:
         _check_start(ras, plan)
         if plan.kind == "theorem1":
             progress.step("simulating the closed loop")
-            from .simulate import simulate
+            from ..motion.closed_loop import simulate
 
             closed_loop = simulate(built.problem, ras.controller(), plan.x0, built.target,
                                    dt=1.0 / built.rate, t_max=built.t_max,
@@ -337,7 +337,7 @@ def _path_trajectory(ras, plan):
 
 def _check_samples(duration: float, dt: float, field: str) -> None:
     """At most MAX_SAMPLES rows in an export (duration / dt)."""
-    from .io.problem_file import MAX_SAMPLES
+    from ..io.problem_file import MAX_SAMPLES
 
     if duration / dt > MAX_SAMPLES:
         raise InvalidInputError(

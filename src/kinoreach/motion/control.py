@@ -14,18 +14,18 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import SPACING_MIN, as_int, as_scalar, as_vector
-from .errors import InvalidInputError
-from .tolerances import JUMP_WIDTH
+from .._util.validation import SPACING_MIN, as_int, as_scalar, as_vector
+from ..errors import InvalidInputError
+from ..tolerances import JUMP_WIDTH
 
 if TYPE_CHECKING:
-    from .problem import Side
-    from .reachavoid import ReachAvoidSet
+    from ..xset.problem import Side
+    from .view import SetView
 
 Array = NDArray[np.float64]
 
@@ -47,6 +47,11 @@ class ConstantController:
     """λ(x) = const (0: full deceleration, 1: full acceleration); ``lam`` in [0, 1]."""
 
     lam: float
+
+    @property
+    def level(self) -> float:
+        """The constant λ (a controller that has one answers with it, others with None)."""
+        return self.lam
 
     def __post_init__(self) -> None:
         lam = as_scalar(self.lam, "lam")
@@ -114,7 +119,14 @@ class ActuationController:
 
     ``upper_slope`` / ``lower_slope`` (``(len(s) − 1, 2)``: d(Z²)/ds at each interval's
     left and right end) may be None: the table is then interpolated linearly.
+
+    ``tabulated`` tells the closed loop that λ comes from these tables alone (its
+    collocation reads them, :meth:`inner_boundaries`); a subclass that changes the
+    law must set it False.
     """
+
+    tabulated: ClassVar[bool] = True
+    level: ClassVar[None] = None
 
     s: Array
     upper_sq: Array
@@ -171,7 +183,7 @@ class ActuationController:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def from_set(cls, ras: ReachAvoidSet, spacing: float = 2e-4, tol: float | None = None,
+    def from_set(cls, ras: SetView, spacing: float = 2e-4, tol: float | None = None,
                  max_refinements: int = 12, band_rtol: float = 1e-6) -> ActuationController:
         if not all(callable(getattr(ras, a, None))
                    for a in ("knots", "breaks", "upper", "lower", "slope_sq")):

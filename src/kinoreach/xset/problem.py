@@ -14,10 +14,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import N_SCAN_MAX, N_SCAN_MIN, as_choice, as_int, as_states, as_unit_s
-from .dynamics import DynamicsCache, PathSample, project
-from .errors import InfeasibleError, InvalidInputError
-from .limits import (
+from .._util.validation import N_SCAN_MAX, N_SCAN_MIN, as_choice, as_int, as_states, as_unit_s
+from ..errors import InfeasibleError, InvalidInputError
+from ..model.dynamics import DynamicsCache, PathSample, project
+from ..model.limits import (
     ConstantTorqueLimit,
     JointAccelerationLimit,
     JointVelocityLimit,
@@ -25,10 +25,10 @@ from .limits import (
     TorqueLimit,
     as_torque_limit,
 )
-from .path import Path
-from .robot import Robot
-from .tolerances import BETA_FLOOR_RTOL, NONEMPTY_RTOL
-from .xset.candidates import (
+from ..model.path import Path
+from ..model.robot import Robot
+from ..tolerances import BETA_FLOOR_RTOL, NONEMPTY_RTOL
+from .candidates import (
     AffineRows,
     BoundaryColumns,
     Candidates,
@@ -38,9 +38,10 @@ from .xset.candidates import (
     accel_candidates,
     active,
 )
-from .xset.closed_form import ClosedForm, ClosedFormRows, Numeric
-from .xset.kinks import find_kinks
-from .xset.table import BoundaryTable
+from .closed_form import ClosedForm, ClosedFormRows, Numeric
+from .evaluator import Evaluator
+from .kinks import find_kinks
+from .table import BoundaryTable
 
 __all__ = ["SCAN_POINTS", "TABLE_POINTS", "BoundaryColumns", "Problem", "Side"]
 
@@ -61,19 +62,19 @@ class Problem:
     robot
         The :class:`~kinoreach.Robot`.
     path
-        A :class:`~kinoreach.path.Path` with ``path.nv == robot.nv``.
+        A :class:`~kinoreach.model.path.Path` with ``path.nv == robot.nv``.
     torque_limits
         ``None`` (the robot's constant limits), a ``(tau_min, tau_max)`` pair, a
-        :class:`~kinoreach.limits.TorqueLimit` (e.g. a torque–speed curve) or a
+        :class:`~kinoreach.model.limits.TorqueLimit` (e.g. a torque–speed curve) or a
         callable ``f(q, dq) -> (tau_min, tau_max)`` (vectorised, Lipschitz).
     joint_velocity_limits
         ``None`` (none), ``"robot"`` (the robot's), or an array of ``v_i > 0``.
     extra_limits
-        More :class:`~kinoreach.limits.StateLimit` objects (kinetic energy,
+        More :class:`~kinoreach.model.limits.StateLimit` objects (kinetic energy,
         end-effector speed, user curves) and
-        :class:`~kinoreach.limits.JointAccelerationLimit` objects.
+        :class:`~kinoreach.model.limits.JointAccelerationLimit` objects.
     joint_acceleration_limits
-        ``None`` (none), a :class:`~kinoreach.limits.JointAccelerationLimit`, or an
+        ``None`` (none), a :class:`~kinoreach.model.limits.JointAccelerationLimit`, or an
         array of ``a_max,i > 0`` (a_min = −a_max). Joint accelerations
         q̈ = q' s̈ + q'' ṡ² are affine in s̈ like the torques, so they are more rows of
         eq. (1): they bound D and A and the maximum-velocity curve
@@ -82,7 +83,7 @@ class Problem:
         The constant of Assumption 1: ‖q'(s)‖ ≥ α0 is checked on a dense grid.
     cache_tol
         Relative interpolation error allowed for the cache of the path dynamics along
-        s (:class:`~kinoreach.dynamics.DynamicsCache`, measured at every grid
+        s (:class:`~kinoreach.model.dynamics.DynamicsCache`, measured at every grid
         midpoint); ``None`` evaluates RNEA at every point instead.
 
     Raises
@@ -165,7 +166,7 @@ class Problem:
         #: closed form needs constant limits and a dynamics cache that met its
         #: tolerance (built now for that reason; an unconverged one is never used)
         closed = ClosedFormRows if self.accel_limits else ClosedForm
-        self.xset: Numeric = (
+        self.xset: Evaluator = (
             closed(candidates, self._sample, lambda: self.dynamics_cache,  # type: ignore
                    lambda: self.beta_floor)
             if isinstance(self.torque, ConstantTorqueLimit) and self.dynamics_cache is not None
@@ -173,7 +174,7 @@ class Problem:
 
     # ------------------------------------------------------------------ dynamics
     def sample(self, s: ArrayLike) -> PathSample:
-        """Path geometry and projected dynamics at ``s`` (see :mod:`kinoreach.dynamics`),
+        """Path geometry and projected dynamics at ``s`` (see :mod:`kinoreach.model.dynamics`),
         from the dynamics cache where it covers ``s``, else from RNEA."""
         return self._sample(as_unit_s(s))
 
@@ -186,7 +187,7 @@ class Problem:
 
     @property
     def dynamics_cache(self) -> DynamicsCache | None:
-        """The :class:`~kinoreach.dynamics.DynamicsCache`, built on first use (its RNEA
+        """The :class:`~kinoreach.model.dynamics.DynamicsCache`, built on first use (its RNEA
         evaluations are counted in :attr:`n_evaluations`), or None if disabled."""
         if self._cache is None and self._cache_tol is not None:
             cache = DynamicsCache(self.model, self.data, self.path, tol=self._cache_tol)
@@ -411,7 +412,7 @@ def _check_problem_args(joint_velocity_limits: object, extra_limits: object,
                         check_position_limits: object, cache_tol: object) -> None:
     """Raise :class:`InvalidInputError` for arguments of :class:`Problem` of the wrong
     type (the robot, path and limits check themselves)."""
-    from ._validation import as_bool, as_scalar
+    from .._util.validation import as_bool, as_scalar
 
     if isinstance(joint_velocity_limits, str) and joint_velocity_limits != "robot":
         raise InvalidInputError(

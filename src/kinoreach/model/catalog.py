@@ -10,8 +10,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ._validation import as_vector
-from .errors import InvalidInputError, UnknownRobotError
+from .._util.validation import as_vector
+from ..errors import InvalidInputError, UnknownRobotError
 from .robot import Gravity, Robot, gravity_motion
 
 #: UR5 joint torque limits from the manufacturer (N·m), as used in the paper.

@@ -1,6 +1,6 @@
 """Exact integration of a frozen-row segment of an extreme trajectory (eqs. (10), (12)).
 
-Along a segment of :func:`kinoreach.flow.integrate_backward` the rows attaining
+Along a segment of :func:`kinoreach.flow.backward.integrate_backward` the rows attaining
 D = max D_i and A = min A_i are frozen (rows kD and kA: a joint's torque, or a joint's
 acceleration). With constant limits each candidate of eqs. (2)–(3) is affine in
 y = ṡ²,
@@ -14,7 +14,7 @@ so dy/ds = 2u with u = D + λ(A − D) (10) is the *linear* equation
     b =  2 [(1 − λ) (τ_kD − g_kD) / M_kD + λ (τ_kA − g_kA) / M_kA],
 
 whose coefficients are rational functions of the dynamics cache's panel polynomials
-(:class:`~kinoreach.dynamics.DynamicsCache`). Its solution is exact up to quadrature:
+(:class:`~kinoreach.model.dynamics.DynamicsCache`). Its solution is exact up to quadrature:
 with A(s) = ∫ a from a panel's right end, y = φ y_right + ψ where φ = e^A and
 ψ = e^A ∫ e^−A b. Both integrals are taken on the CHEB_POINTS Chebyshev points of
 the second kind of each cache panel (split in SPLIT while needed) with the
@@ -50,11 +50,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from ._rows import row_all, row_max, row_min
-from .dynamics import DynamicsCache, PathSample, _horner
-from .problem import Problem
-from .tolerances import ZERO_INERTIA_RTOL
-from .xset.candidates import affine_coefficients
+from .._util.rows import row_all, row_max, row_min
+from ..model.dynamics import DynamicsCache, PathSample, _horner
+from ..tolerances import ZERO_INERTIA_RTOL
+from ..xset.candidates import affine_coefficients
+from ..xset.problem import Problem
 
 if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time)
     from scipy.integrate import OdeSolution
@@ -95,10 +95,10 @@ NOISE_RTOL_MAX = 1e-6
 EXIT_RTOL = 1e-10
 
 #: the frozen rows are no longer the active ones where their margin is below
-#: −SWITCH_RTOL (1 + |D_kD|) (here and in the grid checks of :mod:`kinoreach.flow`)
+#: −SWITCH_RTOL (1 + |D_kD|) (here and in the grid checks of :mod:`kinoreach.flow.backward`)
 SWITCH_RTOL = 1e-9
 
-#: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow`)
+#: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow.backward`)
 JUMP_XTOL = 1e-14
 
 #: :class:`ChebyshevOutput` evaluates up to this many points one at a time: its
@@ -226,9 +226,7 @@ class _Stretch:
 def applies(problem: Problem) -> bool:
     """Whether segments of ``problem`` can be integrated here: constant limits and a
     dynamics cache that met its tolerance (the closed-form strategy of X)."""
-    from .xset.closed_form import ClosedForm
-
-    return isinstance(problem.xset, ClosedForm) and problem.dynamics_cache is not None
+    return problem.xset.closed_form and problem.dynamics_cache is not None
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ runs to c by construction and the state y → 0 is well resolved.
 
 With ``method="collocation"`` the stretches before the last one where ṡ ≥ 0.02 are
 integrated in s instead, by Gauss collocation on the Theorem 1 controller's own knots,
-vectorised (:mod:`kinoreach._collocation`); the run switches between that and the time
+vectorised (:mod:`kinoreach.motion._collocation`); the run switches between that and the time
 integration as ṡ crosses 0.01 / 0.02, and keeps the last stretch above.
 
 A run ends at the target slice, when the state leaves X, at ``t_max``, or raises:
@@ -30,14 +30,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _collocation
-from ._rows import row_all, row_max, row_min
-from ._validation import as_scalar, as_vector
-from .control import Controller
-from .errors import InfeasibleError, IntegrationError, InvalidInputError
-from .problem import Problem
-from .target import Target
-from .tolerances import (
+from .._util.rows import row_all, row_max, row_min
+from .._util.validation import as_scalar, as_vector
+from ..errors import InfeasibleError, IntegrationError, InvalidInputError
+from ..tolerances import (
     APPROACH_WIDTH,
     ARC_ATOL_SCALE,
     LAMBDA_ROUNDING,
@@ -45,8 +41,12 @@ from .tolerances import (
     TORQUE_CHECK_RTOL,
     TRAJECTORY_CHECK_RTOL,
 )
+from ..xset.blend import blend_field
+from ..xset.problem import Problem
+from ..xset.target import Target
+from . import _collocation
+from .control import Controller
 from .trajectory import PathTrajectory
-from .xset.closed_form import ClosedForm
 
 Array = NDArray[np.float64]
 
@@ -124,7 +124,7 @@ class ClosedLoopTrajectory:
         """
         if self.problem is None:
             raise InvalidInputError("problem: this run does not know its Problem; build it "
-                                    "with kinoreach.simulate", field="problem")
+                                    "with kinoreach.motion.closed_loop", field="problem")
         if self.t.size < 2:
             raise InvalidInputError(f"t: the run has {self.t.size} sample(s) (status "
                                     f"{self.status!r}); a trajectory needs two", field="t")
@@ -204,7 +204,7 @@ class _ClosedLoop:
                                    f"(s, sd) = ({s!r}, {sd!r})")
         D, A = self.problem.xset.accel_point(s, sd)
         lam = _checked_lambda(self.controller(s, sd), s, sd)
-        u = D + lam * (A - D)
+        u = blend_field(lam, D, A)
         if not math.isfinite(u):
             raise IntegrationError(f"state: the acceleration at (s, sd) = ({s!r}, {sd!r}) is "
                                    f"{u!r} (D = {D!r}, A = {A!r}, lambda = {lam!r})")
@@ -393,7 +393,7 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         (:class:`~kinoreach.ActuationController`) on constant torque limits with a
         dynamics cache, the stretches with ṡ ≥ 0.02 are integrated in s by Gauss
         collocation on the controller's own knots, vectorised
-        (:mod:`kinoreach._collocation`): its cost does not depend on the controller's
+        (:mod:`kinoreach.motion._collocation`): its cost does not depend on the controller's
         kinks meeting a step-size control (a 1.5 s UR10 run: 0.29 s against 3.6 s).
         The rest of the run (slow stretches, the last ``APPROACH_WIDTH``, other
         controllers and problems) is integrated as with ``"time"``; the statuses, the
@@ -590,7 +590,7 @@ def _inside_by_rows(problem: Problem, smp, sd: Array, D_i: Array, A_i: Array
     lies in it where ṡ ≥ 0, D, A are finite and D is below A by more than 1e-6 of their
     size, each row without inertia holds its own bound with that margin (its M_i s̈ for
     s̈ ∈ [D, A] included) and no state limit is within 1e-6 of its bound."""
-    if not isinstance(problem.xset, ClosedForm):
+    if not problem.xset.closed_form:
         return np.zeros(sd.size, dtype=bool)
     D, A = row_max(D_i), row_min(A_i)  # eqs. (3), (2)
     with np.errstate(invalid="ignore"):
@@ -655,7 +655,7 @@ def _sampled(problem: Problem, controller: Controller, phases: list, status: str
     D_i, A_i = problem.accel_candidates_at(smp, sd)
     D, A = row_max(D_i), row_min(A_i)  # accel_bounds_at's, from the candidates the check uses
     lam = _checked_lambdas(controller(s, sd), s, sd)
-    sdd = D + lam * (A - D)
+    sdd = blend_field(lam, D, A)
     tau = problem.torques(smp, sd, sdd)
     tau_min, tau_max = problem.torque.bounds(smp.q, smp.dq * sd[:, None])
     tau_min, tau_max = np.array(tau_min, dtype=float), np.array(tau_max, dtype=float)

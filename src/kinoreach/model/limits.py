@@ -35,9 +35,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._validation import MAX_MAGNITUDE, as_scalar, as_vector
+from .._util.validation import MAX_MAGNITUDE, as_scalar, as_vector
+from ..errors import InvalidInputError
 from .dynamics import PathSample
-from .errors import InvalidInputError
 from .robot import configuration
 
 Array = NDArray[np.float64]

@@ -12,10 +12,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._stderr import CapturedStderr
-from ._validation import MAX_MAGNITUDE, as_scalar, as_vector
-from .errors import InvalidInputError
-from .tolerances import PAYLOAD_INERTIA_ATOL
+from .._util.stderr import CapturedStderr
+from .._util.validation import MAX_MAGNITUDE, as_scalar, as_vector
+from ..errors import InvalidInputError
+from ..tolerances import PAYLOAD_INERTIA_ATOL
 
 #: what ``gravity=`` accepts: on (the model's own, or -9.81 along z), off, or a vector
 Gravity = bool | ArrayLike
@@ -35,7 +35,7 @@ class Robot:
     torque_limits
         ``(tau_min, tau_max)``, each of length ``nv``, with ``tau_min < tau_max``.
         These are the constant (or stall) limits; state-dependent limits are given to
-        :class:`kinoreach.Problem` (see :mod:`kinoreach.limits`).
+        :class:`kinoreach.Problem` (see :mod:`kinoreach.model.limits`).
     velocity_limits
         Joint speed limits ``v_i > 0`` (may be ``inf``). Used only when a problem asks
         for joint velocity limits.

@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from .robot import configuration
-from .trajectory import PathTrajectory
+from ..model.robot import configuration
+from ..motion.trajectory import PathTrajectory
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .reachavoid import ReachAvoidSet
-    from .simulate import ClosedLoopTrajectory
+    from ..motion.closed_loop import ClosedLoopTrajectory
+    from ..reachavoid import ReachAvoidSet
 
     AnyTrajectory = PathTrajectory | ClosedLoopTrajectory
 

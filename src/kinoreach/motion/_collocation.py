@@ -1,7 +1,7 @@
 """The closed loop in s, vectorised: Gauss collocation on the controller's own knots.
 
 With y = ṡ² the forward system (11) is dy/ds = F(s, y) = 2 (D + λ (A − D)). For the
-Theorem 1 controller (:class:`~kinoreach.control.ActuationController`) λ is smooth
+Theorem 1 controller (:class:`~kinoreach.motion.control.ActuationController`) λ is smooth
 between the knots of its table (Z_u², Z_l² are cubics there) and kinked at every knot;
 D and A are smooth between the switches of their active rows. An adaptive time
 stepper meets every knot as a kink and shrinks its step at each (tens of thousands of
@@ -29,9 +29,9 @@ C_l, C_u exactly where that is close, a row lost its inertia, or the problem has
 state limits) and located by bisection.
 
 Only used where this is exact in form (constant torque limits with a dynamics cache,
-an :class:`~kinoreach.control.ActuationController` or
-:class:`~kinoreach.control.ConstantController`) and ṡ stays above ``SD_FLOOR``; the
-caller (:func:`kinoreach.simulate`) integrates the rest in time as before.
+an :class:`~kinoreach.motion.control.ActuationController` or
+:class:`~kinoreach.motion.control.ConstantController`) and ṡ stays above ``SD_FLOOR``; the
+caller (:func:`kinoreach.motion.closed_loop`) integrates the rest in time as before.
 """
 
 from __future__ import annotations
@@ -44,14 +44,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import frozen
-from .control import ActuationController, ConstantController
-from .dynamics import _horner
-from .errors import IntegrationError
-from .tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
-from .tolerances import ZERO_INERTIA_RTOL
-from .xset.candidates import affine_coefficients, inertia_scale
-from .xset.closed_form import ClosedForm
+from ..errors import IntegrationError
+from ..flow import _exact as frozen
+from ..model.dynamics import _horner
+from ..tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
+from ..tolerances import ZERO_INERTIA_RTOL
+from ..xset.blend import blend_field
+from ..xset.candidates import affine_coefficients, inertia_scale
 
 Array = NDArray[np.float64]
 
@@ -99,7 +98,7 @@ _A = np.array([[0.25, 0.25 - _R3 / 6.0], [0.25 + _R3 / 6.0, 0.25]])
 
 def applies(problem, controller) -> bool:
     """Whether the vectorised s-integration is exact in form for this pair."""
-    return type(controller) is ActuationController and frozen.applies(problem)
+    return getattr(controller, "tabulated", False) and frozen.applies(problem)
 
 
 @dataclass
@@ -133,11 +132,11 @@ class _Field:
         self.problem = problem
         self.controller = controller
         self.loop = loop
-        self.constant = isinstance(controller, ConstantController)
+        self.constant = getattr(controller, "level", None) is not None
         #: the cache's polynomials the rows are made of (M, C, g; and q', q'' for
         #: acceleration rows), for problems whose limits are constant (closed form)
         self._mcg: Array | None = None
-        if isinstance(problem.xset, ClosedForm):  # ClosedFormRows: acceleration rows
+        if problem.xset.closed_form:  # with acceleration rows too
             cache = problem.dynamics_cache
             nv = problem.robot.nv
             rows = problem.rows
@@ -212,7 +211,7 @@ class _Field:
         dD, dA = r.bD[row_d, base], r.bA[row_a, base]  # r's fields may be views
         sd = np.sqrt(np.maximum(Y, 0.0))
         if self.constant:
-            lam = np.full(Y.size, float(self.controller.lam))
+            lam = np.full(Y.size, float(self.controller.level))
             dlam = np.zeros(Y.size)
             clip = np.zeros(Y.size, dtype=np.intp)
         else:
@@ -222,7 +221,7 @@ class _Field:
             inside = (raw > 0.0) & (raw < 1.0)
             dlam = np.where(inside, 1.0 / width, 0.0)
             clip = np.where(raw <= 0.0, 0, np.where(raw >= 1.0, 2, 1))
-        F = 2.0 * (D + lam * (A - D))
+        F = 2.0 * blend_field(lam, D, A)
         with np.errstate(divide="ignore", invalid="ignore"):
             J = 2.0 * (dD + lam * (dA - dD)) + np.where(dlam != 0.0, (A - D) * dlam / sd, 0.0)
         mode = clip + 3 * (row_d + K * row_a)
@@ -232,7 +231,7 @@ class _Field:
 def _panel_horner(coef: Array, cache, s: Array) -> Array:
     """The cache's panel polynomials ``coef`` (deg+1, panels, m) at sorted ``s``, as
     (m, len(s)), a panel at a time (no per-point gather of coefficients), or by the gathering
-    :func:`~kinoreach.dynamics._horner` where the points are spread over many panels
+    :func:`~kinoreach.model.dynamics._horner` where the points are spread over many panels
     (the switch searches' points); the same operations in the same order either way."""
     starts = cache.starts
     k = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, starts.size - 1)

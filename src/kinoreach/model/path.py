@@ -23,9 +23,17 @@ from numpy.polynomial import Polynomial
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
 
-from ._validation import MAX_MAGNITUDE, N_SCAN_MAX, as_bool, as_int, as_s_array, as_scalar, as_vector
-from .errors import AssumptionError, InvalidInputError
-from .tolerances import ASSUMPTION1_REFINE, ASSUMPTION1_XATOL, PATH_C2_RTOL, PATH_DERIVATIVE_RTOL
+from .._util.validation import (
+    MAX_MAGNITUDE,
+    N_SCAN_MAX,
+    as_bool,
+    as_int,
+    as_s_array,
+    as_scalar,
+    as_vector,
+)
+from ..errors import AssumptionError, InvalidInputError
+from ..tolerances import ASSUMPTION1_REFINE, ASSUMPTION1_XATOL, PATH_C2_RTOL, PATH_DERIVATIVE_RTOL
 
 if TYPE_CHECKING:  # scipy.interpolate (~45 ms) is imported where splines are made
     from scipy.interpolate import BSpline, PPoly

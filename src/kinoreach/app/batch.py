@@ -67,19 +67,19 @@ from typing import IO, TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from ._version import __version__
-from .errors import InfeasibleError, InvalidInputError, KinoreachError
-from .flow import IntegrationOptions
-from .io.export import atomic_write
-from .io.problem_file import build, load_problem_file, parse_problem
-from .reachavoid import reach_avoid_set
-from .target import Target
+from .._version import __version__
+from ..errors import InfeasibleError, InvalidInputError, KinoreachError
+from ..flow.options import IntegrationOptions
+from ..io.export import atomic_write
+from ..io.problem_file import build, load_problem_file, parse_problem
+from ..reachavoid import reach_avoid_set
+from ..xset.target import Target
 
 if TYPE_CHECKING:
     from distributed import Client
 
-    from .problem import Problem
-    from .reachavoid import ReachAvoidSet
+    from ..reachavoid import ReachAvoidSet
+    from ..xset.problem import Problem
 
 #: the statuses of a job, in the order of the summary table
 STATUSES = ("ok", "infeasible", "bad_input", "failed", "timeout")
@@ -532,7 +532,7 @@ class _Runner:
         self.pid: int | None = None
 
     def start(self) -> None:
-        code = "import sys; from kinoreach.batch import _serve; sys.exit(_serve(int(sys.argv[1])))"
+        code = "import sys; from kinoreach.app.batch import _serve; sys.exit(_serve(int(sys.argv[1])))"
         self._proc = subprocess.Popen([sys.executable, "-c", code, str(os.getpid())],
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       text=True, encoding="utf-8", bufsize=1)

@@ -4,7 +4,7 @@
 A trajectory along the path is a profile ṡ(s) on [s0, c] (phase plane) that is
 turned into time by t(s) = ∫ ds / ṡ. Profiles are built from arcs in s: forward
 extreme trajectories (λ = 1 or λ = 0 of eq. (10), integrated in s with y = ṡ² as
-the state like :mod:`kinoreach.flow`), the pieces of Z_u / Z_l of the set
+the state like :mod:`kinoreach.flow.backward`), the pieces of Z_u / Z_l of the set
 (:meth:`~kinoreach.ReachAvoidSet.pieces`) and stretches of V^u / V^l followed with
 u = d(C²/2)/ds.
 
@@ -18,7 +18,7 @@ u = d(C²/2)/ds.
   convex combination of two admissible profiles is admissible for constant torque
   limits and every limit that is an upper bound on y; it stays between Z_l and Z_u,
   i.e. in R_ε. Every result is checked (states in R_ε, torques within limits).
-* :func:`kinoreach.time_optimal` (:mod:`kinoreach.retime`, a later layer: it builds
+* :func:`kinoreach.time_optimal` (:mod:`kinoreach.plan.retime`, a later layer: it builds
   the set) - rest to rest (or between given speeds) in one call.
 
 The set's methods :meth:`~kinoreach.ReachAvoidSet.fastest`,
@@ -45,16 +45,18 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from ._files import atomic_write, json_text
-from ._validation import as_scalar, as_vector
-from .errors import InfeasibleError, IntegrationError, InvalidInputError
-from .flow import IntegrationOptions, Trajectory
-from .problem import Problem
-from .tolerances import DURATION_RTOL, FOLLOW_RTOL, ON_BOUNDARY_RTOL, TRAJECTORY_TORQUE_RTOL
-from .xset.candidates import inward
+from .._util.files import atomic_write, json_text
+from .._util.validation import as_scalar, as_vector
+from ..errors import InfeasibleError, IntegrationError, InvalidInputError
+from ..flow.extreme import ExtremeTrajectory
+from ..flow.options import IntegrationOptions
+from ..tolerances import DURATION_RTOL, FOLLOW_RTOL, ON_BOUNDARY_RTOL, TRAJECTORY_TORQUE_RTOL
+from ..xset.blend import blend
+from ..xset.candidates import inward
+from ..xset.problem import Problem
 
 if TYPE_CHECKING:
-    from .reachavoid import ReachAvoidSet
+    from .view import SetView
 
 __all__ = ["PathTrajectory", "duration_range", "fastest", "read_joint_trajectory",
            "trajectory", "verify"]
@@ -157,7 +159,7 @@ class PathTrajectory:
                      sdd: ArrayLike, *, exact: Callable[[Array], tuple[Array, Array]]
                      | None = None) -> PathTrajectory:
         """From dense samples (t, s, ṡ, s̈), e.g. a closed-loop run of
-        :func:`~kinoreach.simulate`; ``t`` must start at 0."""
+        :func:`~kinoreach.motion.closed_loop`; ``t`` must start at 0."""
         return cls(problem=problem, t=np.asarray(t, float), s_nodes=np.asarray(s, float),
                    sd_nodes=np.asarray(sd, float), sdd_nodes=np.asarray(sdd, float),
                    exact=exact)
@@ -366,10 +368,6 @@ class _Arc:
     offset: float = 0.0
 
 
-def _blend_u(lam: float, D: Array, A: Array) -> Array:
-    return D if lam == 0.0 else A if lam == 1.0 else D + lam * (A - D)  # (10)
-
-
 def _ode_arc(problem: Problem, sol, lam: float, s_lo: float, s_hi: float, steps: Array,
              kind: str) -> _Arc:
     def y(s: Array) -> Array:
@@ -378,12 +376,12 @@ def _ode_arc(problem: Problem, sol, lam: float, s_lo: float, s_hi: float, steps:
     def u(s: Array) -> Array:
         sd = np.sqrt(np.maximum(y(s), 0.0))
         D, A = problem.accel_bounds(s, sd)
-        return _blend_u(lam, D, A)
+        return blend(lam, D, A)
 
     return _Arc(s_lo, s_hi, kind, y, u, np.asarray(steps, float))
 
 
-def _piece_arc(problem: Problem, piece: Trajectory, s_lo: float, s_hi: float) -> _Arc:
+def _piece_arc(problem: Problem, piece: ExtremeTrajectory, s_lo: float, s_hi: float) -> _Arc:
     """A λ-trajectory piece of Z_u / Z_l run forward: u = D + λ(A − D) (10)."""
     lam = piece.lam
 
@@ -392,7 +390,7 @@ def _piece_arc(problem: Problem, piece: Trajectory, s_lo: float, s_hi: float) ->
 
     def u(s: Array) -> Array:
         D, A = problem.accel_bounds(s, np.sqrt(np.maximum(y(s), 0.0)))
-        return _blend_u(lam, D, A)
+        return blend(lam, D, A)
 
     k = piece.knots()
     return _Arc(s_lo, s_hi, f"piece(lambda={lam:g})", y, u, k[(k > s_lo) & (k < s_hi)], lam)
@@ -452,7 +450,7 @@ class _Profile:
 
 
 # =================================================================== forward sweeps
-def _set_arcs(ras: ReachAvoidSet, side: Side) -> list[_Arc]:
+def _set_arcs(ras: SetView, side: Side) -> list[_Arc]:
     """Z_u (``"upper"``) or Z_l as arcs left to right, clipped to [s_min, c]."""
     problem = ras.problem
     out = []
@@ -460,7 +458,7 @@ def _set_arcs(ras: ReachAvoidSet, side: Side) -> list[_Arc]:
         lo, hi = max(p.s_lo, ras.s_min), min(p.s_hi, ras.target.s)
         if hi - lo <= 1e-13:
             continue
-        out.append(_piece_arc(problem, p, lo, hi) if isinstance(p, Trajectory)
+        out.append(_piece_arc(problem, p, lo, hi) if isinstance(p, ExtremeTrajectory)
                    else _boundary_arc(problem, side, lo, hi, p.offset))
     out.sort(key=lambda a: a.s_lo)
     return out
@@ -493,7 +491,7 @@ def _follow_end(problem: Problem, side: Side, arc: _Arc, s: float) -> float:
     return float(brentq(f, grid[k - 1], grid[k], xtol=1e-14))
 
 
-def _sweep(ras: ReachAvoidSet, side: Side, x0: Array,
+def _sweep(ras: SetView, side: Side, x0: Array,
            options: IntegrationOptions) -> _Profile:
     """The extreme profile from x0 inside R_ε: with ``side="upper"`` λ = 1 below Z_u
     and along Z_u where it is met (the fastest); with ``"lower"`` λ = 0 above Z_l and
@@ -603,7 +601,7 @@ def _knots(profiles: Sequence[_Profile], s0: float, s1: float,
     return s[keep]
 
 
-def _set_knots(ras: ReachAvoidSet) -> list[Array]:
+def _set_knots(ras: SetView) -> list[Array]:
     """Where a profile along the set may have kinks: the path's breakpoints (a
     spline's knots) and the ends of the I_in / I_out intervals (kinks of C_u, C_l)."""
     ends = [np.array([iv.s_lo, iv.s_hi]) for ivs in ras.intervals.values() for iv in ivs]
@@ -690,7 +688,7 @@ def _exact(profiles: Sequence[_Profile], coef: Array) -> Callable[[Array], tuple
 
 
 # =================================================================== checks
-def _check_x0(ras: ReachAvoidSet, x0: ArrayLike) -> Array:
+def _check_x0(ras: SetView, x0: ArrayLike) -> Array:
     # a reach-avoid set by what is used of it (the module sits below reachavoid/)
     if not all(hasattr(ras, a) for a in ("contains", "upper", "lower", "pieces", "s_min",
                                           "target", "problem")):
@@ -708,7 +706,7 @@ def _check_x0(ras: ReachAvoidSet, x0: ArrayLike) -> Array:
     return x
 
 
-def verify(ras: ReachAvoidSet, traj: PathTrajectory, n: int = 4001) -> dict[str, float]:
+def verify(ras: SetView, traj: PathTrajectory, n: int = 4001) -> dict[str, float]:
     """Check a trajectory against the set at ``n`` uniform times and at its nodes:
     every state in R_ε (:meth:`~kinoreach.ReachAvoidSet.contains`) and every torque
     within its limits (relative :data:`~kinoreach.tolerances.TRAJECTORY_TORQUE_RTOL`).
@@ -740,7 +738,7 @@ def verify(ras: ReachAvoidSet, traj: PathTrajectory, n: int = 4001) -> dict[str,
 
 
 # =================================================================== public functions
-def fastest(ras: ReachAvoidSet, x0: ArrayLike, *,
+def fastest(ras: SetView, x0: ArrayLike, *,
             options: IntegrationOptions | None = None, check: bool = True) -> PathTrajectory:
     """The time-optimal trajectory from ``x0 = (s0, sd0)`` in R_ε into X_T inside R_ε.
 
@@ -766,7 +764,7 @@ def fastest(ras: ReachAvoidSet, x0: ArrayLike, *,
     return traj
 
 
-def duration_range(ras: ReachAvoidSet, x0: ArrayLike, *,
+def duration_range(ras: SetView, x0: ArrayLike, *,
                    options: IntegrationOptions | None = None) -> tuple[float, float]:
     """(shortest, longest) duration of a trajectory from x0 to X_T inside R_ε; the
     longest is ``inf`` when the slowest profile stops (ṡ = 0) before the target."""
@@ -785,7 +783,7 @@ def _duration(tab: _Tabulated, alpha: float) -> float:
     return float(_interval_times(yq, tab.weights).sum())
 
 
-def trajectory(ras: ReachAvoidSet, x0: ArrayLike, *, duration: float,
+def trajectory(ras: SetView, x0: ArrayLike, *, duration: float,
                options: IntegrationOptions | None = None, check: bool = True
                ) -> PathTrajectory:
     """A trajectory from x0 into X_T inside R_ε that takes ``duration`` seconds.

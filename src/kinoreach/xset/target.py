@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ._validation import MAX_MAGNITUDE, as_scalar
-from .errors import InfeasibleError, InvalidInputError
+from .._util.validation import MAX_MAGNITUDE, as_scalar
+from ..errors import InfeasibleError, InvalidInputError
 
 if TYPE_CHECKING:
     from .problem import Problem

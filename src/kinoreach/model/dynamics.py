@@ -22,9 +22,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..tolerances import HORNER_BOUND_RTOL
 from .path import Path
 from .robot import configuration
-from .tolerances import HORNER_BOUND_RTOL
 
 Array = NDArray[np.float64]
 

@@ -22,7 +22,7 @@ frozen (each segment's right-hand side is smooth) and restarted where an event f
 that another joint takes over; the segments' dense outputs are joined into one.
 With constant limits and a converged dynamics cache a frozen segment is a linear
 equation in y and is integrated exactly per cache panel instead
-(:mod:`kinoreach.frozen`); the adaptive integrator is kept for the unfrozen max/min
+(:mod:`kinoreach.flow._exact`); the adaptive integrator is kept for the unfrozen max/min
 formula, other limits, and the stretches next to a zero-inertia point that the exact
 integration hands back.
 """
@@ -31,24 +31,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from . import frozen
-from .errors import IntegrationError, InvalidInputError
-from .frozen import switch_margin
-from .problem import Problem, Side
-from .tolerances import MODE_TIE_RTOL
+from ..errors import IntegrationError, InvalidInputError
+from ..tolerances import MODE_TIE_RTOL
+from ..xset.blend import blend
+from ..xset.problem import Problem, Side
+from . import _exact as frozen
+from ._exact import switch_margin
+from .extreme import EndReason, ExtremeTrajectory
+from .options import IntegrationOptions
 
 if TYPE_CHECKING:  # scipy.integrate is imported where it is used (start-up time)
     from scipy.integrate import OdeSolution
 
 Array = NDArray[np.float64]
-EndReason = Literal["upper", "lower", "start", "stop"]
 
 #: most restarts of one trajectory at switches of the active joint
 MAX_SEGMENTS = 10000
@@ -58,81 +59,12 @@ MAX_SEGMENTS = 10000
 MODE_PROBE_STEPS = (1e-12, 1e-11, 1e-10, 1e-9, 1e-8)
 
 
-@dataclass(frozen=True)
-class IntegrationOptions:
-    """Tolerances of the trajectory integrator.
-
-    ``rtol``/``atol`` apply to y = ṡ² (defaults 1e-10 / 1e-10: boundary values
-    accurate to about 1e-9 relative); ``method`` is any explicit
-    :func:`scipy.integrate.solve_ivp` method; ``max_step`` bounds the step in s.
-    """
-
-    rtol: float = 1e-10
-    atol: float = 1e-10
-    method: str = "DOP853"
-    max_step: float = 0.05
-
-    def __post_init__(self) -> None:
-        from ._validation import EXPLICIT_METHODS, MAX_MAGNITUDE, as_choice, as_scalar
-
-        for name in ("rtol", "atol", "max_step"):  # the bounds of a problem file's solver.*
-            object.__setattr__(self, name, as_scalar(getattr(self, name), f"options.{name}",
-                                                     positive=True, max_abs=MAX_MAGNITUDE))
-        as_choice(self.method, "options.method", EXPLICIT_METHODS)
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    """A backward extreme trajectory T_b(x0, λ) (14), from s_start down to s_end.
-
-    ``end`` says where it stopped: ``"upper"`` (hit V^u at its left end),
-    ``"lower"`` (hit V^l), ``"start"`` (reached s = 0) or ``"stop"`` (reached the
-    requested s_stop > 0).
-    """
-
-    lam: float
-    s_start: float
-    s_end: float
-    sd_start: float
-    sd_end: float
-    end: EndReason
-    solution: OdeSolution = field(repr=False)
-    s_steps: Array = field(repr=False)
-
-    @property
-    def s_lo(self) -> float:
-        return self.s_end
-
-    @property
-    def s_hi(self) -> float:
-        return self.s_start
-
-    def sd(self, s: Array) -> Array:
-        """ṡ along the trajectory at ``s`` in [s_end, s_start]."""
-        y = np.atleast_2d(self.solution(np.asarray(s, dtype=float)))[0]
-        return np.sqrt(np.maximum(y, 0.0))
-
-    def knots(self, per_step: int = 4) -> Array:
-        """Integrator steps refined ``per_step`` times: points to tabulate at."""
-        st = np.sort(self.s_steps)
-        if st.size < 2:
-            return st
-        frac = np.linspace(0.0, 1.0, per_step + 1)[:-1]
-        pts = (st[:-1, None] + np.diff(st)[:, None] * frac[None, :]).ravel()
-        return np.append(pts, st[-1])
-
-
 def _argmax(v: list[float]) -> int:
     return max(range(len(v)), key=v.__getitem__)
 
 
 def _argmin(v: list[float]) -> int:
     return min(range(len(v)), key=v.__getitem__)
-
-
-def _blend(lam: float, d: float, a: float) -> float:
-    """u = D + λ(A − D) (10), without 0·inf where only one bound is used."""
-    return d if lam == 0.0 else a if lam == 1.0 else d + lam * (a - d)
 
 
 def _mode(problem: Problem, lam: float, s: float, y: float) -> tuple[int, int]:
@@ -148,7 +80,7 @@ def _mode(problem: Problem, lam: float, s: float, y: float) -> tuple[int, int]:
     where the true D was −2.3e5: the first step underflowed (issue #10, item 6).
     """
     D, A = problem.xset.accel_candidates_point(s, y)
-    u = _blend(lam, max(D), min(A))
+    u = blend(lam, max(D), min(A))
     for rel in MODE_PROBE_STEPS:
         delta = rel * max(1.0, abs(s))
         D, A = problem.xset.accel_candidates_point(s - delta, y - delta * 2.0 * u)
@@ -191,14 +123,14 @@ def _segment(problem: Problem, lam: float, mode: tuple[int, int] | None):
             d = problem.xset.joint_accel_point(s, y, mode[0])[0]
         if lam > 0.0:
             a = problem.xset.joint_accel_point(s, y, mode[1])[1]
-        return _blend(lam, d, a)
+        return blend(lam, d, a)
 
     def fun(s: float, yv: Array) -> Array:
         y = float(yv[0])
         u = frozen(s, y) if mode is not None else math.nan
         if not math.isfinite(u):  # unfrozen, or a frozen joint lost its inertia here
             D, A = candidates(s, y)
-            u = _blend(lam, max(D), min(A))
+            u = blend(lam, max(D), min(A))
         if not math.isfinite(u):
             raise IntegrationError(f"non-finite acceleration at s = {s:.9g}, sd^2 = {yv[0]:.6g}")
         return np.array([2.0 * u])
@@ -219,7 +151,7 @@ def _leaves_at_start(problem: Problem, lam: float, s: float, y: float) -> EndRea
     C_l²: S < 0 in condition (21), the forward flow enters X there), else None."""
     lo_sq, up_sq = (problem.xset.boundary_sq_point(side, s) for side in ("lower", "upper"))
     D, A = problem.xset.accel_candidates_point(s, y)
-    u = _blend(lam, max(D), min(A))
+    u = blend(lam, max(D), min(A))
     if math.isfinite(up_sq) and y >= up_sq * (1.0 - 1e-12):
         _, c, m = problem.boundary_with_slope("upper", np.array([s]), "left")
         if u < c[0] * m[0]:
@@ -391,7 +323,7 @@ def _knots_between(problem: Problem, s_lo: float, s_hi: float) -> list[float]:
 def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
                        s_stop: float = 0.0,
                        options: IntegrationOptions = IntegrationOptions(),
-                       tangents: Array | None = None) -> Trajectory:
+                       tangents: Array | None = None) -> ExtremeTrajectory:
     """Integrate T_b((s0, sd0), λ) towards smaller s until it leaves X or s = s_stop.
 
     The trajectory ends where it first meets V^u (ṡ = C_u(s)) or V^l (ṡ = C_l(s))
@@ -427,7 +359,7 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
         sol = solve_ivp(_segment(problem, lam, None)[0], (s_cur, s_cur - span), [y_cur],
                         method=options.method, rtol=options.rtol, atol=options.atol,
                         dense_output=True)
-        return Trajectory(lam=lam, s_start=s0, s_end=s0, sd_start=sd0, sd_end=sd0,
+        return ExtremeTrajectory(lam=lam, s_start=s0, s_end=s0, sd_start=sd0, sd_end=sd0,
                           end=leaving, solution=sol.sol, s_steps=np.array([s_cur]))
     ts: list[float] = [float(s0)]
     interpolants: list = []
@@ -528,6 +460,6 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     end: EndReason = reason  # type: ignore[assignment]
     s_end = s_seg
     y_end = float(solution(s_end)[0])
-    return Trajectory(lam=lam, s_start=s0, s_end=s_end, sd_start=sd0,
+    return ExtremeTrajectory(lam=lam, s_start=s0, s_end=s_end, sd_start=sd0,
                       sd_end=float(np.sqrt(max(y_end, 0.0))), end=end,
                       solution=solution, s_steps=np.concatenate(steps))

@@ -1,7 +1,7 @@
 """Retime a path in one call: R_ε(X_T), then its fastest trajectory.
 
 :func:`time_optimal` sits above :mod:`kinoreach.reachavoid` (it builds the set), while
-the trajectories themselves (:mod:`kinoreach.trajectory`) sit below it, so that the
+the trajectories themselves (:mod:`kinoreach.motion.trajectory`) sit below it, so that the
 set's methods :meth:`~kinoreach.ReachAvoidSet.fastest` and
 :meth:`~kinoreach.ReachAvoidSet.trajectory` can use them.
 """
@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
-from .flow import IntegrationOptions
-from .problem import Problem
-from .reachavoid import reach_avoid_set
-from .target import Target
-from .trajectory import PathTrajectory, fastest
+from ..flow.options import IntegrationOptions
+from ..motion.trajectory import PathTrajectory, fastest
+from ..reachavoid import reach_avoid_set
+from ..xset.problem import Problem
+from ..xset.target import Target
 
 __all__ = ["REST_TO_REST", "time_optimal"]
 
@@ -26,7 +26,7 @@ def time_optimal(problem: Problem, x0: ArrayLike = (0.0, 0.0),
                  target: Target = REST_TO_REST, eps: float = 1e-4, *,
                  options: IntegrationOptions | None = None) -> PathTrajectory:
     """Retime a path in one call: R_ε(X_T) with :func:`~kinoreach.reach_avoid_set`,
-    then :func:`~kinoreach.trajectory.fastest` from ``x0`` (rest to rest by default).
+    then :func:`~kinoreach.motion.trajectory.fastest` from ``x0`` (rest to rest by default).
 
     ``eps`` is the ε of Algorithm 2: the fastest trajectory dips by up to ε below
     V^u at each switch point of Z_u, so a small ε gives a duration close to the

@@ -1,0 +1,1 @@
+"""Plans built on sets: rest-to-rest retiming, chains of paths and roadmaps."""
