@@ -22,7 +22,7 @@ ROOT = Path(kinoreach.__file__).parent
 #: -> flow -> controller / reach-avoid set -> simulation -> outputs
 LAYERS = [
     "_version", "errors", "tolerances", "_stderr", "_validation", "_files", "_rows", "roots",
-    "robot", "robots", "path", "dynamics", "limits", "xset",
+    "model_check", "robot", "robots", "path", "dynamics", "limits", "xset",
     "problem", "target", "frozen", "flow", "control", "trajectory", "reachavoid", "retime",
     "_collocation", "simulate",
     "chain", "plot", "io", "batch", "cli", "__main__",

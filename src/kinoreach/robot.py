@@ -13,8 +13,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ._stderr import CapturedStderr
-from ._validation import MAX_MAGNITUDE, as_scalar, as_vector
+from ._validation import MAX_MAGNITUDE, as_scalar, as_vector, is_number
 from .errors import InvalidInputError
+from .model_check import check_model, check_parser_text, check_rigid_body
 from .tolerances import PAYLOAD_INERTIA_ATOL
 
 #: what ``gravity=`` accepts: on (the model's own, or -9.81 along z), off, or a vector
@@ -57,8 +58,7 @@ class Robot:
         if not isinstance(self.name, str):
             raise InvalidInputError(f"robot.name: expected a string, got {self.name!r:.60}",
                                     field="robot.name")
-        _check_movable(self.model, self.name)
-        _check_joint_kinds(self.model, self.name)
+        check_model(self.model, source=f"robot {self.name!r}")
         nv = self.model.nv
         if isinstance(self.torque_limits, (str, bytes, dict)) or not _is_pair(self.torque_limits):
             raise InvalidInputError(
@@ -208,6 +208,8 @@ class Robot:
                     "robot.payload.inertia: expected a finite symmetric positive "
                     f"semi-definite 3x3 matrix, got {rot.tolist()}", field="robot.payload.inertia")
             rot = 0.5 * (rot + rot.T)
+        check_rigid_body(m, c, rot, what=f"the payload on {frame!r}",
+                         field="robot.payload.inertia")
         model = pin.Model(self.model)
         fr = model.frames[model.getFrameId(frame)]
         joint = int(fr.parentJoint)
@@ -250,10 +252,15 @@ class Robot:
 
         Limits default to the URDF's ``effort`` (symmetric ``±effort``) and
         ``velocity`` attributes. A URDF whose effort limits are zero or missing needs
-        explicit ``torque_limits``; otherwise :class:`InvalidInputError` is raised.
-        What the URDF parser prints on stderr while failing goes into the message of
-        that one :class:`InvalidInputError` instead. ``gravity`` is as in
-        :meth:`from_model`.
+        explicit ``torque_limits``, and one where some joints have ``velocity="0"``
+        needs ``velocity_limits`` (see :meth:`from_model`); otherwise
+        :class:`InvalidInputError` is raised. The model must pass
+        :func:`kinoreach.model_check.check_model` (finite positive masses, physical
+        inertias, non-zero axes, no mimic, floating or planar joints; the message
+        names the file and the link or joint). What the URDF parser prints on stderr
+        goes into the message of that one :class:`InvalidInputError` instead, and a
+        file the parser reported errors in (e.g. a ``nan`` mass, whose inertial it
+        drops) is refused (``urdf``). ``gravity`` is as in :meth:`from_model`.
         """
         if not isinstance(path, (str, os.PathLike)):
             raise InvalidInputError(f"urdf: expected a file name, got {path!r:.60}", field="urdf")
@@ -263,7 +270,9 @@ class Robot:
         captured = CapturedStderr()  # urdfdom prints its parse errors on fd 2
         with captured:
             try:
-                model = pin.buildModelFromUrdf(str(path))
+                # mimic=True: a <mimic> joint becomes a JointModelMimic the model check
+                # refuses, instead of an independent joint with an actuator of its own
+                model = pin.buildModelFromUrdf(str(path), mimic=True)
             except Exception as exc:  # pinocchio raises plain ValueError/RuntimeError
                 failure: Exception | None = exc
             else:
@@ -273,10 +282,13 @@ class Robot:
             raise InvalidInputError(
                 f"urdf: cannot parse {str(path)!r}: {failure}"
                 + (f" (parser: {detail})" if detail else ""), field="urdf") from failure
+        source = f"urdf {str(path)!r}"
+        check_parser_text(captured.text, source)
+        check_model(model, source=source, parser_text=captured.text)
         if captured.text:
             sys.stderr.write(captured.text)  # warnings of a successful load are not ours
         return cls.from_model(model, torque_limits, velocity_limits, gravity=gravity,
-                              name=name or path.stem, source=f"urdf {str(path)!r}")
+                              name=name or path.stem, source=source)
 
     @classmethod
     def from_model(
@@ -297,7 +309,14 @@ class Robot:
         base frame) sets it — for a wall or ceiling mount, gravity expressed in the
         robot's base axes. A model with zero or missing effort limits needs
         ``torque_limits``; otherwise :class:`InvalidInputError` names
-        ``robot.torque_limits``.
+        ``robot.torque_limits``. Velocity limits default to the model's, where a
+        missing (``inf``) one is none; a zero one (URDF ``velocity="0"``) on some
+        joints needs ``velocity_limits`` (:class:`InvalidInputError` names
+        ``robot.velocity_limits``), except in a model whose velocity and effort
+        limits are all zero: what URDF exporters write when they have no limits
+        (example-robot-data's double pendulum), so the robot has none. One number
+        as ``velocity_limits`` is the limit of every joint. The model must pass
+        :func:`kinoreach.model_check.check_model`.
         """
         if not isinstance(model, pin.Model):
             raise InvalidInputError(
@@ -311,8 +330,7 @@ class Robot:
             raise InvalidInputError(
                 f"robot.torque_limits: expected a pair (tau_min, tau_max), got "
                 f"{torque_limits!r:.80}", field="robot.torque_limits")
-        _check_movable(model, name)
-        _check_joint_kinds(model, name)
+        check_model(model, source=source if source != "model" else f"robot {name!r}")
         model = pin.Model(model)
         model.gravity = gravity_motion(gravity, model.gravity)
         if torque_limits is None:
@@ -327,9 +345,9 @@ class Robot:
                 )
             torque_limits = (-effort, effort)
         if velocity_limits is None:
-            vel = np.asarray(model.velocityLimit, dtype=float).copy()
-            vel[~np.isfinite(vel) | (vel <= 0)] = np.inf
-            velocity_limits = vel
+            velocity_limits = _model_velocity_limits(model, source)
+        elif is_number(velocity_limits):  # one value for every joint (e.g. inf)
+            velocity_limits = np.full(model.nv, float(velocity_limits))  # type: ignore[arg-type]
         return cls(model=model, torque_limits=(
             as_vector(torque_limits[0], "torque_limits.min", max_abs=MAX_MAGNITUDE),
             as_vector(torque_limits[1], "torque_limits.max", max_abs=MAX_MAGNITUDE)),
@@ -345,13 +363,23 @@ def _is_pair(value: object) -> bool:
         return False
 
 
-def _check_movable(model: pin.Model, name: str) -> None:
-    """Raise :class:`InvalidInputError` if ``model`` has no movable joint."""
-    if model.nv == 0:
+def _model_velocity_limits(model: pin.Model, source: str) -> NDArray[np.float64]:
+    """The model's joint speed limits (``inf`` where it has none); see
+    :meth:`Robot.from_model` for the zero ones."""
+    vel = np.asarray(model.velocityLimit, dtype=float).copy()
+    # zero velocity and effort on every joint: a URDF without limits (exporters write
+    # placeholders), whose torque limits the caller gives anyway
+    placeholders = bool(np.all(vel == 0) and np.all(np.asarray(model.effortLimit) == 0))
+    bad = np.isnan(vel) | (vel < 0) | ((vel == 0) & (not placeholders))
+    if np.any(bad):
+        joints = [model.names[1 + int(i)] for i in np.flatnonzero(bad)]
         raise InvalidInputError(
-            f"robot.model: robot {name!r} has no movable joints (nv = 0; its joints "
-            "are all fixed); kinoreach needs at least one revolute or prismatic joint",
-            field="robot.model")
+            f"robot.velocity_limits: {source} has no usable velocity limit for joints "
+            f"{joints} (velocity = {vel[bad].tolist()}); give velocity limits (robot: "
+            "velocity_limits=..., inf for none; problem file: limits.joint_velocity = "
+            "[...] or \"none\")", field="robot.velocity_limits")
+    vel[vel == 0] = np.inf
+    return vel
 
 
 def gravity_motion(gravity: Gravity, default: pin.Motion) -> pin.Motion:
@@ -361,18 +389,6 @@ def gravity_motion(gravity: Gravity, default: pin.Motion) -> pin.Motion:
         return pin.Motion(default) if gravity else pin.Motion.Zero()
     g = as_vector(gravity, "robot.gravity", 3)
     return pin.Motion(g, np.zeros(3))
-
-
-def _check_joint_kinds(model: pin.Model, name: str) -> None:
-    """Raise :class:`InvalidInputError` unless every joint has one degree of freedom
-    (revolute, prismatic, or continuous with nq = 2)."""
-    bad = [(model.names[k], j.shortname()) for k, j in enumerate(model.joints) if k > 0
-           and not (j.nv == 1 and j.nq in (1, 2))]
-    if bad:
-        raise InvalidInputError(
-            f"robot.model: robot {name!r} has joints with several degrees of freedom "
-            f"{bad} (floating, planar or spherical); kinoreach needs a fixed-base arm with "
-            "revolute, prismatic or continuous joints", field="robot.model")
 
 
 def _continuous_indices(model: pin.Model) -> NDArray[np.intp]:

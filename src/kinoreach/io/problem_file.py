@@ -724,9 +724,21 @@ def _build_robot(ck: _Checker, spec: ProblemSpec) -> tuple[Robot, bool]:
     tl = None if r.torque_limits is None else (r.torque_limits.min, r.torque_limits.max)
 
     def load(limits: tuple[list[float], list[float]] | None) -> Robot:
+        try:
+            return load_with(limits, None)
+        except InvalidInputError as exc:
+            # a URDF velocity="0": the file's limits.joint_velocity replaces the
+            # robot's limits (list) or says there are none ("none")
+            if exc.field != "robot.velocity_limits" or spec.limits.joint_velocity is None:
+                raise
+            return load_with(limits, np.inf)
+
+    def load_with(limits: tuple[list[float], list[float]] | None,
+                  velocity: float | None) -> Robot:
         if r.urdf is not None:
             urdf = spec.base_dir / r.urdf
-            return Robot.from_urdf(urdf, torque_limits=limits, gravity=r.gravity)
+            return Robot.from_urdf(urdf, torque_limits=limits, velocity_limits=velocity,
+                                   gravity=r.gravity)
         assert r.name is not None
         if r.name == "planar2r":
             kw: dict[str, Any] = {"gravity": r.gravity}
@@ -735,12 +747,15 @@ def _build_robot(ck: _Checker, spec: ProblemSpec) -> tuple[Robot, bool]:
             if r.masses is not None:
                 kw["masses"] = r.masses
             return robots.planar2r(**kw)
-        return robots.load(r.name, gravity=r.gravity, torque_limits=limits)
+        return robots.load(r.name, gravity=r.gravity, torque_limits=limits,
+                           velocity_limits=velocity)
 
     where = "robot.urdf" if r.urdf is not None else "robot" if r.name == "planar2r" \
         else "robot.name"
+    # the file gives velocity limits in limits.joint_velocity, not in [robot]
+    vel = ("robot.velocity_limits", "limits.joint_velocity")
     if tl is None or r.name == "planar2r":
-        return _library(ck, where, lambda: load(None)), False
+        return _library(ck, where, lambda: load(None), rename=vel), False
     if r.lock is not None:
         try:
             own = load(None)
@@ -748,7 +763,7 @@ def _build_robot(ck: _Checker, spec: ProblemSpec) -> tuple[Robot, bool]:
             own = None
         if own is not None and len(tl[0]) != own.nv:
             return own, False  # limits for the joints left after the lock
-    return _library(ck, where, lambda: load(tl)), True
+    return _library(ck, where, lambda: load(tl), rename=vel), True
 
 
 def _check_joint_counts(ck: _Checker, spec: ProblemSpec, robot: Robot, loaded_limits: bool
