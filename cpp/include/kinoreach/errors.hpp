@@ -1,0 +1,47 @@
+// Errors of the native engine.
+//
+// Every precondition of a kernel (sizes, finiteness, ordering, ranges) is checked before
+// any computation and reported as an InvalidInput carrying the offending field's name;
+// the Python seam (kinoreach.engine) turns it into kinoreach.errors.InvalidInputError
+// with the same field. Nothing in the engine aborts or reads out of bounds on bad input.
+#pragma once
+
+#include <cstddef>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace kinoreach {
+
+/// A bad argument: the message starts with "<field>: " and names the value.
+class InvalidInput : public std::invalid_argument {
+ public:
+  InvalidInput(std::string field, const std::string& what)
+      : std::invalid_argument(field + ": " + what), field_(std::move(field)) {}
+  const std::string& field() const noexcept { return field_; }
+
+ private:
+  std::string field_;
+};
+
+/// Formats a value for a message with all its digits (17 significant).
+inline std::string repr(double x) {
+  std::ostringstream out;
+  out.precision(17);
+  out << x;
+  return out.str();
+}
+
+/// Throws InvalidInput(field, message) unless `ok`. A macro, so that the message (its
+/// strings and number formatting, microseconds) is built only when the check fails:
+/// checks run on every call and in loops over every input value.
+#define KINOREACH_REQUIRE(ok, field, message)                         \
+  do {                                                                \
+    if (!(ok)) throw ::kinoreach::InvalidInput((field), (message));   \
+  } while (false)
+
+/// Throws unless every value of `x[0..n)` is finite: names the first one that is not.
+void require_finite(const double* x, std::size_t n, const std::string& field);
+
+}  // namespace kinoreach

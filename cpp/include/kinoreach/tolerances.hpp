@@ -1,0 +1,15 @@
+// The tolerances the kernels share with the Python reference; each value and its reason
+// live in kinoreach/tolerances.py, and tests/engine checks these copies against it
+// (kinoreach._core exposes them).
+#pragma once
+
+namespace kinoreach::tol {
+
+/// |M_i| <= ZERO_INERTIA_RTOL · max_j |M_j| (of the row's group): a zero-inertia row
+inline constexpr double ZERO_INERTIA_RTOL = 1e-9;
+/// |β_ij| below this fraction of max|C_i| · max|M_j| is round-off (speed-independent)
+inline constexpr double BETA_SAMPLE_RTOL = 1e-14;
+/// a speed-independent pair with α_ij below −ALPHA_RTOL · max|u0| · max|M| empties X
+inline constexpr double ALPHA_RTOL = 1e-12;
+
+}  // namespace kinoreach::tol
