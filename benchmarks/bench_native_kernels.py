@@ -19,7 +19,7 @@ import numpy as np
 
 import kinoreach as kr
 from kinoreach import engine
-from kinoreach.limits import JointAccelerationLimit, JointVelocityLimit
+from kinoreach.model.limits import JointAccelerationLimit, JointVelocityLimit
 from kinoreach.xset.candidates import accel_bounds, torque_sq_envelope
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]

@@ -20,9 +20,9 @@ from hypothesis import strategies as st
 
 import kinoreach as kr
 from kinoreach import engine, tolerances
-from kinoreach.dynamics import DynamicsCache
 from kinoreach.errors import InvalidInputError
-from kinoreach.limits import ConstantTorqueLimit, JointAccelerationLimit, JointVelocityLimit
+from kinoreach.model.dynamics import DynamicsCache
+from kinoreach.model.limits import ConstantTorqueLimit, JointAccelerationLimit, JointVelocityLimit
 from kinoreach.xset.candidates import (
     AffineRows,
     accel_bounds,
