@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
@@ -12,11 +10,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .._util.stderr import CapturedStderr
-from .._util.validation import MAX_MAGNITUDE, as_scalar, as_vector, is_number
+from .._util.validation import MAX_MAGNITUDE, as_vector
 from ..errors import InvalidInputError
-from ..tolerances import PAYLOAD_INERTIA_ATOL
-from .check import check_model, check_parser_text, check_rigid_body
+from .check import check_model
+from .derived import locked_model, payload_model
+from .loading import model_limits, urdf_model
 
 #: what ``gravity=`` accepts: on (the model's own, or -9.81 along z), off, or a vector
 Gravity = bool | ArrayLike
@@ -124,36 +122,7 @@ class Robot:
             ``robot.lock``: an unknown joint name, a value that is not finite or
             outside the joint's position limits, or every joint locked.
         """
-        if not isinstance(values, Mapping) or not values:
-            raise InvalidInputError(
-                f"robot.lock: expected a non-empty {{joint_name: value}} mapping, got {values!r}",
-                field="robot.lock")
-        unknown = [n for n in values if n not in self.joint_names]
-        if unknown:
-            raise InvalidInputError(
-                f"robot.lock: unknown joints {unknown}; the joints of {self.name!r} are "
-                f"{list(self.joint_names)}", field="robot.lock")
-        if len(values) == self.nv:
-            raise InvalidInputError(
-                f"robot.lock: locking every joint of {self.name!r} leaves nothing to move",
-                field="robot.lock")
-        angles = np.zeros(self.nv)
-        lo, hi = self.position_limits
-        locked = []
-        for name, value in values.items():
-            i = self.joint_names.index(name)
-            v = as_scalar(value, f"robot.lock.{name}")
-            if not lo[i] <= v <= hi[i]:
-                raise InvalidInputError(
-                    f"robot.lock.{name}: {v:g} is outside the joint's limits "
-                    f"[{lo[i]:g}, {hi[i]:g}]", field=f"robot.lock.{name}")
-            angles[i] = v
-            locked.append(i)
-        # reference configuration: the locked values, anything for the others
-        q_ref = self.configuration(angles)
-        joint_ids = [1 + i for i in locked]  # joint i of the velocity order is model joint i + 1
-        reduced = pin.buildReducedModel(self.model, joint_ids, q_ref)
-        keep = np.array([i for i in range(self.nv) if i not in locked])
+        reduced, keep = locked_model(self, values)
         return Robot(model=reduced,
                      torque_limits=(self.torque_limits[0][keep], self.torque_limits[1][keep]),
                      velocity_limits=self.velocity_limits[keep], name=self.name,
@@ -185,39 +154,7 @@ class Robot:
         InvalidInputError
             ``robot.payload.*``: unknown frame, negative mass, bad com or inertia.
         """
-        if not isinstance(frame, str) or not self.model.existFrame(frame):
-            names = [f.name for f in self.model.frames]
-            raise InvalidInputError(
-                f"robot.payload.frame: no frame {frame!r} in {self.name!r}; frames: "
-                f"{', '.join(names[-8:])} ...", field="robot.payload.frame")
-        m = as_scalar(mass, "robot.payload.mass", nonnegative=True)
-        c = as_vector(com, "robot.payload.com", 3)
-        if inertia is None:
-            rot = np.zeros((3, 3))
-        else:
-            try:
-                rot = np.asarray(inertia, dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise InvalidInputError(
-                    f"robot.payload.inertia: expected a 3x3 matrix, got {inertia!r}",
-                    field="robot.payload.inertia") from exc
-            if rot.shape != (3, 3) or not np.all(np.isfinite(rot)) \
-                    or np.abs(rot - rot.T).max() > PAYLOAD_INERTIA_ATOL \
-                    or np.linalg.eigvalsh(0.5 * (rot + rot.T)).min() < -PAYLOAD_INERTIA_ATOL:
-                raise InvalidInputError(
-                    "robot.payload.inertia: expected a finite symmetric positive "
-                    f"semi-definite 3x3 matrix, got {rot.tolist()}", field="robot.payload.inertia")
-            rot = 0.5 * (rot + rot.T)
-        check_rigid_body(m, c, rot, what=f"the payload on {frame!r}",
-                         field="robot.payload.inertia")
-        model = pin.Model(self.model)
-        fr = model.frames[model.getFrameId(frame)]
-        joint = int(fr.parentJoint)
-        if joint == 0:
-            raise InvalidInputError(
-                f"robot.payload.frame: {frame!r} is fixed to the base (universe); a payload "
-                "there does not load any joint", field="robot.payload.frame")
-        model.inertias[joint] = model.inertias[joint] + fr.placement.act(pin.Inertia(m, c, rot))
+        model = payload_model(self.model, frame, mass, com, inertia, self.name)
         return Robot(model=model, torque_limits=self.torque_limits,
                      velocity_limits=self.velocity_limits, name=self.name,
                      joint_names=self.joint_names)
@@ -262,31 +199,8 @@ class Robot:
         file the parser reported errors in (e.g. a ``nan`` mass, whose inertial it
         drops) is refused (``urdf``). ``gravity`` is as in :meth:`from_model`.
         """
-        if not isinstance(path, (str, os.PathLike)):
-            raise InvalidInputError(f"urdf: expected a file name, got {path!r:.60}", field="urdf")
+        model, source = urdf_model(path)
         path = FsPath(path)
-        if not path.is_file():
-            raise InvalidInputError(f"urdf: no such file {str(path)!r}", field="urdf")
-        captured = CapturedStderr()  # urdfdom prints its parse errors on fd 2
-        with captured:
-            try:
-                # mimic=True: a <mimic> joint becomes a JointModelMimic the model check
-                # refuses, instead of an independent joint with an actuator of its own
-                model = pin.buildModelFromUrdf(str(path), mimic=True)
-            except Exception as exc:  # pinocchio raises plain ValueError/RuntimeError
-                failure: Exception | None = exc
-            else:
-                failure = None
-        if failure is not None:
-            detail = " ".join(captured.text.split())
-            raise InvalidInputError(
-                f"urdf: cannot parse {str(path)!r}: {failure}"
-                + (f" (parser: {detail})" if detail else ""), field="urdf") from failure
-        source = f"urdf {str(path)!r}"
-        check_parser_text(captured.text, source)
-        check_model(model, source=source, parser_text=captured.text)
-        if captured.text:
-            sys.stderr.write(captured.text)  # warnings of a successful load are not ours
         return cls.from_model(model, torque_limits, velocity_limits, gravity=gravity,
                               name=name or path.stem, source=source)
 
@@ -333,21 +247,8 @@ class Robot:
         check_model(model, source=source if source != "model" else f"robot {name!r}")
         model = pin.Model(model)
         model.gravity = gravity_motion(gravity, model.gravity)
-        if torque_limits is None:
-            effort = np.asarray(model.effortLimit, dtype=float)
-            bad = ~np.isfinite(effort) | (effort <= 0)
-            if np.any(bad):
-                joints = [model.names[1 + int(i)] for i in np.flatnonzero(bad)]
-                raise InvalidInputError(
-                    f"robot.torque_limits: {source} has no usable effort limit for joints "
-                    f"{joints} (effort = {effort[bad].tolist()}); "
-                    "pass torque_limits=(tau_min, tau_max)", field="robot.torque_limits"
-                )
-            torque_limits = (-effort, effort)
-        if velocity_limits is None:
-            velocity_limits = _model_velocity_limits(model, source)
-        elif is_number(velocity_limits):  # one value for every joint (e.g. inf)
-            velocity_limits = np.full(model.nv, float(velocity_limits))  # type: ignore[arg-type]
+        torque_limits, velocity_limits = model_limits(model, torque_limits, velocity_limits,
+                                                      source)
         return cls(model=model, torque_limits=(
             as_vector(torque_limits[0], "torque_limits.min", max_abs=MAX_MAGNITUDE),
             as_vector(torque_limits[1], "torque_limits.max", max_abs=MAX_MAGNITUDE)),
@@ -361,25 +262,6 @@ def _is_pair(value: object) -> bool:
         return len(value) == 2  # type: ignore[arg-type]
     except TypeError:
         return False
-
-
-def _model_velocity_limits(model: pin.Model, source: str) -> NDArray[np.float64]:
-    """The model's joint speed limits (``inf`` where it has none); see
-    :meth:`Robot.from_model` for the zero ones."""
-    vel = np.asarray(model.velocityLimit, dtype=float).copy()
-    # zero velocity and effort on every joint: a URDF without limits (exporters write
-    # placeholders), whose torque limits the caller gives anyway
-    placeholders = bool(np.all(vel == 0) and np.all(np.asarray(model.effortLimit) == 0))
-    bad = np.isnan(vel) | (vel < 0) | ((vel == 0) & (not placeholders))
-    if np.any(bad):
-        joints = [model.names[1 + int(i)] for i in np.flatnonzero(bad)]
-        raise InvalidInputError(
-            f"robot.velocity_limits: {source} has no usable velocity limit for joints "
-            f"{joints} (velocity = {vel[bad].tolist()}); give velocity limits (robot: "
-            "velocity_limits=..., inf for none; problem file: limits.joint_velocity = "
-            "[...] or \"none\")", field="robot.velocity_limits")
-    vel[vel == 0] = np.inf
-    return vel
 
 
 def gravity_motion(gravity: Gravity, default: pin.Motion) -> pin.Motion:
