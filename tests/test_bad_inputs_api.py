@@ -95,7 +95,16 @@ def test_integration_options_refused(kwargs, field):
 def test_integration_options_valid_kept():
     opt = kr.IntegrationOptions(rtol=1e-8, atol=1e-9, method="RK45", max_step=0.1)
     assert (opt.rtol, opt.atol, opt.method, opt.max_step) == (1e-8, 1e-9, "RK45", 0.1)
-    assert isinstance(kr.IntegrationOptions(rtol=1).rtol, float)
+    assert isinstance(kr.IntegrationOptions(rtol=1e-6).rtol, float)
+
+
+@pytest.mark.parametrize("name", ["rtol", "atol"])
+@pytest.mark.parametrize("value", [0.5, 10.0, 1.1e-6])
+def test_integration_tolerances_above_the_certified_bound_refused(name, value):
+    # above TOL_MAX the integration error reaches the epsilon offset of Algorithm 2
+    with pytest.raises(kr.InvalidInputError, match=f"options.{name}") as err:
+        kr.IntegrationOptions(**{name: value})
+    assert err.value.field == f"options.{name}"
 
 
 # --------------------------------------------------------------------------- Problem

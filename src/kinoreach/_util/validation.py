@@ -30,6 +30,11 @@ EPS_MIN = 1e-9
 #: range of ``n_scan`` (as a problem file's ``solver.n_scan``): below 64 the scan grid
 #: misses kinks; above 1e5 the boundary tables cost hundreds of MB
 N_SCAN_MIN, N_SCAN_MAX = 64, 100_000
+#: largest solver.rtol and solver.atol (and IntegrationOptions'): the boundaries of
+#: R_ε are certified only while the integration error, about rtol·ṡ² + atol in ṡ²,
+#: stays below the ε offset of Algorithm 2 and the check points' margins; at 1e-6 it
+#: is already the size of the finest ε users ask for
+TOL_MAX = 1e-6
 #: smallest ``spacing`` of :meth:`ReachAvoidSet.knots` / ``controller`` / ``polylines``:
 #: 1e6 grid points on [0, 1] (the defaults are 2e-3 and 2e-4); a smaller spacing only
 #: costs memory and time

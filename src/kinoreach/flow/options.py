@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .._util.validation import EXPLICIT_METHODS, MAX_MAGNITUDE, as_choice, as_scalar
+from .._util.validation import EXPLICIT_METHODS, MAX_MAGNITUDE, TOL_MAX, as_choice, as_scalar
 
 
 @dataclass(frozen=True)
@@ -23,6 +23,8 @@ class IntegrationOptions:
 
     def __post_init__(self) -> None:
         for name in ("rtol", "atol", "max_step"):  # the bounds of a problem file's solver.*
+            hi = TOL_MAX if name != "max_step" else None
             object.__setattr__(self, name, as_scalar(getattr(self, name), f"options.{name}",
-                                                     positive=True, max_abs=MAX_MAGNITUDE))
+                                                     positive=True, max_abs=MAX_MAGNITUDE,
+                                                     hi=hi))
         as_choice(self.method, "options.method", EXPLICIT_METHODS)
