@@ -62,6 +62,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..model import catalog as robots
+from ..model.derived import joint_count_hint
 from ..model.limits import (
     EndEffectorSpeedLimit,
     KineticEnergyLimit,
@@ -379,7 +380,8 @@ def _check_joint_counts(ck: _Checker, spec: ProblemSpec, robot: Robot, loaded_li
         ("limits.joint_acceleration", lim.joint_acceleration, "values")]
     for name, values, what in arrays:
         if values is not None and len(values) != nv:
-            raise ck.fail(name, f"has {len(values)} {what} but {who} has {nv} joints")
+            raise ck.fail(name, f"has {len(values)} {what} but {who} has {nv} joints"
+                                + joint_count_hint(robot, len(values)))
 
 
 def _build_path(ck: _Checker, p: PathSpec, robot: Robot, spec_dir: FsPath) -> Path:

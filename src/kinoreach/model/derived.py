@@ -107,3 +107,22 @@ def locked_model(robot: Lockable, values: Mapping[str, float]
     reduced = pin.buildReducedModel(robot.model, joint_ids, q_ref)
     keep = np.array([i for i in range(robot.nv) if i not in locked])
     return reduced, keep
+
+
+#: words that name the joints of a gripper in the URDFs of arms (Panda, xArm, Kinova, ...)
+GRIPPER_WORDS = ("finger", "gripper", "knuckle", "hand")
+
+
+def joint_count_hint(robot: Lockable, given: int) -> str:
+    """A hint for an array of ``given`` values on a robot with more joints: when the
+    surplus are a gripper's joints, how to lock them (or to load the arm alone); else
+    an empty string. MoveIt users think of a Panda as its 7 arm joints."""
+    grip = [n for n in robot.joint_names if any(w in n.lower() for w in GRIPPER_WORDS)]
+    if not grip or robot.nv - given != len(grip):
+        return ""
+    lo, hi = robot.position_limits
+    mids = {n: float(0.5 * (lo[i] + hi[i])) if np.isfinite(lo[i] + hi[i]) else 0.0
+            for i, n in enumerate(robot.joint_names) if n in grip}
+    table = ", ".join(f"{n} = {v:g}" for n, v in mids.items())
+    return (f"; {len(grip)} of its joints are the gripper's ({', '.join(grip)}): lock them "
+            f"(problem file: [robot] lock = {{ {table} }}; Python: robot.lock({mids}))")
