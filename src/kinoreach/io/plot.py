@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from ..model.robot import configuration
 from ..motion.trajectory import PathTrajectory
+from .plot_joints import draw_joint_histories, joint_histories_data
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -74,7 +75,9 @@ def phase_plane_data(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None
             "lower": np.minimum(poly["lower"], cap)}
     if trajectory is not None and label is None:
         label = "trajectory" if isinstance(trajectory, PathTrajectory) else "closed loop"
-    return {"s": s, "c_l": c_l, "c_u": c_u, "c_u_plot": c_u_plot, "cap": cap, "poly": poly,
+    states = [_states(x) for x in (trajectory, *(others or {}).values()) if x is not None]
+    return {"ylim": _y_top(c_u_plot, poly, target, states),
+            "s": s, "c_l": c_l, "c_u": c_u, "c_u_plot": c_u_plot, "cap": cap, "poly": poly,
             "curves": curves, "segments": segments, "kinds": kinds,
             "target": (target.s, target.sd_min, target.sd_max),
             "x_a": ras.x_a, "x_d": ras.x_d,
@@ -91,13 +94,16 @@ def _draw_phase_plane(ax, d: dict[str, Any]) -> None:
     curves, segments, kinds = d["curves"], d["segments"], d["kinds"]
     target_s, target_lo, target_hi = d["target"]
     ax.fill_between(s, c_l, c_u_plot, color=COLORS["X"], alpha=0.08, lw=0)
+    top = d["ylim"]
     if len(curves) > 1:
-        top = 1.15 * float(np.nanmax(c_u_plot))
         for k, (name, curve) in enumerate(curves.items()):
             color = COLORS["natural"] if name == "torque" else \
                 EXTRA_COLORS[(k - 1) % len(EXTRA_COLORS)]
-            ax.plot(s, np.where(curve < top, curve, np.nan), color=color, lw=1.0, ls=":",
-                    label="torque limit" if name == "torque" else name.replace("_", " "))
+            label = "torque limit" if name == "torque" else name.replace("_", " ")
+            shown = np.where(curve <= top, curve, np.nan)  # spikes end at the top
+            if not np.isfinite(shown).any():
+                label += " (above the plot)"
+            ax.plot(s, shown, color=color, lw=1.0, ls=":", label=label)
     ax.plot(s, c_u_plot, color=COLORS["X"], lw=1.4, label=r"bd $\mathcal{X}$: $C_u(s)$")
     ax.plot(s, c_l, color=COLORS["X"], lw=1.0, ls="--", label=r"$C_l(s)$")
     if not np.all(np.isfinite(c_u)):
@@ -118,24 +124,41 @@ def _draw_phase_plane(ax, d: dict[str, Any]) -> None:
     ax.plot([target_s, target_s], [target_lo, target_hi], color=COLORS["target"],
             lw=3.5, label=r"$\mathcal{X}_T$")
     ax.plot(*d["x_a"], "v", color="k", ms=6)
-    ax.annotate(r"$x_a$", d["x_a"], textcoords="offset points", xytext=(4, 6))
+    ax.annotate(r"$x_a$", d["x_a"], textcoords="offset points", xytext=_label_offset(d["x_a"], top))
     ax.plot(*d["x_d"], "^", color="k", ms=6)
-    ax.annotate(r"$x_d$", d["x_d"], textcoords="offset points", xytext=(4, 6))
+    ax.annotate(r"$x_d$", d["x_d"], textcoords="offset points", xytext=_label_offset(d["x_d"], top))
     if d["trajectory"] is not None:
         ts, tsd = d["trajectory"]
         ax.plot(ts, tsd, color=COLORS["traj"], lw=1.8, label=d["label"])
         ax.plot(ts[0], tsd[0], "o", color=COLORS["traj"], ms=6)
-        ax.annotate(r"$x_0$", (ts[0], tsd[0]), textcoords="offset points", xytext=(-14, 6))
+        ax.annotate(r"$x_0$", (ts[0], tsd[0]), textcoords="offset points",
+                    xytext=_label_offset((ts[0], tsd[0]), top, left=True))
     for k, (name, states) in enumerate(d["others"]):
         ax.plot(*states, color=EXTRA_COLORS[k % len(EXTRA_COLORS)], lw=1.4, ls="--",
                 label=name)
     ax.set_xlim(0.0, 1.0)
-    ax.set_ylim(0.0, 1.08 * float(np.max(c_u_plot)))
+    ax.set_ylim(0.0, top)
+    if top < 1.08 * float(np.max(c_u_plot)):
+        ax.text(0.99, 0.98, f"$C_u$ rises to {float(np.max(c_u_plot)):.3g} (above the plot)",
+                transform=ax.transAxes, ha="right", va="top", fontsize=8,
+                bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
     ax.set_xlabel(r"path coordinate $s$ (–)")
     ax.set_ylabel(r"path velocity $\dot s$ (1/s)")
     ax.set_title(d["title"])
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     ax.grid(alpha=0.25)
+
+
+def _label_offset(point: tuple[float, float], top: float, left: bool = False
+                  ) -> tuple[float, float]:
+    """Where a point's label goes (points): above and beside it, but inside the Axes
+    where the point lies on or next to an edge (x_a on ṡ = 0, a start at s = 0)."""
+    x, y = point
+    dx = -14.0 if left and x > 0.03 else 5.0
+    if x > 0.95:
+        dx = -16.0
+    dy = 6.0 if y < 0.93 * top else -14.0
+    return dx, dy
 
 
 #: the curves of the last set drawn (a weak reference to it, n, the curves): the
@@ -181,6 +204,24 @@ def _interval_segments(ras: ReachAvoidSet, n: int) -> tuple[list[np.ndarray], li
 #: where C_u is infinite the phase plane draws it at this multiple of the largest
 #: finite value in the figure (C_u elsewhere, else the set, target and trajectory)
 UNBOUNDED_CAP = 1.2
+
+
+#: the phase plane's height is at most this multiple of what it is about (the set, the
+#: target, the trajectories): next to a zero of C(s) C_u spikes to far above it
+FOCUS_HEIGHT = 3.0
+
+
+def _y_top(c_u_plot: np.ndarray, poly: dict[str, np.ndarray], target,
+           states: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    """The top of the phase plane: 1.08 C_u's peak, or FOCUS_HEIGHT times the highest
+    point of the set, the target and the trajectories where C_u rises far above it."""
+    focus = [np.ravel(poly["upper"]), np.array([target.sd_max]),
+             *(np.ravel(sd) for _, sd in states)]
+    values = np.concatenate(focus)
+    values = values[np.isfinite(values)]
+    peak = float(np.nanmax(c_u_plot))
+    high = float(values.max()) if values.size else 0.0
+    return 1.08 * (min(peak, FOCUS_HEIGHT * high) if high > 0 else peak)
 
 
 def _states(trajectory: AnyTrajectory) -> tuple[np.ndarray, np.ndarray]:
@@ -348,12 +389,13 @@ _MAKERS: dict[str, Callable[[dict[str, Any], float | None], Figure]] = {
     "joint_path": _one_panel((5, 4), _draw_joint_path),
     "triptych": _triptych_figure,
     "time_histories": lambda d, dpi: _histories(d["h"], d["names"], d["title"]),
+    "joints": draw_joint_histories,
 }
 
 
 def draw_figure(kind: str, data: dict[str, Any], dpi: float | None = None) -> Figure:
     """The Figure of ``kind`` (``"phase_plane"``, ``"workspace"``, ``"joint_path"``,
-    ``"triptych"``, ``"time_histories"``) from its ``*_data``; ``dpi`` the figure's
+    ``"triptych"``, ``"time_histories"``, ``"joints"``) from its ``*_data``; ``dpi`` the figure's
     (the time histories keep matplotlib's default)."""
     return _MAKERS[kind](data, dpi)
 
@@ -415,6 +457,12 @@ def _lay_out_row(fig: Figure, axes: list) -> None:
         x += LAYOUT_PAD + left
         ax.set_position([x / width_in, bottom / height_in, w / width_in, h / height_in])
         x += w + right + LAYOUT_PAD
+
+
+def joint_histories(trajectory: AnyTrajectory, title: str | None = None) -> Figure:
+    """q, q̇, q̈ and the jerk of every joint over time against their limits
+    (:mod:`kinoreach.io.plot_joints`)."""
+    return draw_figure("joints", joint_histories_data(trajectory, title))
 
 
 def time_histories(trajectory: AnyTrajectory, title: str | None = None) -> Figure:
