@@ -45,7 +45,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers
     from .motion.control import ActuationController, ConstantController
     from .motion.trajectory import PathTrajectory, fastest, read_joint_trajectory
     from .plan.chain import ChainSet, Roadmap, chain, simulate_chain
-    from .plan.retime import time_optimal
+    from .plan.retime import retime, time_optimal
     from .reachavoid import BoundaryInterval, ReachAvoidSet, reach_avoid_set
     from .xset.problem import Problem
     from .xset.target import Target
@@ -69,7 +69,7 @@ _LAZY = {
     "reach_avoid_set": "reachavoid",
     "ChainSet": "plan.chain", "Roadmap": "plan.chain", "chain": "plan.chain",
     "simulate_chain": "plan.chain",
-    "time_optimal": "plan.retime",
+    "time_optimal": "plan.retime", "retime": "plan.retime",
 }
 
 #: modules reachable as attributes before anyone imported them (``kr.robots``)
@@ -106,6 +106,6 @@ __all__ = [
     "KineticEnergyLimit", "KinoreachError", "MappedPath", "Path", "PathTrajectory",
     "PlanarArc", "Problem", "ReachAvoidSet", "Robot", "Target", "TorqueSpeedCurve",
     "UnknownRobotError", "VelocityCurve", "__version__", "batch", "fastest", "limits",
-    "path_from", "reach_avoid_set", "read_joint_trajectory", "robots", "simulate",
+    "path_from", "reach_avoid_set", "read_joint_trajectory", "retime", "robots", "simulate",
     "time_optimal",
 ]

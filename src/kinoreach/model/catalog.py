@@ -207,3 +207,58 @@ def planar2r(
     model.gravity = gravity_motion(gravity, pin.Motion(np.array([0.0, -9.81, 0.0]), np.zeros(3)))
     return Robot(model=model, torque_limits=limits,
                  velocity_limits=np.asarray(velocity_limits, dtype=float), name="planar2r")
+
+
+def kinematic(n: int, *, velocity: ArrayLike, acceleration: ArrayLike | None = None,
+              names: list[str] | tuple[str, ...] | None = None,
+              position: tuple[ArrayLike, ArrayLike] | None = None) -> Robot:
+    """A robot known by its joint limits alone, as TOTG's and ``contopptraj``'s users
+    have one: ``n`` revolute joints without mass, so its path dynamics vanish and the
+    joint velocity and acceleration limits are all that bound a motion.
+
+    Its torques are zero and its torque limits (±1, bound by nothing) only keep the
+    rows of eq. (1) well defined; a problem on it applies ``velocity`` and
+    ``acceleration`` (per joint, ``inf`` for none) as its robot's own limits.
+
+    Parameters
+    ----------
+    n
+        Number of joints.
+    velocity, acceleration
+        Joint speed and acceleration limits (rad/s, rad/s²), ``n`` values each.
+    names
+        Joint names (default ``joint1`` … ``joint<n>``), e.g. a MoveIt file's.
+    position
+        ``(q_min, q_max)``; unlimited by default.
+    """
+    from .._util.validation import as_int
+
+    n = as_int(n, "n", 1, 64)
+    names = tuple(names) if names is not None else tuple(f"joint{k + 1}" for k in range(n))
+    if len(names) != n or not all(isinstance(x, str) and x for x in names) \
+            or len(set(names)) != n:
+        raise InvalidInputError(f"names: expected {n} distinct joint names, got {names!r:.80}",
+                                field="names")
+    vel = as_vector(velocity, "velocity", n, finite=False)
+    acc = None if acceleration is None else as_vector(acceleration, "acceleration", n,
+                                                      finite=False)
+    model = pin.Model()
+    model.name = "kinematic"
+    parent, parent_frame = 0, 0
+    for k, name in enumerate(names):
+        parent = model.addJoint(parent, pin.JointModelRZ(), pin.SE3.Identity(), name)
+        # a joint frame and a body frame per link: pin.buildReducedModel (Robot.lock)
+        # looks up every frame's parent
+        parent_frame = model.addJointFrame(parent, parent_frame)
+        model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+        parent_frame = model.addBodyFrame(f"link{k + 1}", parent, pin.SE3.Identity(),
+                                          parent_frame)
+    if position is not None:
+        model.lowerPositionLimit = as_vector(position[0], "position.min", n)
+        model.upperPositionLimit = as_vector(position[1], "position.max", n)
+    else:
+        model.lowerPositionLimit = np.zeros(n)  # lower == upper: unlimited (Robot)
+        model.upperPositionLimit = np.zeros(n)
+    model.gravity = pin.Motion.Zero()
+    return Robot(model=model, torque_limits=(-np.ones(n), np.ones(n)), velocity_limits=vel,
+                 name="kinematic", joint_names=names, acceleration_limits=acc)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -36,10 +36,15 @@ class Robot:
         These are the constant (or stall) limits; state-dependent limits are given to
         :class:`kinoreach.Problem` (see :mod:`kinoreach.model.limits`).
     velocity_limits
-        Joint speed limits ``v_i > 0`` (may be ``inf``). Used only when a problem asks
-        for joint velocity limits.
+        Joint speed limits ``v_i > 0`` (may be ``inf``): the URDF's ``velocity``.
     name
         A label used in outputs.
+    joint_names
+        The joints' names (default: the model's).
+    acceleration_limits
+        Joint acceleration limits ``a_i > 0`` (may be ``inf``), where the robot's are
+        known (a MoveIt ``joint_limits.yaml``, :func:`kinoreach.robots.kinematic`);
+        None when they are not (URDF has none).
     """
 
     model: pin.Model
@@ -47,6 +52,7 @@ class Robot:
     velocity_limits: NDArray[np.float64]
     name: str = "robot"
     joint_names: tuple[str, ...] = field(default=())
+    acceleration_limits: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, pin.Model):
@@ -76,6 +82,14 @@ class Robot:
             )
         object.__setattr__(self, "torque_limits", (tau_min, tau_max))
         object.__setattr__(self, "velocity_limits", vel)
+        if self.acceleration_limits is not None:
+            acc = as_vector(self.acceleration_limits, "robot.acceleration_limits", nv,
+                            finite=False)
+            if np.any(np.isnan(acc)) or np.any(acc <= 0):
+                raise InvalidInputError(f"robot.acceleration_limits: expected {nv} positive "
+                                        f"values, got {acc.tolist()}",
+                                        field="robot.acceleration_limits")
+            object.__setattr__(self, "acceleration_limits", acc)
         if not isinstance(self.joint_names, (tuple, list)) or (
                 self.joint_names and (len(self.joint_names) != nv
                                       or not all(isinstance(n, str) for n in self.joint_names))):
@@ -123,10 +137,12 @@ class Robot:
             outside the joint's position limits, or every joint locked.
         """
         reduced, keep = locked_model(self, values)
-        return Robot(model=reduced,
-                     torque_limits=(self.torque_limits[0][keep], self.torque_limits[1][keep]),
-                     velocity_limits=self.velocity_limits[keep], name=self.name,
-                     joint_names=tuple(self.joint_names[i] for i in keep))
+        acc = self.acceleration_limits
+        return replace(self, model=reduced,
+                       torque_limits=(self.torque_limits[0][keep], self.torque_limits[1][keep]),
+                       velocity_limits=self.velocity_limits[keep],
+                       joint_names=tuple(self.joint_names[i] for i in keep),
+                       acceleration_limits=None if acc is None else acc[keep])
 
     def with_payload(self, frame: str, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
                      inertia: ArrayLike | None = None) -> Robot:
@@ -154,10 +170,8 @@ class Robot:
         InvalidInputError
             ``robot.payload.*``: unknown frame, negative mass, bad com or inertia.
         """
-        model = payload_model(self.model, frame, mass, com, inertia, self.name)
-        return Robot(model=model, torque_limits=self.torque_limits,
-                     velocity_limits=self.velocity_limits, name=self.name,
-                     joint_names=self.joint_names)
+        return replace(self, model=payload_model(self.model, frame, mass, com, inertia,
+                                                 self.name))
 
     @property
     def position_limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -1,4 +1,5 @@
-"""Retime a path in one call: R_ε(X_T), then its fastest trajectory.
+"""Retime a path in one call: R_ε(X_T), then its fastest trajectory; or waypoints,
+as a toppra or TOTG user retimes them (:func:`retime`).
 
 :func:`time_optimal` sits above :mod:`kinoreach.reachavoid` (it builds the set), while
 the trajectories themselves (:mod:`kinoreach.motion.trajectory`) sit below it, so that the
@@ -8,15 +9,21 @@ set's methods :meth:`~kinoreach.ReachAvoidSet.fastest` and
 
 from __future__ import annotations
 
+import os
+
+import numpy as np
 from numpy.typing import ArrayLike
 
 from ..flow.options import IntegrationOptions
+from ..model.moveit import JointLimits
+from ..model.path import JointSpline
+from ..model.robot import Robot
 from ..motion.trajectory import PathTrajectory, fastest
 from ..reachavoid import reach_avoid_set
 from ..xset.problem import Problem
 from ..xset.target import Target
 
-__all__ = ["REST_TO_REST", "time_optimal"]
+__all__ = ["REST_TO_REST", "retime", "time_optimal"]
 
 #: the default target of :func:`time_optimal`: stop exactly at the end of the path
 REST_TO_REST = Target(1.0, 0.0, 0.0)
@@ -34,3 +41,122 @@ def time_optimal(problem: Problem, x0: ArrayLike = (0.0, 0.0),
     """
     ras = reach_avoid_set(problem, target, eps=eps, options=options)
     return fastest(ras, x0, options=options)
+
+
+def retime(waypoints: ArrayLike | str | os.PathLike[str], robot: Robot | str | None = None,
+           *, limits: str | os.PathLike[str] | JointLimits | None = None,
+           knots: str = "chord", velocity_scaling: float = 1.0,
+           acceleration_scaling: float = 1.0, duration: float | None = None,
+           eps: float = 1e-4, options: IntegrationOptions | None = None) -> PathTrajectory:
+    """Retime waypoints rest to rest in one call, as a toppra or TOTG user does.
+
+    A C² spline through ``waypoints`` (an ``(n, nv)`` array, or a CSV / ``.npy`` file,
+    :meth:`~kinoreach.JointSpline.from_csv`), then the fastest trajectory from rest to
+    rest (or, with ``duration``, one that takes that long) inside R_ε.
+
+    Parameters
+    ----------
+    waypoints
+        The joint waypoints.
+    robot
+        A :class:`~kinoreach.Robot` or a catalogue name (``kr.robots.load``); its
+        torque limits and its own velocity and acceleration limits apply. None: a
+        kinematic robot (:func:`kinoreach.robots.kinematic`) from ``limits`` alone.
+    limits
+        A MoveIt ``joint_limits.yaml`` (or what :func:`~kinoreach.model.moveit.read_joint_limits`
+        read): its velocity and acceleration limits replace the robot's where it gives them.
+    knots
+        ``"chord"`` (default), ``"uniform"`` or ``"centripetal"``.
+    velocity_scaling, acceleration_scaling
+        Factors in (0, 1] on the velocity and acceleration limits (MoveIt's).
+    duration
+        Seconds the trajectory takes; it must lie in the range the set allows.
+    eps
+        The ε of Algorithm 2 (the duration is within about ε of the optimum's).
+    """
+    from .._util.validation import as_scalar
+    from ..errors import InvalidInputError
+    from ..model.catalog import kinematic, load
+    from ..model.moveit import read_joint_limits
+
+    v_scale = as_scalar(velocity_scaling, "velocity_scaling", positive=True, hi=1.0)
+    a_scale = as_scalar(acceleration_scaling, "acceleration_scaling", positive=True, hi=1.0)
+    if isinstance(robot, str):
+        robot = load(robot)
+    lim = limits
+    if robot is None:
+        if lim is None:
+            raise InvalidInputError("robot: give a robot, or limits (a MoveIt joint_limits.yaml) "
+                                    "for a kinematic one", field="robot")
+        if not isinstance(lim, JointLimits):
+            names = _csv_joint_names(waypoints) or _yaml_joint_names(lim)
+            lim = read_joint_limits(lim, names)
+        robot = kinematic(len(lim.names), velocity=lim.velocity, acceleration=lim.acceleration,
+                          names=lim.names)
+    elif lim is not None and not isinstance(lim, JointLimits):
+        lim = read_joint_limits(lim, robot.joint_names)
+    if isinstance(waypoints, (str, os.PathLike)):
+        path = JointSpline.from_csv(waypoints, robot=robot, knots=knots)
+    else:
+        path = JointSpline(waypoints, knots=knots)
+    vel = robot.velocity_limits if lim is None else np.minimum(robot.velocity_limits, lim.velocity)
+    acc = robot.acceleration_limits
+    if lim is not None and lim.acceleration is not None:
+        acc = lim.acceleration if acc is None else np.minimum(acc, lim.acceleration)
+    # Assumption 1 relative to the motion's own size: a joint moving 1e-7 rad is a path
+    problem = Problem(robot, path, alpha0=ALPHA0_RTOL * _speed_scale(path),
+                      joint_velocity_limits=vel * v_scale,
+                      joint_acceleration_limits=None if acc is None else _finite_or_none(
+                          acc * a_scale))
+    if duration is None:
+        return time_optimal(problem, eps=eps, options=options)
+    ras = reach_avoid_set(problem, REST_TO_REST, eps=eps, options=options)
+    return ras.trajectory([0.0, 0.0], duration=duration)
+
+
+#: Assumption 1's α0 in :func:`retime`, relative to the path's largest ‖q'‖
+ALPHA0_RTOL = 1e-6
+
+
+def _speed_scale(path: JointSpline) -> float:
+    """The largest ‖q'(s)‖ on a grid of the path (its joint-space speed per unit s)."""
+    _, dq, _ = path.evaluate(np.linspace(0.0, 1.0, 257))
+    return float(np.linalg.norm(dq, axis=1).max())
+
+
+def _finite_or_none(acc: np.ndarray) -> np.ndarray | None:
+    """Acceleration limits for :class:`Problem`: a joint without one gets a bound far
+    above any arm's (the rows need finite values), none at all gives None."""
+    if not np.isfinite(acc).any():
+        return None
+    return np.where(np.isfinite(acc), acc, 1e6)
+
+
+def _csv_joint_names(waypoints: object) -> list[str] | None:
+    """The header of a waypoint CSV (joint names), or None."""
+    if not isinstance(waypoints, (str, os.PathLike)) or str(waypoints).endswith(".npy"):
+        return None
+    try:
+        with open(waypoints, encoding="utf-8-sig") as fh:
+            first = fh.readline(1 << 16)
+    except OSError:
+        return None  # JointSpline.from_csv reports it
+    cells = [c.strip() for c in first.split(",")]
+    if not cells or any(not c for c in cells):
+        return None
+    try:
+        [float(c) for c in cells]
+    except ValueError:
+        return cells
+    return None
+
+
+def _yaml_joint_names(path: str | os.PathLike[str]) -> list[str]:
+    """The joints a joint_limits.yaml names, in its order."""
+    import yaml
+
+    from ..model.moveit import _read_text
+
+    doc = yaml.safe_load(_read_text(path))
+    table = doc.get("joint_limits") if isinstance(doc, dict) else None
+    return [str(n) for n in table] if isinstance(table, dict) else []
