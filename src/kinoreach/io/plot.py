@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from .._util.polyline import decimate
 from ..model.robot import configuration
 from ..motion.trajectory import PathTrajectory
 from .plot_joints import draw_joint_histories, joint_histories_data
@@ -498,28 +499,6 @@ def time_histories_data(trajectory: AnyTrajectory, title: str | None = None
         title = title or f"closed loop: {trajectory.status} after {trajectory.t_final:.3f} s"
     return {"h": {k: h[k] for k in _HISTORY_KEYS}, "names": trajectory.joint_names,
             "title": title}
-
-
-def decimate(x: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
-    """A polyline with at most about ``4 * columns`` vertices drawn the same at a width
-    of ``columns`` pixels: ``x`` (increasing) is cut into ``columns`` equal bins and
-    each bin keeps its first, lowest, highest and last vertex, in order. Every local
-    extreme a pixel column can show is kept (the figure's envelope is exact); a line
-    that is already short enough is returned unchanged.
-    """
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if x.size <= 4 * columns or not np.all(np.isfinite(x)) or x[-1] <= x[0]:
-        return x, y
-    bins = np.minimum(((x - x[0]) / (x[-1] - x[0]) * columns).astype(int), columns - 1)
-    yy = np.where(np.isfinite(y), y, 0.0)
-    order = np.lexsort((yy, bins))  # by bin, then by value: a bin's min first, max last
-    first = np.r_[True, bins[order][1:] != bins[order][:-1]]
-    last = np.r_[first[1:], True]
-    starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
-    ends = np.r_[starts[1:], x.size] - 1
-    keep = np.unique(np.concatenate([starts, ends, order[first], order[last],
-                                     np.flatnonzero(~np.isfinite(y))]))
-    return x[keep], y[keep]
 
 
 #: pixel columns an Axes of the time histories spans (10 in wide at 100 dpi, two

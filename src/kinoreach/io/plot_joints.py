@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._util.polyline import decimate
 from .joint_limits import joint_limit_table
 
 if TYPE_CHECKING:
@@ -54,7 +55,6 @@ def draw_joint_histories(d: dict[str, Any], dpi: float | None = None) -> Figure:
     """The figure of :func:`joint_histories_data`'s ``d``."""
     from matplotlib.figure import Figure
 
-    from .plot import decimate
 
     names = d["names"]
     nv = len(names)
