@@ -23,7 +23,7 @@ C_u(s) (the upper boundary of X, eq. (7)):
 Joint acceleration limits (:class:`JointAccelerationLimit`, a_min ≤ q̈ ≤ a_max) are
 not state limits: q̈ = q' s̈ + q'' ṡ² is affine in s̈ like the torque of eq. (1), so
 they are more rows of eq. (1) and enter D, A and the maximum-velocity curve
-(:class:`kinoreach.xset.candidates.AffineRows`).
+(:class:`kinoreach.xset.rows.AffineRows`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
 """The constraint set X = {C_l(s) ≤ ṡ ≤ C_u(s)} (eqs. (1)–(7), docs/paper_map.md, typos 1–2).
 
+- :mod:`~kinoreach.xset.rows`: the affine rows of eq. (1) (torques, joint accelerations);
 - :mod:`~kinoreach.xset.candidates`: D/A and the candidate ṡ² columns (eqs. (1)–(3)),
-  their :class:`~kinoreach.xset.candidates.ColumnLayout`;
+  their :class:`~kinoreach.xset.candidates.ColumnLayout` (the speeds of state-dependent
+  limits by bisection in :mod:`~kinoreach.xset._bisect`);
 - :mod:`~kinoreach.xset.closed_form`: how X is evaluated, a strategy chosen once per
   problem (:class:`ClosedForm` for constant torque limits with the dynamics cache,
   :class:`Numeric` otherwise);

@@ -20,7 +20,7 @@ constant limits each G_ij is affine in y = ṡ², so the admissible ṡ² at eac
 an interval [y_lo, y_hi] given in closed form — the velocity limit curve.
 
 Nothing here is specific to torque: every formula is written for K affine rows
-lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k (:class:`AffineRows`). The torque rows come
+lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k (:class:`~kinoreach.xset.rows.AffineRows`). The torque rows come
 first; joint acceleration limits add the rows (M, C, g) = (q'_i, q''_i, 0) with
 bounds [a_min,i, a_max,i] (q̈ = q' s̈ + q'' ṡ²), whose zero-q'_i rows are the state
 constraints a_min,i ≤ q''_i ṡ² ≤ a_max,i. Without them the rows are the torque rows
@@ -41,144 +41,21 @@ from numpy.typing import NDArray
 
 from .._util.rows import row_any, row_max, row_min
 from ..model.dynamics import DynamicsSlope, PathSample
-from ..model.limits import ConstantTorqueLimit, JointAccelerationLimit, StateLimit, TorqueLimit
+from ..model.limits import ConstantTorqueLimit, StateLimit, TorqueLimit
 from ..tolerances import ALPHA_RTOL, BETA_SAMPLE_RTOL, TIE_FLOOR, TIE_RTOL, ZERO_INERTIA_RTOL
+from ._bisect import pair_margins, torque_sd_band_bisect, torque_sd_limit_bisect
+from .rows import AffineRows, affine_coefficients, inertia_scale, signed_terms
+
+__all__ = [  # the names of rows and _bisect stay importable from here
+    "LOWER_TORQUE_COLUMNS", "AffineRows", "BoundaryColumns", "Candidates", "ColumnLayout",
+    "Side", "accel_bound", "accel_bounds", "accel_candidates", "accel_candidates_point",
+    "active", "affine_coefficients", "envelope", "envelope_slope", "inertia_scale", "inward",
+    "one_sided_difference", "pair_margins", "tied", "torque_lower_slopes",
+    "torque_pair_candidates", "torque_sd_band_bisect", "torque_sd_limit_bisect",
+    "torque_sq_bounds", "torque_sq_bounds_point", "torque_sq_envelope"]
 
 Array = NDArray[np.float64]
 Side = Literal["upper", "lower"]
-
-
-class AffineRows(TorqueLimit):
-    """The rows lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k of eq. (1), k = 0 … K − 1.
-
-    Rows 0 … nv − 1 are the torque rows (the path dynamics and ``torque``); each
-    :class:`~kinoreach.model.limits.JointAccelerationLimit` of ``accel`` adds nv rows
-    (q'_i, q''_i, 0) with bounds [a_min,i, a_max,i]. :meth:`sample` gives the K rows
-    of a path sample (its ``M``, ``C``, ``g`` are ``(n, K)``; ``q``, ``dq`` stay the
-    joints'), :meth:`bounds` their bounds, so that every function of this module taking
-    a sample and a torque limit works on the rows. Zero inertia is judged within each
-    group of rows (the torque rows against max_j |M_j|, each acceleration block against
-    max_j |q'_j|): :attr:`groups`. Without acceleration limits :meth:`sample` returns the
-    sample itself and :meth:`bounds` the torque limits' own arrays.
-
-    The pair tolerances (:data:`~kinoreach.tolerances.BETA_SAMPLE_RTOL`,
-    :data:`~kinoreach.tolerances.ALPHA_RTOL`, the problem's β floor) stay relative to
-    the largest row: rows in N·m and in rad/s² have |M| of similar size for arms.
-
-    Parameters
-    ----------
-    torque
-        The torque limits.
-    accel
-        The joint acceleration limits (each of nv joints).
-    nv
-        Number of joints.
-    """
-
-    def __init__(self, torque: TorqueLimit, accel: Sequence[JointAccelerationLimit],
-                 nv: int) -> None:
-        self.torque = torque
-        self.accel = tuple(accel)
-        self.nv = nv
-        self.n_blocks = len(self.accel)
-        self.n_rows = nv * (1 + self.n_blocks)
-        self.is_constant = torque.is_constant
-        #: ``(start, stop)`` of each group of rows, or None for the torque rows alone
-        self.groups: tuple[tuple[int, int], ...] | None = (
-            tuple((k * nv, (k + 1) * nv) for k in range(1 + self.n_blocks))
-            if self.accel else None)
-        self.a_min = (np.concatenate([a.a_min for a in self.accel]) if self.accel
-                      else np.empty(0))
-        self.a_max = (np.concatenate([a.a_max for a in self.accel]) if self.accel
-                      else np.empty(0))
-        if isinstance(torque, ConstantTorqueLimit):
-            self.tau_min = np.concatenate([torque.tau_min, self.a_min]) if self.accel \
-                else torque.tau_min
-            self.tau_max = np.concatenate([torque.tau_max, self.a_max]) if self.accel \
-                else torque.tau_max
-
-    def sample(self, smp: PathSample) -> PathSample:
-        """The K rows of ``smp``: M = [M, q', …], C = [C, q'', …], g = [g, 0, …]."""
-        if not self.accel:
-            return smp
-        b = self.n_blocks
-        return PathSample(s=smp.s, q=smp.q, dq=smp.dq, ddq=smp.ddq,
-                          M=np.concatenate([smp.M] + [smp.dq] * b, axis=1),
-                          C=np.concatenate([smp.C] + [smp.ddq] * b, axis=1),
-                          g=np.concatenate([smp.g, np.zeros((len(smp), self.nv * b))], axis=1))
-
-    def slope(self, smp: PathSample, d_smp: DynamicsSlope, dddq: Array) -> DynamicsSlope:
-        """d/ds of the rows of :meth:`sample` from d/ds of M, C, g and ``dddq`` = q'''."""
-        if not self.accel:
-            return d_smp
-        b = self.n_blocks
-        return DynamicsSlope(M=np.concatenate([d_smp.M] + [smp.ddq] * b, axis=1),
-                             C=np.concatenate([d_smp.C] + [dddq] * b, axis=1),
-                             g=np.concatenate([d_smp.g, np.zeros((len(smp), self.nv * b))],
-                                              axis=1))
-
-    def bounds(self, q: Array, dq: Array) -> tuple[Array, Array]:
-        lo, hi = self.torque.bounds(q, dq)
-        if not self.accel:
-            return lo, hi
-        shape = (q.shape[0], self.a_min.shape[0])
-        return (np.concatenate([np.broadcast_to(lo, q.shape),
-                                np.broadcast_to(self.a_min, shape)], axis=1),
-                np.concatenate([np.broadcast_to(hi, q.shape),
-                                np.broadcast_to(self.a_max, shape)], axis=1))
-
-    def nominal(self) -> tuple[Array, Array]:
-        lo, hi = self.torque.nominal()
-        return np.concatenate([lo, self.a_min]), np.concatenate([hi, self.a_max])
-
-
-def inertia_scale(absM: Array, groups: tuple[tuple[int, int], ...] | None) -> Array:
-    """max |M_j| over each row's group (:attr:`AffineRows.groups`), the scale of the
-    zero-inertia test: ``(n, 1)`` for one group, else ``(n, K)``."""
-    if groups is None:
-        return row_max(absM)[:, None]
-    return np.concatenate([np.repeat(row_max(absM[:, a:b])[:, None], b - a, axis=1)
-                           for a, b in groups], axis=1)
-
-def _signed_terms(sample: PathSample, tau_min: Array, tau_max: Array):
-    sigma = np.where(sample.M >= 0.0, 1.0, -1.0)
-    tau_hi = np.where(sigma > 0, tau_max, tau_min)
-    tau_lo = np.where(sigma > 0, tau_min, tau_max)
-    return sigma, tau_hi, tau_lo
-
-
-def _upper_lower(sample: PathSample, sd: Array, torque: TorqueLimit
-                 ) -> tuple[Array, Array, Array]:
-    """``(U, L, |M|)`` of the module docstring at the states ``(sample.s, sd)``."""
-    tau_min, tau_max = torque.bounds(sample.q, sample.dq * sd[:, None])
-    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
-    rest = sample.g + sample.C * (sd * sd)[:, None]
-    return sigma * (tau_hi - rest), sigma * (tau_lo - rest), np.abs(sample.M)
-
-
-def affine_coefficients(M: Array, C: Array, g: Array, tau_min: Array | float,
-                        tau_max: Array | float, active: NDArray[np.bool_] | None = None
-                        ) -> tuple[Array, Array, Array, Array]:
-    """``(aD, bD, aA, bA)``: the per-row candidates of eqs. (2)–(3) as affine functions
-    of y = ṡ², D_i = aD_i + bD_i y and A_i = aA_i + bA_i y.
-
-    Row i, lo_i ≤ M_i s̈ + C_i y + g_i ≤ hi_i, gives s̈ = (τ − g_i − C_i y) / M_i with
-    τ = lo_i for D_i and hi_i for A_i where M_i ≥ 0, swapped where M_i < 0; so
-    aD = (τ_lo − g) / M, aA = (τ_hi − g) / M and bD = bA = −C / M. Rows that are not
-    ``active`` (zero inertia, :data:`~kinoreach.tolerances.ZERO_INERTIA_RTOL`) give
-    D_i = −inf, A_i = inf (aD = −inf, aA = inf, b = 0); without ``active`` every row
-    is divided by its M (the caller handles M = 0). The arrays broadcast together.
-    """
-    pos = M >= 0.0
-    t_lo = np.where(pos, tau_min, tau_max)
-    t_hi = np.where(pos, tau_max, tau_min)
-    if active is None:
-        b = -C / M
-        return (t_lo - g) / M, b, (t_hi - g) / M, b
-    Mi = np.where(active, M, 1.0)
-    b = np.where(active, -C / Mi, 0.0)
-    return (np.where(active, (t_lo - g) / Mi, -np.inf), b,
-            np.where(active, (t_hi - g) / Mi, np.inf), b)
 
 
 def _coefficients_at(sample: PathSample, sd: Array, torque: TorqueLimit
@@ -220,12 +97,6 @@ def accel_bounds(sample: PathSample, sd: Array, torque: TorqueLimit) -> tuple[Ar
     return row_max(D_i), row_min(A_i)  # eqs. (3), (2)
 
 
-def pair_margins(sample: PathSample, sd: Array, torque: TorqueLimit) -> Array:
-    """``G_ij`` of the module docstring at ``(s, sd)``, shape ``(n, nv, nv)``."""
-    U, L, absM = _upper_lower(sample, np.asarray(sd, dtype=float), torque)
-    return U[:, :, None] * absM[:, None, :] - L[:, None, :] * absM[:, :, None]
-
-
 def _pair_form(a: Array, absM: Array, b: Array) -> Array:
     """``a_i |M_j| − |M_i| b_j`` for all pairs, ``(n, nv*nv)`` with column i*nv + j."""
     n = a.shape[0]
@@ -240,7 +111,7 @@ def _pair_coefficients(sample: PathSample, tau_min: Array, tau_max: Array,
     and the floor on |β| below which a pair is speed-independent to working precision
     (:data:`~kinoreach.tolerances.BETA_SAMPLE_RTOL` of the sample's own scale, or
     ``beta_floor``)."""
-    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    sigma, tau_hi, tau_lo = signed_terms(sample, tau_min, tau_max)
     absM = np.abs(sample.M)
     u0 = sigma * (tau_hi - sample.g)
     l0 = sigma * (tau_lo - sample.g)
@@ -290,7 +161,7 @@ def torque_sq_envelope(sample: PathSample, tau_min: Array, tau_max: Array,
     β_ji = −β_ij exactly (the same two products) and α / (−β) = −(α / β), so the
     unordered pair i < j gives both of its candidates, −α_ij / β_ij and α_ji / β_ij,
     one an upper and one a lower bound by the sign of β_ij."""
-    sigma, tau_hi, tau_lo = _signed_terms(sample, tau_min, tau_max)
+    sigma, tau_hi, tau_lo = signed_terms(sample, tau_min, tau_max)
     absM = np.abs(sample.M)
     u0 = sigma * (tau_hi - sample.g)
     l0 = sigma * (tau_lo - sample.g)
@@ -378,94 +249,6 @@ def torque_lower_slopes(sample: PathSample, d_sample: DynamicsSlope, tau_min: Ar
         out[r] = torque_pair_candidates(sample, d_sample, r, k[r] // nv, k[r] % nv, tau_min,
                                         tau_max)[1]
     return out
-
-
-def torque_sd_limit_bisect(sample: PathSample, torque: TorqueLimit, sd_guess: Array,
-                           *, scan: int = 32, iterations: int = 64) -> Array:
-    """Largest ṡ, from rest, at which every G_ij ≥ 0, for state-dependent limits.
-
-    Scans ``[0, sd_hi]`` at ``scan`` points (``sd_hi`` grows from ``sd_guess`` until
-    infeasible) to bracket the first loss of feasibility, then bisects ``iterations``
-    times (relative accuracy about 2⁻⁶⁴ of the bracket). Returns ``nan`` where even
-    ṡ = 0 is infeasible and ``inf`` where no finite ṡ up to 1e6 is infeasible.
-    """
-    n = len(sample)
-
-    def feasible(sd: Array) -> NDArray[np.bool_]:
-        return np.asarray(pair_margins(sample, sd, torque).min(axis=(1, 2)) >= 0.0, dtype=bool)
-
-    hi = np.maximum(np.asarray(sd_guess, dtype=float), 1e-3)
-    hi = np.where(np.isfinite(hi), hi, 1.0)
-    for _ in range(80):
-        ok = feasible(hi)
-        if not ok.any() or np.all(hi[ok] >= 1e6):
-            break
-        hi = np.where(ok & (hi < 1e6), hi * 2.0, hi)
-    unbounded = feasible(hi)
-    fracs = np.linspace(0.0, 1.0, scan + 1)
-    grid = hi[:, None] * fracs[None, :]
-    okgrid = np.stack([feasible(grid[:, k]) for k in range(scan + 1)], axis=1)
-    at_rest = okgrid[:, 0]
-    first_bad = np.argmax(~okgrid, axis=1)
-    first_bad = np.where(okgrid.all(axis=1), scan, first_bad)
-    lo = grid[np.arange(n), np.maximum(first_bad - 1, 0)]
-    up = grid[np.arange(n), first_bad]
-    for _ in range(iterations):
-        mid = 0.5 * (lo + up)
-        ok = feasible(mid)
-        lo = np.where(ok, mid, lo)
-        up = np.where(ok, up, mid)
-    out = np.where(unbounded & okgrid.all(axis=1), np.inf, lo)
-    return np.where(at_rest, out, np.nan)
-
-
-#: speeds scanned by :func:`torque_sd_band_bisect`: geometric from 1e-6 to 1e6 (steps
-#: of 1.4 %), so a band of feasible ṡ narrower than that is not seen
-_BAND_GRID = np.geomspace(1e-6, 1e6, 2000)
-#: states per vectorised evaluation of that scan (bounds its memory)
-_BAND_CHUNK = 200_000
-
-
-def torque_sd_band_bisect(sample: PathSample, torque: TorqueLimit, *, iterations: int = 64
-                          ) -> tuple[Array, Array]:
-    """``(sd_lo, sd_hi)``: the band of feasible ṡ (every G_ij ≥ 0) where ṡ = 0 is
-    infeasible, for state-dependent limits (C_l > 0, eq. (7)).
-
-    The speeds of ``_BAND_GRID`` are scanned for the first feasible one and, above it,
-    the first infeasible one; each change is bisected ``iterations`` times (as
-    :func:`torque_sd_limit_bisect` does for the upper end) and the feasible end kept.
-    Returns ``nan`` for both where no scanned speed is feasible, ``sd_hi = inf`` where
-    every scanned speed above ``sd_lo`` is.
-    """
-    n = len(sample)
-    grid = _BAND_GRID
-
-    def feasible(smp: PathSample, sd: Array) -> Array:
-        return pair_margins(smp, sd, torque).min(axis=(1, 2)) >= 0.0
-
-    # the scan, vectorised over (row, speed) in chunks of about _BAND_CHUNK states
-    ok = np.empty((n, grid.size), dtype=bool)
-    per = max(1, _BAND_CHUNK // grid.size)
-    for a in range(0, n, per):
-        r = np.arange(a, min(a + per, n))
-        flat = sample.take(np.repeat(r, grid.size))
-        ok[r] = feasible(flat, np.tile(grid, r.size)).reshape(r.size, grid.size)
-    found = ok.any(axis=1)
-    k0 = np.argmax(ok, axis=1)
-    after = ~ok & (np.arange(grid.size)[None, :] > k0[:, None])
-    closed = after.any(axis=1)
-    k1 = np.where(closed, np.argmax(after, axis=1), grid.size - 1)
-    # both ends bisected together: rows 0..n-1 the lower end, n..2n-1 the upper
-    both = sample.take(np.concatenate([np.arange(n), np.arange(n)]))
-    bad = np.concatenate([np.where(k0 > 0, grid[np.maximum(k0 - 1, 0)], 0.0), grid[k1]])
-    good = np.concatenate([grid[k0], grid[np.maximum(k1 - 1, 0)]])
-    for _ in range(iterations):
-        mid = 0.5 * (bad + good)
-        fm = feasible(both, mid)
-        good = np.where(fm, mid, good)
-        bad = np.where(fm, bad, mid)
-    sd_lo, sd_hi = good[:n], np.where(closed, good[n:], np.inf)
-    return np.where(found, sd_lo, np.nan), np.where(found, sd_hi, np.nan)
 
 
 def accel_candidates_point(M: list[float], C: list[float], g: list[float], y: float,

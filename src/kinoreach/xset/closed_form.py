@@ -249,7 +249,7 @@ class ClosedForm(Numeric):
 
     def _row_sample(self, smp: PathSample, d_smp: DynamicsSlope, direction: str = "right"
                     ) -> tuple[PathSample, DynamicsSlope]:
-        """The rows of :class:`~kinoreach.xset.candidates.AffineRows` at a cached sample
+        """The rows of :class:`~kinoreach.xset.rows.AffineRows` at a cached sample
         and their s-derivatives (q‴ from the cache's polynomials, one-sided in
         ``direction`` at a path breakpoint, as ``d_smp`` is)."""
         if not self.rows.accel:
@@ -509,7 +509,7 @@ class ClosedForm(Numeric):
 
 class ClosedFormRows(ClosedForm):
     """:class:`ClosedForm` with joint acceleration rows beside the torque rows
-    (:class:`~kinoreach.xset.candidates.AffineRows`): the point evaluations of the
+    (:class:`~kinoreach.xset.rows.AffineRows`): the point evaluations of the
     integrators take q' and q'' from the cache too. A class of its own so that
     :class:`ClosedForm`'s hot path is untouched by them.
     """

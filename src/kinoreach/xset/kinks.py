@@ -198,7 +198,7 @@ def _chain(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp]
 def hidden_zero_inertia(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp],
                         M_grid: Array) -> Array:
     """Zeros of M_i or M_j inside grid cells whose ends have the same active torque
-    pair (i, j) of C_u (rows i, j of :class:`~kinoreach.xset.candidates.AffineRows`:
+    pair (i, j) of C_u (rows i, j of :class:`~kinoreach.xset.rows.AffineRows`:
     ``M_grid`` has a column per row, an acceleration row's "inertia" being q'_j): the
     pair is relabelled there and back between the grid points (near-stops of planner
     splines put zero-inertia points 1e-5 apart), so each such zero is a kink where the

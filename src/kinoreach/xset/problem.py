@@ -78,7 +78,7 @@ class Problem:
         array of ``a_max,i > 0`` (a_min = −a_max). Joint accelerations
         q̈ = q' s̈ + q'' ṡ² are affine in s̈ like the torques, so they are more rows of
         eq. (1): they bound D and A and the maximum-velocity curve
-        (:class:`~kinoreach.xset.candidates.AffineRows`).
+        (:class:`~kinoreach.xset.rows.AffineRows`).
     alpha0
         The constant of Assumption 1: ‖q'(s)‖ ≥ α0 is checked on a dense grid.
     cache_tol
