@@ -357,8 +357,8 @@ class ClosedForm(Numeric):
         if not self._covers(s, s + 2 * _step(direction)):
             return super().boundary_with_slope(side, s, direction)
         smp, d_smp = self.cache.sample_with_derivatives(s, direction)
-        return self._analytic_slopes(side, s, direction, smp, d_smp,
-                                     self.candidates.columns(smp))
+        return _analytic_slopes(self, side, s, direction, smp, d_smp,
+                                self.candidates.columns(smp))
 
     def table_slopes(self, side: Side, table: BoundaryTable) -> tuple[PathSample, Array, Array]:
         s = table.sample.s
@@ -366,72 +366,8 @@ class ClosedForm(Numeric):
             return super().table_slopes(side, table)
         if table.derivatives is None:
             table.derivatives = self.cache.derivatives(s)
-        return self._analytic_slopes(side, s, "right", table.sample, table.derivatives,
-                                     table.columns)
-
-    def _analytic_slopes(self, side: Side, s: Array, direction: str, smp: PathSample,
-                         d_smp: DynamicsSlope, cols: BoundaryColumns
-                         ) -> tuple[PathSample, Array, Array]:
-        h = _step(direction)
-        cache, layout, cand = self.cache, self.layout, self.candidates
-        c_sq = cols.side(side)
-        c0 = np.sqrt(np.maximum(c_sq, 0.0))
-        env, tied_ = tied(c0, side)
-        rows, ks = np.nonzero(tied_)
-        d_sq = np.zeros(rows.size)
-        tl = self.rows
-        torque = layout.is_torque(side, ks)
-        r_smp, r_d = self._row_sample(smp, d_smp, direction)
-        if side == "upper":
-            i, j = layout.pair_joints(ks[torque])
-            d_sq[torque] = torque_pair_candidates(r_smp, r_d, rows[torque], i, j,
-                                                  tl.tau_min, tl.tau_max)[1]
-        else:  # columns "rest" and "torque"; slope 0 where no pair raises y_lo above 0
-            low = (ks == 1) & (c_sq[rows, 1] > 0.0)
-            if low.any():
-                r = rows[low]
-                d_sq[low] = torque_lower_slopes(r_smp.take(r), r_d.take(r), tl.tau_min,
-                                                tl.tau_max, self._beta_floor())
-        extra = ~torque
-        if extra.any():  # state limits: one-sided differences of their columns
-            r, k = rows[extra], ks[extra] - layout.limit_start(side)
-            c1 = cand.limit_columns(side, cache.sample(s[r] + h))[np.arange(r.size), k]
-            c2 = cand.limit_columns(side, cache.sample(s[r] + 2 * h))[np.arange(r.size), k]
-            d_sq[extra] = one_sided_difference(c_sq[r, ks[extra]], c1, c2, h)
-        c_t = c0[rows, ks]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            slope_t = np.where(c_t > 0, d_sq / (2.0 * c_t), 0.0)
-        # one-sided slope of the envelope: the min (right of a min, left of a max) or
-        # the max of its tied candidates' slopes, over the finite ones only
-        use = np.isfinite(slope_t)
-        r_u, k_u, sl_u = rows[use], ks[use], slope_t[use]
-        lo, hi = np.full(s.size, np.inf), np.full(s.size, -np.inf)
-        np.minimum.at(lo, r_u, sl_u)
-        np.maximum.at(hi, r_u, sl_u)
-        out = lo if (side == "upper") == (direction == "right") else hi
-        # several candidates meet here with different slopes (a kink or a relabelling)
-        count = np.bincount(r_u, minlength=s.size)
-        with np.errstate(invalid="ignore"):
-            multi = np.flatnonzero((count > 1)
-                                   & (hi - lo > SLOPE_SPREAD_RTOL * (1.0 + np.abs(out))))
-        if multi.size:
-            # where some M_i changes sign a tied candidate may stop existing next to
-            # s: keep the one active at s + h
-            at = np.searchsorted(multi, r_u)
-            sel = (at < multi.size) & (multi[np.minimum(at, multi.size - 1)] == r_u)
-            dense = np.full((multi.size, c0.shape[1]), np.nan)
-            dense[at[sel], k_u[sel]] = sl_u[sel]
-            k_next = active(cand.side(side, cache.sample(s[multi] + h)), side)
-            pick = dense[np.arange(multi.size), k_next]
-            ok = np.isfinite(pick)
-            out[multi[ok]] = pick[ok]
-            bad = multi[~ok]
-            if bad.size:  # fall back to differences of the envelope
-                e1 = cand.envelope(side, cache.sample(s[bad] + h))
-                e2 = cand.envelope(side, cache.sample(s[bad] + 2 * h))
-                out[bad] = one_sided_difference(env[bad], e1, e2, h)
-        out = np.where(np.isfinite(out) & np.isfinite(env), out, 0.0)
-        return smp, env, out
+        return _analytic_slopes(self, side, s, "right", table.sample, table.derivatives,
+                                table.columns)
 
     # ------------------------------------------------------------ known candidates
     def knows_candidate(self, side: Side, s: Array, k: NDArray[np.intp]) -> bool:
@@ -505,6 +441,75 @@ class ClosedForm(Numeric):
                                                                             m_on[i]],
                                a[on], b[on], Ma[on, m_on], Mb[on, m_on], xtol=KINK_XTOL)
         return out
+
+
+def _analytic_slopes(cf: ClosedForm, side: Side, s: Array, direction: str, smp: PathSample,
+                     d_smp: DynamicsSlope, cols: BoundaryColumns
+                     ) -> tuple[PathSample, Array, Array]:
+    """``(smp, C, one-sided dC/ds)`` of :meth:`ClosedForm.boundary_with_slope` from the
+    candidate columns ``cols`` at ``smp`` and the derivatives ``d_smp`` of the dynamics
+    there: exact slopes of the tied torque candidates, one-sided differences for tied
+    state-limit columns, and the envelope's one-sided slope from them."""
+    h = _step(direction)
+    cache, layout, cand = cf.cache, cf.layout, cf.candidates
+    c_sq = cols.side(side)
+    c0 = np.sqrt(np.maximum(c_sq, 0.0))
+    env, tied_ = tied(c0, side)
+    rows, ks = np.nonzero(tied_)
+    d_sq = np.zeros(rows.size)
+    tl = cf.rows
+    torque = layout.is_torque(side, ks)
+    r_smp, r_d = cf._row_sample(smp, d_smp, direction)
+    if side == "upper":
+        i, j = layout.pair_joints(ks[torque])
+        d_sq[torque] = torque_pair_candidates(r_smp, r_d, rows[torque], i, j,
+                                              tl.tau_min, tl.tau_max)[1]
+    else:  # columns "rest" and "torque"; slope 0 where no pair raises y_lo above 0
+        low = (ks == 1) & (c_sq[rows, 1] > 0.0)
+        if low.any():
+            r = rows[low]
+            d_sq[low] = torque_lower_slopes(r_smp.take(r), r_d.take(r), tl.tau_min,
+                                            tl.tau_max, cf._beta_floor())
+    extra = ~torque
+    if extra.any():  # state limits: one-sided differences of their columns
+        r, k = rows[extra], ks[extra] - layout.limit_start(side)
+        c1 = cand.limit_columns(side, cache.sample(s[r] + h))[np.arange(r.size), k]
+        c2 = cand.limit_columns(side, cache.sample(s[r] + 2 * h))[np.arange(r.size), k]
+        d_sq[extra] = one_sided_difference(c_sq[r, ks[extra]], c1, c2, h)
+    c_t = c0[rows, ks]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope_t = np.where(c_t > 0, d_sq / (2.0 * c_t), 0.0)
+    # one-sided slope of the envelope: the min (right of a min, left of a max) or
+    # the max of its tied candidates' slopes, over the finite ones only
+    use = np.isfinite(slope_t)
+    r_u, k_u, sl_u = rows[use], ks[use], slope_t[use]
+    lo, hi = np.full(s.size, np.inf), np.full(s.size, -np.inf)
+    np.minimum.at(lo, r_u, sl_u)
+    np.maximum.at(hi, r_u, sl_u)
+    out = lo if (side == "upper") == (direction == "right") else hi
+    # several candidates meet here with different slopes (a kink or a relabelling)
+    count = np.bincount(r_u, minlength=s.size)
+    with np.errstate(invalid="ignore"):
+        multi = np.flatnonzero((count > 1)
+                               & (hi - lo > SLOPE_SPREAD_RTOL * (1.0 + np.abs(out))))
+    if multi.size:
+        # where some M_i changes sign a tied candidate may stop existing next to
+        # s: keep the one active at s + h
+        at = np.searchsorted(multi, r_u)
+        sel = (at < multi.size) & (multi[np.minimum(at, multi.size - 1)] == r_u)
+        dense = np.full((multi.size, c0.shape[1]), np.nan)
+        dense[at[sel], k_u[sel]] = sl_u[sel]
+        k_next = active(cand.side(side, cache.sample(s[multi] + h)), side)
+        pick = dense[np.arange(multi.size), k_next]
+        ok = np.isfinite(pick)
+        out[multi[ok]] = pick[ok]
+        bad = multi[~ok]
+        if bad.size:  # fall back to differences of the envelope
+            e1 = cand.envelope(side, cache.sample(s[bad] + h))
+            e2 = cand.envelope(side, cache.sample(s[bad] + 2 * h))
+            out[bad] = one_sided_difference(env[bad], e1, e2, h)
+    out = np.where(np.isfinite(out) & np.isfinite(env), out, 0.0)
+    return smp, env, out
 
 
 class ClosedFormRows(ClosedForm):
