@@ -49,6 +49,14 @@ class PathSample:
         return PathSample(s=self.s[rows], q=self.q[rows], dq=self.dq[rows], ddq=self.ddq[rows],
                           M=self.M[rows], C=self.C[rows], g=self.g[rows])
 
+    def torques(self, sd: Array, sdd: Array) -> Array:
+        """τ = M s̈ + C ṡ² + g at the states (s, ṡ, s̈) of the sample, ``(n, nv)``."""
+        return self.M * sdd[:, None] + self.C * (sd * sd)[:, None] + self.g
+
+    def joint_accelerations(self, sd: Array, sdd: Array) -> Array:
+        """q̈ = q' s̈ + q'' ṡ² at the states (s, ṡ, s̈) of the sample, ``(n, nv)``."""
+        return self.dq * sdd[:, None] + self.ddq * (sd * sd)[:, None]
+
     @classmethod
     def from_stacked(cls, s: Array, y: Array) -> PathSample:
         """Split rows ``[q, q', q'', M, C, g]`` (``(n, 6 nv)``) into a sample."""
@@ -398,3 +406,51 @@ _HORNER_GATHER = 20000
 
 def _stack(smp: PathSample) -> Array:
     return np.concatenate([smp.q, smp.dq, smp.ddq, smp.M, smp.C, smp.g], axis=1)
+
+
+class PathDynamics:
+    """The projected dynamics of one robot along one path, as a problem samples them:
+    from the :class:`DynamicsCache` where it covers s, else RNEA at every point.
+
+    Parameters
+    ----------
+    model, data
+        The pinocchio model and a data buffer.
+    path
+        The path.
+    cache_tol
+        The cache's tolerance (:class:`DynamicsCache`); ``None``: no cache.
+    """
+
+    def __init__(self, model: pin.Model, data: pin.Data, path: Path,
+                 cache_tol: float | None) -> None:
+        self.model, self.data, self.path = model, data, path
+        #: number of path points at which the dynamics were evaluated (3 RNEA each)
+        self.n_evaluations = 0
+        self._tol = cache_tol
+        self._cache: DynamicsCache | None = None
+
+    def sample(self, s: Array) -> PathSample:
+        """The sample at ``s`` (checked in [0, 1] by the caller)."""
+        cache = self.cache
+        if cache is not None and cache.covers(s):
+            return cache.sample(s)
+        return self.rnea(s)
+
+    def rnea(self, s: Array) -> PathSample:
+        """The sample at ``s`` from RNEA, never from the cache."""
+        self.n_evaluations += s.shape[0]
+        return project(self.model, self.data, self.path, s)
+
+    @property
+    def cache(self) -> DynamicsCache | None:
+        """The cache, built on first use (its RNEA evaluations are counted in
+        :attr:`n_evaluations`), or None if disabled or if it missed its tolerance."""
+        if self._cache is None and self._tol is not None:
+            cache = DynamicsCache(self.model, self.data, self.path, tol=self._tol)
+            self.n_evaluations += cache.n_evaluations
+            if not cache.converged:  # it missed its tolerance: RNEA at every point instead
+                self._tol = None
+                return None
+            self._cache = cache
+        return self._cache

@@ -554,6 +554,24 @@ class Candidates:
                     lo = np.maximum(lo, row_max(extra))
         return lo, up
 
+    def limit_curves(self, smp: PathSample) -> dict[str, Array]:
+        """Each upper limit on ṡ on its own at a sample (:meth:`kinoreach.Problem.limit_curves`):
+        ``"torque"``, ``"joint_acceleration"`` (the pairs with an acceleration row, for
+        constant limits) and the lowest candidate of each speed limit."""
+        cols = self.columns(smp).upper
+        layout, nv = self.layout, self.layout.nv
+        n_t = layout.limit_start("upper")
+        out = {"torque": np.sqrt(cols[:, :n_t].min(axis=1))}
+        if self.rows.accel and layout.pairs:
+            i, j = layout.pair_joints(np.arange(n_t))
+            mixed = (i >= nv) | (j >= nv)
+            out["torque"] = np.sqrt(cols[:, :n_t][:, ~mixed].min(axis=1))
+            out["joint_acceleration"] = np.sqrt(cols[:, :n_t][:, mixed].min(axis=1))
+        for lim, sl in zip(self.limits, layout.limit_slices("upper")):
+            if lim.n_upper:
+                out[lim.name] = np.sqrt(cols[:, sl].min(axis=1))
+        return out
+
     def envelope(self, side: Side, smp: PathSample) -> Array:
         """C_u (or C_l) itself, not squared, at a sample."""
         return np.sqrt(np.maximum(envelope(self.side(side, smp), side), 0.0))
