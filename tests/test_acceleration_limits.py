@@ -110,7 +110,7 @@ def test_point_evaluations_agree_with_the_arrays(name, request):
         np.testing.assert_allclose(Dk, D[k], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(Ak, A[k], rtol=1e-9, atol=1e-9)
         for row in range(D.shape[1]):
-            d, a = problem.joint_accel_point(s[k], sd[k] ** 2, row)
+            d, a = problem.xset.joint_accel_point(s[k], sd[k] ** 2, row)
             assert (d, a) == (Dk[row], Ak[row])
         lo_sq, up_sq = problem.xset.bounds_sq_point(s[k])
         lo, up = problem.constraint_bounds([s[k]])
@@ -187,7 +187,7 @@ def test_acceleration_limited_set_is_sound(ur5_accel):
     worst = 0.0
     for tr in runs:
         smp = ur5_accel.sample(tr.s)
-        qdd = ur5_accel.joint_accelerations(smp, tr.sd, tr.sdd)  # q' s̈ + q'' ṡ²
+        qdd = smp.joint_accelerations(tr.sd, tr.sdd)  # q' s̈ + q'' ṡ²
         np.testing.assert_allclose(qdd, tr.ddq, rtol=1e-9, atol=1e-9)
         # s̈ of the samples is what the integrator followed: ṡ is its integral (the
         # trapezoid rule at 1 kHz is exact to ~1e-5 here; ignoring the acceleration

@@ -332,7 +332,7 @@ def _entry_points(problem, ras):
         ("robots.planar2r", kr.robots.planar2r, [[1.0, 0.8], [1.0, 1.0]], {}),
         ("Problem", kr.Problem, [robot, kr.JointLine(q0, q1)], {}),
         ("Problem.kw", lambda **kw: kr.Problem(robot, kr.JointLine(q0, q1), **kw), [],
-         {"torque_limits": (tl[0], tl[1]), "joint_velocity_limits": [5.0, 5.0],
+         {"limits": [], "torque_limits": (tl[0], tl[1]), "joint_velocity_limits": [5.0, 5.0],
           "extra_limits": [], "alpha0": 1e-6, "check_position_limits": True,
           "cache_tol": 1e-10}),
         ("reach_avoid_set", kr.reach_avoid_set, [problem, TARGET, 0.01],

@@ -212,7 +212,7 @@ def test_point_forms_match_the_array_forms(ur5, s, y, robot):
         np.testing.assert_allclose(Dp, D[k], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(Ap, A[k], rtol=1e-9, atol=1e-9)
         for j in range(problem.robot.nv):
-            assert problem.joint_accel_point(sk, max(y, 0.0), j) == (Dp[j], Ap[j])
+            assert problem.xset.joint_accel_point(sk, max(y, 0.0), j) == (Dp[j], Ap[j])
 
 
 def test_known_candidate_equals_the_envelope_inside_pieces(ur5_problem):
@@ -220,7 +220,7 @@ def test_known_candidate_equals_the_envelope_inside_pieces(ur5_problem):
     s = np.linspace(0.01, 0.99, 400)
     kinks = ur5_problem.kinks()
     s = s[np.min(np.abs(s[:, None] - kinks[None, :]), axis=1) > 1e-4]
-    k = ur5_problem.columns(ur5_problem.sample(s)).upper.argmin(axis=1)
+    k = ur5_problem.xset.candidates.columns(ur5_problem.sample(s)).upper.argmin(axis=1)
     assert ur5_problem.xset.knows_candidate("upper", s, k)
     _, c, m = ur5_problem.xset.candidate_with_slope("upper", s, k)
     _, c_ref, m_ref = ur5_problem.boundary_with_slope("upper", s)

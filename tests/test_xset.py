@@ -38,7 +38,7 @@ def test_layout_slices_hold_each_limits_own_columns(ur5):
     lay = pb.layout
     assert lay.limit_start("upper") == 36 and lay.limit_start("lower") == 2
     smp = pb.sample(np.linspace(0.0, 1.0, 7))
-    cols = pb.columns(smp).upper
+    cols = pb.xset.candidates.columns(smp).upper
     for lim, sl in zip(pb.limits, lay.limit_slices("upper")):
         np.testing.assert_array_equal(cols[:, sl], lim.upper_sq(pb.model, pb.data, smp))
         assert all(lab.startswith(lim.name) for lab in lay.labels("upper")[sl])
@@ -72,7 +72,7 @@ def test_closed_form_and_numeric_strategies_agree(pair):
     _, c2, m2 = slow.boundary_with_slope("upper", s)
     np.testing.assert_allclose(c1, c2, rtol=1e-8)
     np.testing.assert_allclose(m1, m2, rtol=1e-4, atol=1e-4)
-    k = fast.columns(fast.sample(s)).upper.argmin(axis=1)
+    k = fast.xset.candidates.columns(fast.sample(s)).upper.argmin(axis=1)
     assert fast.xset.knows_candidate("upper", s, k) and not slow.xset.knows_candidate("upper", s, k)
     _, c3, m3 = slow.xset.candidate_with_slope("upper", s, k)
     np.testing.assert_allclose(c3, c1, rtol=1e-8)

@@ -1,35 +1,43 @@
-"""Torque limits and extra state limits.
+"""The limits of a problem: one contract, two kinds.
 
-Torque limits (``τ_min(q, q̇) ≤ τ ≤ τ_max(q, q̇)``, eq. (1)):
+``Problem(robot, path, limits=[...])`` takes any mix of :class:`Limit` objects, as
+toppra's ``constraint_list`` does. Each limit is one of two kinds, and its kind says
+where it enters the constraint set X (docs/paper_map.md):
 
-* :class:`ConstantTorqueLimit` – fixed bounds per joint;
-* :class:`TorqueSpeedCurve` – available torque falls linearly from a stall value to
-  zero at a no-load speed, evaluated at the joint speed q̇_i = q'_i(s) ṡ;
-* :class:`CallableTorqueLimit` – any user function ``f(q, dq) -> (tau_min, tau_max)``.
+``"rows"`` (:class:`RowLimit`)
+    rows lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k affine in s̈ (eq. (1)). They bound s̈ —
+    D and A, eqs. (2)–(3) — and, through every pair of rows, ṡ: the maximum-velocity
+    curve in C_u and the lowest feasible speed in C_l (eq. (7)).
 
-The paper's Assumption 2 requires these bounds to be locally Lipschitz in the
-state; the torque–speed curve is (its Lipschitz constant is stall/no-load speed)
-and a user callable must be too. kinoreach does not check it.
+    * :class:`TorqueLimit` – the path dynamics τ = M(s) s̈ + C(s) ṡ² + g(s) between
+      ``bounds(q, dq)``: :class:`ConstantTorqueLimit` (fixed bounds per joint),
+      :class:`TorqueSpeedCurve` (available torque falls linearly from a stall value to
+      zero at a no-load speed, at the joint speed q̇_i = q'_i(s) ṡ) and
+      :class:`CallableTorqueLimit` (any user function ``f(q, dq) -> (tau_min, tau_max)``);
+    * :class:`JointAccelerationLimit` – q̈ = q' s̈ + q'' ṡ² between a_min and a_max:
+      the rows (q'_i, q''_i, 0) (:class:`kinoreach.xset.rows.AffineRows`).
 
-Extra state limits bound ṡ from above (or below) as functions of s; each gives one
-or more candidate curves whose minimum, with the torque maximum-velocity curve, is
-C_u(s) (the upper boundary of X, eq. (7)):
+``"speed"`` (:class:`SpeedLimit`)
+    candidate bounds on ṡ² as functions of s alone; the lowest upper candidate (with
+    the maximum-velocity curve) is C_u(s), the highest lower one C_l(s) (eq. (7)).
+    They never enter D and A.
 
-* :class:`JointVelocityLimit` – |q'_i(s)| ṡ ≤ v_i;
-* :class:`KineticEnergyLimit` – ½ ṡ² q'ᵀ M_L(q) q' ≤ E_max;
-* :class:`EndEffectorSpeedLimit` – ‖J_v(q) q'‖ ṡ ≤ v_max for a chosen frame;
-* :class:`VelocityCurve` – ṡ ≤ f(s) (or ṡ ≥ f(s)) from a callable or a table.
+    * :class:`JointVelocityLimit` – |q'_i(s)| ṡ ≤ v_i;
+    * :class:`KineticEnergyLimit` – ½ ṡ² q'ᵀ M_L(q) q' ≤ E_max;
+    * :class:`EndEffectorSpeedLimit` – ‖J_v(q) q'‖ ṡ ≤ v_max for a chosen frame;
+    * :class:`VelocityCurve` – ṡ ≤ f(s) (or ṡ ≥ f(s)) from a callable or a table.
 
-Joint acceleration limits (:class:`JointAccelerationLimit`, a_min ≤ q̈ ≤ a_max) are
-not state limits: q̈ = q' s̈ + q'' ṡ² is affine in s̈ like the torque of eq. (1), so
-they are more rows of eq. (1) and enter D, A and the maximum-velocity curve
-(:class:`kinoreach.xset.rows.AffineRows`).
+A problem has at most one torque limit (none given: the robot's constant limits) and
+any number of the others. The paper's Assumption 2 requires the torque bounds to be
+locally Lipschitz in the state; the torque–speed curve is (its Lipschitz constant is
+stall/no-load speed) and a user callable must be too. kinoreach does not check it.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from typing import ClassVar, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -41,14 +49,100 @@ from .dynamics import PathSample
 from .robot import configuration
 
 Array = NDArray[np.float64]
+#: the two kinds of :class:`Limit`
+LimitKind = Literal["rows", "speed"]
+
+
+# ------------------------------------------------------------------------ the contract
+class Limit(ABC):
+    """A limit of a :class:`~kinoreach.Problem`: rows of eq. (1) or bounds on ṡ.
+
+    A limit promises, as SciPy's ``OdeSolver`` states its own contract:
+
+    1. ``kind``, a class attribute, is ``"rows"`` (a :class:`RowLimit`) or
+       ``"speed"`` (a :class:`SpeedLimit`) and says where the limit enters X (the
+       module docstring); the problem sorts its limits by it.
+    2. ``name`` is a short identifier: the label of its candidate columns
+       (:meth:`~kinoreach.Problem.active_constraint`, :meth:`~kinoreach.Problem.limit_curves`).
+    3. ``bind(model)`` is called once, when the problem is made, with the robot's
+       pinocchio model: it checks sizes and resolves names (frames) and raises
+       :class:`~kinoreach.errors.InvalidInputError` naming the field. The limit is not
+       changed afterwards; one limit object may serve several problems of one robot.
+    4. Its values are pure functions of their arguments (the problem keeps tables of
+       them) and never NaN; ``inf`` means "does not bind".
+    5. ``describe()`` is a JSON-ready dict of its parameters, with the key ``"kind"``
+       naming it (:meth:`~kinoreach.Problem.describe`, result files).
+    """
+
+    kind: ClassVar[LimitKind]
+    name: str = "limit"
+
+    def bind(self, model: pin.Model) -> None:
+        """Resolve anything that needs the robot model (frame ids, sizes)."""
+
+    def describe(self) -> dict[str, object]:
+        return {"kind": self.name}
+
+
+class RowLimit(Limit):
+    """A limit of the first kind: rows lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k of eq. (1).
+
+    Beyond :class:`Limit`'s obligations:
+
+    6. ``is_constant`` is True when the bounds do not depend on the state; with
+       constant bounds every row pair is affine in ṡ² and X(s) is in closed form.
+    7. The rows are those of its family, and the family fixes how they are built:
+       a :class:`TorqueLimit` bounds the path dynamics (M(s), C(s), g(s)) by
+       ``bounds(q, dq)`` (subclass it for other torque bounds; at most one per
+       problem); a :class:`JointAccelerationLimit` bounds (q', q'', 0) by constant
+       ``a_min``, ``a_max``. A problem refuses other row limits.
+    """
+
+    kind: ClassVar[LimitKind] = "rows"
+    is_constant: bool = False
+
+
+class SpeedLimit(Limit):
+    """A limit of the second kind: candidate bounds on ṡ² as functions of s.
+
+    Beyond :class:`Limit`'s obligations:
+
+    6. ``n_upper`` and ``n_lower`` are its numbers of candidate columns on each side
+       (fixed once bound).
+    7. ``upper_sq(model, data, sample)`` is ``(len(sample), n_upper)``: ṡ² ≤ each
+       column (``inf`` where it does not bind); ``lower_sq`` is ``(len(sample),
+       n_lower)``: ṡ² ≥ each column (``0`` where it does not bind). Both are ≥ 0 and
+       depend on s alone (through the sample: q, q', q'', M(s), ...), never on ṡ;
+       ``data`` is a scratch buffer of ``model``.
+    8. ``breakpoints()`` are the s where the limit itself has kinks (table points):
+       the kink search adds those where the limit is active.
+    """
+
+    kind: ClassVar[LimitKind] = "speed"
+    #: number of candidate columns returned by :meth:`upper_sq` / :meth:`lower_sq`
+    n_upper: int = 0
+    n_lower: int = 0
+
+    def upper_sq(self, model: pin.Model, data: pin.Data, sample: PathSample) -> Array:
+        return np.empty((len(sample), 0))
+
+    def lower_sq(self, model: pin.Model, data: pin.Data, sample: PathSample) -> Array:
+        return np.empty((len(sample), 0))
+
+    def breakpoints(self) -> Array:
+        """Values of s where the limit itself has kinks (e.g. table points)."""
+        return np.empty(0)
+
+
+#: the former name of :class:`SpeedLimit` (limits on ṡ as functions of the state s)
+StateLimit = SpeedLimit
 
 
 # --------------------------------------------------------------------- torque limits
-class TorqueLimit(ABC):
-    """Joint torque bounds as a function of the joint state."""
+class TorqueLimit(RowLimit):
+    """Joint torque bounds as a function of the joint state: the rows M(s), C(s), g(s)."""
 
-    #: True when the bounds do not depend on the state (closed-form C_u).
-    is_constant: bool = False
+    name = "torque"
 
     @abstractmethod
     def bounds(self, q: Array, dq: Array) -> tuple[Array, Array]:
@@ -57,6 +151,14 @@ class TorqueLimit(ABC):
     def nominal(self) -> tuple[Array, Array]:
         """Bounds at rest, used for reports and plots."""
         raise NotImplementedError
+
+    def describe(self) -> dict[str, object]:
+        """The class name and, where known, the bounds at rest (:meth:`nominal`)."""
+        try:
+            tmin, tmax = self.nominal()
+        except NotImplementedError:
+            return {"kind": type(self).__name__}
+        return {"kind": type(self).__name__, "min": tmin.tolist(), "max": tmax.tolist()}
 
 
 class ConstantTorqueLimit(TorqueLimit):
@@ -173,43 +275,14 @@ def as_torque_limit(value: object, nv: int) -> TorqueLimit:
     return out
 
 
-# ----------------------------------------------------------------- extra state limits
-class StateLimit(ABC):
-    """A limit on ṡ as a function of s, given as candidate bounds on ṡ².
-
-    ``upper_sq`` returns shape ``(n, k)``: ṡ² ≤ each column (``inf`` where the limit
-    does not bind). ``lower_sq`` returns ṡ² ≥ each column (``0`` where it does not).
-    """
-
-    name: str = "limit"
-    #: number of candidate columns returned by :meth:`upper_sq` / :meth:`lower_sq`
-    n_upper: int = 0
-    n_lower: int = 0
-
-    def bind(self, model: pin.Model) -> None:
-        """Resolve anything that needs the robot model (frame ids, sizes)."""
-
-    def upper_sq(self, model: pin.Model, data: pin.Data, sample: PathSample) -> Array:
-        return np.empty((len(sample), 0))
-
-    def lower_sq(self, model: pin.Model, data: pin.Data, sample: PathSample) -> Array:
-        return np.empty((len(sample), 0))
-
-    def breakpoints(self) -> Array:
-        """Values of s where the limit itself has kinks (e.g. table points)."""
-        return np.empty(0)
-
-    def describe(self) -> dict[str, object]:
-        return {"kind": self.name}
-
-
+# ------------------------------------------------------------------- speed limits
 def _bound_sq(limit: float | Array, rate: Array) -> Array:
     """ṡ² bound from ``rate · ṡ ≤ limit``: (limit / rate)², inf where rate = 0."""
     with np.errstate(divide="ignore"):
         return np.where(rate > 0, (limit / np.where(rate > 0, rate, 1.0)) ** 2, np.inf)
 
 
-class JointVelocityLimit(StateLimit):
+class JointVelocityLimit(SpeedLimit):
     """|q̇_i| = |q'_i(s)| ṡ ≤ v_i for every joint (``inf`` disables a joint)."""
 
     name = "joint_velocity"
@@ -236,7 +309,7 @@ class JointVelocityLimit(StateLimit):
         return {"kind": self.name, "max": self.v_max.tolist()}
 
 
-class KineticEnergyLimit(StateLimit):
+class KineticEnergyLimit(SpeedLimit):
     """Kinetic energy ½ q̇ᵀ M_L q̇ = ½ ṡ² q'ᵀ M(s) ≤ E_max (joules)."""
 
     name = "kinetic_energy"
@@ -256,7 +329,7 @@ class KineticEnergyLimit(StateLimit):
         return {"kind": self.name, "max": self.e_max}
 
 
-class EndEffectorSpeedLimit(StateLimit):
+class EndEffectorSpeedLimit(SpeedLimit):
     """Linear speed of a frame ‖J_v(q) q'(s)‖ ṡ ≤ v_max (m/s).
 
     ``J_v`` is the translational part of the frame Jacobian in the
@@ -300,7 +373,7 @@ class EndEffectorSpeedLimit(StateLimit):
         return {"kind": self.name, "frame": self.frame, "max": self.v_max}
 
 
-class VelocityCurve(StateLimit):
+class VelocityCurve(SpeedLimit):
     """A user curve ṡ ≤ f(s) (``side="upper"``) or ṡ ≥ f(s) (``side="lower"``).
 
     ``curve`` is a callable ``f(s_array) -> array`` (vectorised) or a table of
@@ -378,7 +451,7 @@ class VelocityCurve(StateLimit):
 
 
 # ------------------------------------------------------------- acceleration limits
-class JointAccelerationLimit:
+class JointAccelerationLimit(RowLimit):
     """Joint acceleration bounds a_min,i ≤ q̈_i ≤ a_max,i (rad/s² or m/s²).
 
     With q̈ = q'(s) s̈ + q''(s) ṡ² each joint gives a row (M, C, g) = (q'_i, q''_i, 0)
@@ -395,6 +468,7 @@ class JointAccelerationLimit:
     """
 
     name = "joint_acceleration"
+    is_constant = True
 
     def __init__(self, a_max: ArrayLike, a_min: ArrayLike | None = None) -> None:
         field = "limits.joint_acceleration"
@@ -417,3 +491,47 @@ class JointAccelerationLimit:
 
     def describe(self) -> dict[str, object]:
         return {"kind": self.name, "min": self.a_min.tolist(), "max": self.a_max.tolist()}
+
+
+# ------------------------------------------------------------------ a list of limits
+def split_limits(limits: object, nv: int, field: str = "limits"
+                 ) -> tuple[TorqueLimit | None, list[SpeedLimit], list[JointAccelerationLimit]]:
+    """The torque limit (or None), the speed limits and the joint acceleration limits of
+    a list of :class:`Limit` objects, each group in the list's order.
+
+    Raises
+    ------
+    InvalidInputError
+        ``limits`` is not a list or tuple, an item is not a :class:`Limit` (or is a
+        :class:`RowLimit` of neither family), or there are two torque limits; the field
+        is ``limits[k]`` for item k.
+    """
+    if isinstance(limits, (Limit, str, bytes, dict)) or not isinstance(limits, (list, tuple)):
+        raise InvalidInputError(
+            f"{field}: expected a list of limits (RowLimit or SpeedLimit objects), got "
+            f"{type(limits).__name__} {limits!r:.60}", field=field)
+    torque: TorqueLimit | None = None
+    speed: list[SpeedLimit] = []
+    accel: list[JointAccelerationLimit] = []
+    for k, lim in enumerate(limits):
+        at = f"{field}[{k}]"
+        if isinstance(lim, TorqueLimit):
+            if torque is not None:
+                raise InvalidInputError(
+                    f"{at}: a second torque limit ({type(lim).__name__} after "
+                    f"{type(torque).__name__}); a problem has at most one", field=at)
+            torque = as_torque_limit(lim, nv)
+        elif isinstance(lim, JointAccelerationLimit):
+            accel.append(lim)
+        elif isinstance(lim, SpeedLimit):
+            speed.append(lim)
+        elif isinstance(lim, RowLimit):
+            raise InvalidInputError(
+                f"{at}: {type(lim).__name__} is a row limit of neither family: subclass "
+                f"TorqueLimit for torque bounds, or use JointAccelerationLimit", field=at)
+        else:
+            raise InvalidInputError(
+                f"{at}: expected a limit (a RowLimit such as ConstantTorqueLimit or "
+                f"JointAccelerationLimit, or a SpeedLimit such as JointVelocityLimit), got "
+                f"{type(lim).__name__} {lim!r:.60}", field=at)
+    return torque, speed, accel

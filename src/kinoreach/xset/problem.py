@@ -8,7 +8,7 @@ and the boundary of X = {C_l(s) ≤ ṡ ≤ C_u(s)} (eq. (7), paper_map.md, typo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -16,20 +16,21 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._util.validation import N_SCAN_MAX, N_SCAN_MIN, as_choice, as_int, as_states, as_unit_s
 from ..errors import InfeasibleError, InvalidInputError
-from ..model.dynamics import DynamicsCache, PathSample, project
+from ..model.dynamics import DynamicsCache, PathDynamics, PathSample
 from ..model.limits import (
     ConstantTorqueLimit,
     JointAccelerationLimit,
     JointVelocityLimit,
-    StateLimit,
+    Limit,
+    SpeedLimit,
     TorqueLimit,
     as_torque_limit,
+    split_limits,
 )
 from ..model.path import Path
 from ..model.robot import Robot
 from ..tolerances import BETA_FLOOR_RTOL, NONEMPTY_RTOL
 from .candidates import (
-    AffineRows,
     BoundaryColumns,
     Candidates,
     ColumnLayout,
@@ -41,6 +42,7 @@ from .candidates import (
 from .closed_form import ClosedForm, ClosedFormRows, Numeric
 from .evaluator import Evaluator
 from .kinks import find_kinks
+from .rows import AffineRows
 from .table import BoundaryTable
 
 __all__ = ["SCAN_POINTS", "TABLE_POINTS", "BoundaryColumns", "Problem", "Side"]
@@ -54,42 +56,71 @@ SCAN_POINTS = 2000
 TABLE_POINTS = SCAN_POINTS + 1
 
 
+def check_nonempty(s: Array, lo: Array, up: Array) -> None:
+    """Raise :class:`~kinoreach.errors.InfeasibleError` at the first s where
+    C_l² > C_u² (beyond :data:`~kinoreach.tolerances.NONEMPTY_RTOL`)."""
+    empty = ~(lo <= up * (1.0 + NONEMPTY_RTOL))
+    if np.any(empty):
+        k = int(np.argmax(empty))
+        why = ("the torque limits admit no sd, not even sd = 0" if np.isnan(up[k])
+               or np.isnan(lo[k]) else f"lower limit sd = {np.sqrt(lo[k]):.6g} above "
+               f"upper limit sd = {np.sqrt(max(up[k], 0.0)):.6g}")
+        raise InfeasibleError(
+            f"X is empty at s = {s[k]:.9g}: no admissible path velocity "
+            f"({why}); the path cannot be followed there")
+
+
+def _beta_floor(smp: PathSample) -> float:
+    """:data:`~kinoreach.tolerances.BETA_FLOOR_RTOL` times the largest
+    max_i |C_i| · max_j |M_j| of the sample."""
+    return BETA_FLOOR_RTOL * float((np.abs(smp.C).max(axis=1) * np.abs(smp.M).max(axis=1)).max())
+
+
 class Problem:
-    """A robot following a path under torque and state limits.
+    """A robot following a path under its limits: the constraint set X.
 
     Parameters
     ----------
-    robot
-        The :class:`~kinoreach.Robot`.
-    path
-        A :class:`~kinoreach.model.path.Path` with ``path.nv == robot.nv``.
-    torque_limits
-        ``None`` (the robot's constant limits), a ``(tau_min, tau_max)`` pair, a
-        :class:`~kinoreach.model.limits.TorqueLimit` (e.g. a torque–speed curve) or a
-        callable ``f(q, dq) -> (tau_min, tau_max)`` (vectorised, Lipschitz).
-    joint_velocity_limits
-        ``None`` (none), ``"robot"`` (the robot's), or an array of ``v_i > 0``.
-    extra_limits
-        More :class:`~kinoreach.model.limits.StateLimit` objects (kinetic energy,
-        end-effector speed, user curves) and
-        :class:`~kinoreach.model.limits.JointAccelerationLimit` objects.
-    joint_acceleration_limits
-        ``None`` (none), a :class:`~kinoreach.model.limits.JointAccelerationLimit`, or an
-        array of ``a_max,i > 0`` (a_min = −a_max). Joint accelerations
-        q̈ = q' s̈ + q'' ṡ² are affine in s̈ like the torques, so they are more rows of
-        eq. (1): they bound D and A and the maximum-velocity curve
-        (:class:`~kinoreach.xset.rows.AffineRows`).
+    robot, path
+        The :class:`~kinoreach.Robot` and a :class:`~kinoreach.model.path.Path` of its nv.
+    limits
+        Any mix of :class:`~kinoreach.model.limits.Limit` objects, as toppra's
+        ``constraint_list`` (the contract: :mod:`kinoreach.model.limits`): at most one
+        torque limit (none: the robot's constant limits), joint acceleration limits,
+        and speed limits (joint velocity, kinetic energy, end-effector speed, curves).
+    torque_limits, joint_velocity_limits, joint_acceleration_limits, extra_limits
+        Conveniences for the same problem; their limits come before ``limits``', each
+        kind in order. ``torque_limits``: a ``(tau_min, tau_max)`` pair, a
+        :class:`~kinoreach.model.limits.TorqueLimit` or a callable ``f(q, dq) ->
+        (tau_min, tau_max)`` (vectorised, Lipschitz); ``joint_velocity_limits``:
+        ``"robot"`` (the robot's) or ``v_i > 0``; ``joint_acceleration_limits``: a
+        :class:`~kinoreach.model.limits.JointAccelerationLimit` or ``a_max,i > 0``
+        (a_min = −a_max); ``extra_limits``: speed and joint acceleration limits.
     alpha0
         The constant of Assumption 1: ‖q'(s)‖ ≥ α0 is checked on a dense grid.
+    check_position_limits
+        Whether the path must stay within the robot's joint position limits.
     cache_tol
-        Relative interpolation error allowed for the cache of the path dynamics along
-        s (:class:`~kinoreach.model.dynamics.DynamicsCache`, measured at every grid
+        Relative interpolation error allowed for the cache of the path dynamics
+        (:class:`~kinoreach.model.dynamics.DynamicsCache`, measured at every grid
         midpoint); ``None`` evaluates RNEA at every point instead.
+
+    Attributes
+    ----------
+    torque, accel_limits, rows
+        The torque limit, the joint acceleration limits, and all their affine rows
+        (:class:`~kinoreach.xset.rows.AffineRows`).
+    limits
+        The speed limits, in order.
+    xset
+        The :class:`~kinoreach.xset.evaluator.Evaluator` of X, chosen once here: the
+        integrators' per-point queries are its methods.
 
     Raises
     ------
     InvalidInputError
-        Sizes do not match, or the path leaves the joint position limits.
+        Sizes do not match, a limit is of the wrong type (field ``limits[k]``), or the
+        path leaves the joint position limits.
     AssumptionError
         The path breaks Assumption 1.
     """
@@ -98,53 +129,26 @@ class Problem:
         self,
         robot: Robot,
         path: Path,
+        limits: Sequence[Limit] = (),
         *,
         torque_limits: object = None,
         joint_velocity_limits: ArrayLike | str | None = None,
-        extra_limits: Sequence[StateLimit | JointAccelerationLimit] = (),
+        extra_limits: Sequence[SpeedLimit | JointAccelerationLimit] = (),
         joint_acceleration_limits: ArrayLike | JointAccelerationLimit | None = None,
         alpha0: float = 1e-6,
         check_position_limits: bool = True,
         cache_tol: float | None = 1e-10,
     ) -> None:
-        if not isinstance(robot, Robot):
-            raise InvalidInputError(f"robot: expected a kinoreach.Robot, got {type(robot).__name__}")
-        if not isinstance(path, Path):
-            raise InvalidInputError(f"path: expected a kinoreach Path, got {type(path).__name__}")
-        if path.nv != robot.nv:
-            raise InvalidInputError(
-                f"path: has {path.nv} joints but robot {robot.name!r} has {robot.nv}")
-        _check_problem_args(joint_velocity_limits, extra_limits, check_position_limits, cache_tol)
+        _check_problem_args(robot, path, joint_velocity_limits, extra_limits,
+                            check_position_limits, cache_tol)
         self.robot = robot
         self.path = path
         self.model: pin.Model = robot.model
         self.data: pin.Data = robot.model.createData()
-        self.torque: TorqueLimit = (ConstantTorqueLimit(*robot.torque_limits)
-                                    if torque_limits is None
-                                    else as_torque_limit(torque_limits, robot.nv))
-        limits: list[StateLimit] = []
-        if joint_velocity_limits is not None:
-            v = robot.velocity_limits if isinstance(joint_velocity_limits, str) \
-                and joint_velocity_limits == "robot" else joint_velocity_limits
-            limits.append(JointVelocityLimit(v))
-        accel: list[JointAccelerationLimit] = []
-        if joint_acceleration_limits is not None:
-            accel.append(joint_acceleration_limits
-                         if isinstance(joint_acceleration_limits, JointAccelerationLimit)
-                         else JointAccelerationLimit(joint_acceleration_limits))
-        for lim in extra_limits:
-            if isinstance(lim, JointAccelerationLimit):
-                accel.append(lim)
-                continue
-            if not isinstance(lim, StateLimit):
-                raise InvalidInputError(
-                    f"extra_limits: expected StateLimit or JointAccelerationLimit objects, got "
-                    f"{type(lim).__name__}")
-            limits.append(lim)
-        to_bind: list[StateLimit | JointAccelerationLimit] = [*limits, *accel]
-        for bound in to_bind:
-            bound.bind(self.model)
-        self.limits: tuple[StateLimit, ...] = tuple(limits)
+        self.torque, speed, accel = _gather_limits(
+            robot, limits, torque_limits, joint_velocity_limits, joint_acceleration_limits,
+            extra_limits)
+        self.limits: tuple[SpeedLimit, ...] = tuple(speed)
         #: the joint acceleration limits (rows of eq. (1) beside the torque rows)
         self.accel_limits: tuple[JointAccelerationLimit, ...] = tuple(accel)
         #: the affine s̈ rows: torque rows, then nv rows per acceleration limit
@@ -152,76 +156,50 @@ class Problem:
         self.alpha0 = path.check_assumption1(alpha0)
         if check_position_limits:
             path.check_position_limits(*robot.position_limits, robot.joint_names)
-        #: number of path points at which the dynamics were evaluated (3 RNEA each)
-        self.n_evaluations = 0
+        #: the path dynamics: the certified cache where it covers s, else RNEA
+        self.dynamics = PathDynamics(self.model, self.data, path, cache_tol)
         self._beta_floor: float | None = None
-        self._cache_tol = cache_tol
-        self._cache: DynamicsCache | None = None
         self._tables: dict[int, BoundaryTable] = {}
         candidates = Candidates(self.model, self.data, self.torque, self.limits,
                                 ColumnLayout.build(robot.joint_names, self.torque.is_constant,
                                                    self.limits, len(self.accel_limits)),
                                 lambda: self.beta_floor, self.rows)
-        #: how X is evaluated (:mod:`kinoreach.xset.closed_form`), chosen once here: the
-        #: closed form needs constant limits and a dynamics cache that met its
-        #: tolerance (built now for that reason; an unconverged one is never used)
-        closed = ClosedFormRows if self.accel_limits else ClosedForm
-        self.xset: Evaluator = (
-            closed(candidates, self._sample, lambda: self.dynamics_cache,  # type: ignore
-                   lambda: self.beta_floor)
-            if isinstance(self.torque, ConstantTorqueLimit) and self.dynamics_cache is not None
-            else Numeric(candidates, self._sample))
+        self.xset: Evaluator = _evaluator(candidates, self.dynamics, lambda: self.beta_floor)
 
     # ------------------------------------------------------------------ dynamics
     def sample(self, s: ArrayLike) -> PathSample:
         """Path geometry and projected dynamics at ``s`` (see :mod:`kinoreach.model.dynamics`),
         from the dynamics cache where it covers ``s``, else from RNEA."""
-        return self._sample(as_unit_s(s))
-
-    def _sample(self, arr: Array) -> PathSample:
-        cache = self.dynamics_cache
-        if cache is not None and cache.covers(arr):
-            return cache.sample(arr)
-        self.n_evaluations += arr.shape[0]
-        return project(self.model, self.data, self.path, arr)
+        return self.dynamics.sample(as_unit_s(s))
 
     @property
     def dynamics_cache(self) -> DynamicsCache | None:
         """The :class:`~kinoreach.model.dynamics.DynamicsCache`, built on first use (its RNEA
         evaluations are counted in :attr:`n_evaluations`), or None if disabled."""
-        if self._cache is None and self._cache_tol is not None:
-            cache = DynamicsCache(self.model, self.data, self.path, tol=self._cache_tol)
-            self.n_evaluations += cache.n_evaluations
-            if not cache.converged:  # it missed its tolerance: RNEA at every point instead
-                self._cache_tol = None
-                return None
-            self._cache = cache
-        return self._cache
+        return self.dynamics.cache
+
+    @property
+    def n_evaluations(self) -> int:
+        """Number of path points at which the dynamics were evaluated (3 RNEA each)."""
+        return self.dynamics.n_evaluations
 
     @property
     def beta_floor(self) -> float:
         """:data:`~kinoreach.tolerances.BETA_FLOOR_RTOL` times the largest
         max_i |C_i| · max_j |M_j| on 201 points of the path (computed once)."""
         if self._beta_floor is None:
-            smp = self.sample(np.linspace(0.0, 1.0, 201))
-            scale = float((np.abs(smp.C).max(axis=1) * np.abs(smp.M).max(axis=1)).max())
-            self._beta_floor = BETA_FLOOR_RTOL * scale
+            self._beta_floor = _beta_floor(self.sample(np.linspace(0.0, 1.0, 201)))
         return self._beta_floor
 
     def path_dynamics(self, s: ArrayLike) -> tuple[Array, Array, Array]:
         """``(M, C, g)`` of M(s) s̈ + C(s) ṡ² + g(s) = τ, each ``(len(s), nv)``,
         always from RNEA (never from the cache)."""
-        arr = as_unit_s(s)
-        self.n_evaluations += arr.shape[0]
-        smp = project(self.model, self.data, self.path, arr)
+        smp = self.dynamics.rnea(as_unit_s(s))
         return smp.M, smp.C, smp.g
 
     def accel_bounds(self, s: ArrayLike, sd: ArrayLike) -> tuple[Array, Array]:
-        """``(D, A)`` of eqs. (2)–(4) at the states ``(s, sd)`` (broadcast together).
-
-        Zero-inertia joints are handled as :data:`kinoreach.tolerances.ZERO_INERTIA_RTOL`
-        documents. Outside X' the result has ``D > A``.
-        """
+        """``(D, A)`` of eqs. (2)–(4) at the states ``(s, sd)`` (broadcast together);
+        ``D > A`` outside X' (zero inertia: :data:`kinoreach.tolerances.ZERO_INERTIA_RTOL`)."""
         s_arr, sd_arr = as_states(s, sd)
         return self.accel_bounds_at(self.sample(s_arr), sd_arr)
 
@@ -235,47 +213,25 @@ class Problem:
         return accel_candidates(self.rows.sample(smp), sd, self.rows)
 
     def torques(self, smp: PathSample, sd: Array, sdd: Array) -> Array:
-        """τ = M s̈ + C ṡ² + g at the sampled states, ``(n, nv)``."""
-        return smp.M * sdd[:, None] + smp.C * (sd * sd)[:, None] + smp.g
+        """τ = M s̈ + C ṡ² + g at the sampled states (:meth:`PathSample.torques`)."""
+        return smp.torques(sd, sdd)
 
-    @staticmethod
-    def joint_accelerations(smp: PathSample, sd: Array, sdd: Array) -> Array:
-        """q̈ = q' s̈ + q'' ṡ² at the sampled states, ``(n, nv)``."""
-        return smp.dq * sdd[:, None] + smp.ddq * (sd * sd)[:, None]
-
-    # one state at a time (the integrators use problem.xset directly)
+    # one state at a time: the evaluator's (problem.xset), forwarded for callers of old
     def accel_candidates_point(self, s: float, y: float) -> tuple[list[float], list[float]]:
-        """Per-row ``(D_i, A_i)`` at one state (s, ṡ² = y), so that D = max D_i and
-        A = min A_i (eqs. (2)–(3)); ``(-inf, inf)`` for zero-inertia rows. The rows are
-        the joints' torques, then their accelerations per acceleration limit (:attr:`rows`)."""
+        """Per-row ``(D_i, A_i)`` at (s, ṡ² = y): :meth:`Evaluator.accel_candidates_point
+        <kinoreach.xset.evaluator.Evaluator.accel_candidates_point>`."""
         return self.xset.accel_candidates_point(s, y)
 
-    def joint_accel_point(self, s: float, y: float, joint: int) -> tuple[float, float]:
-        """``(D_i, A_i)`` of one row (a joint's torque, or its acceleration for
-        ``joint >= nv``) at (s, ṡ² = y)."""
-        return self.xset.joint_accel_point(s, y, joint)
-
     def accel_point(self, s: float, sd: float) -> tuple[float, float]:
-        """``(D, A)`` at one state."""
+        """``(D, A)`` at one state: :meth:`Evaluator.accel_point
+        <kinoreach.xset.evaluator.Evaluator.accel_point>`."""
         return self.xset.accel_point(s, sd)
-
-    def boundary_sq_point(self, side: Side, s: float) -> float:
-        """C_u(s)² or C_l(s)² at one s."""
-        return self.xset.boundary_sq_point(side, s)
 
     # ------------------------------------------------------------- boundary of X
     @property
     def layout(self) -> ColumnLayout:
-        """Where each candidate lives among the columns of :meth:`columns`."""
+        """Where each candidate lives among the candidate columns of X."""
         return self.xset.layout
-
-    def columns(self, smp: PathSample) -> BoundaryColumns:
-        """All candidate ṡ² bounds at a sample: C_u² = min(upper), C_l² = max(lower)."""
-        return self.xset.candidates.columns(smp)
-
-    def labels(self, side: Side) -> list[str]:
-        """Names of the candidate curves of :meth:`columns` on one side."""
-        return list(self.layout.labels(side))
 
     def table(self, n: int = TABLE_POINTS) -> BoundaryTable:
         """The :class:`~kinoreach.xset.table.BoundaryTable` at ``n`` uniform points of
@@ -292,19 +248,7 @@ class Problem:
             self.check_nonempty(smp.s, lo, up)
         return lo, up
 
-    @staticmethod
-    def check_nonempty(s: Array, lo: Array, up: Array) -> None:
-        """Raise :class:`~kinoreach.errors.InfeasibleError` at the first s where
-        C_l² > C_u² (beyond :data:`~kinoreach.tolerances.NONEMPTY_RTOL`)."""
-        empty = ~(lo <= up * (1.0 + NONEMPTY_RTOL))
-        if np.any(empty):
-            k = int(np.argmax(empty))
-            why = ("the torque limits admit no sd, not even sd = 0" if np.isnan(up[k])
-                   or np.isnan(lo[k]) else f"lower limit sd = {np.sqrt(lo[k]):.6g} above "
-                   f"upper limit sd = {np.sqrt(max(up[k], 0.0)):.6g}")
-            raise InfeasibleError(
-                f"X is empty at s = {s[k]:.9g}: no admissible path velocity "
-                f"({why}); the path cannot be followed there")
+    check_nonempty = staticmethod(check_nonempty)
 
     def constraint_bounds(self, s: ArrayLike) -> tuple[Array, Array]:
         """``(C_l(s), C_u(s))``, the slice of X at each s (eq. (7)).
@@ -318,10 +262,9 @@ class Problem:
         return np.sqrt(lo), np.sqrt(up)
 
     def velocity_limit(self, s: ArrayLike) -> Array:
-        """C_u(s): the lowest of the torque maximum-velocity curve (largest ṡ with
-        D ≤ A and the zero-inertia state constraints met), the joint velocity limits
-        and every extra limit. Closed form for constant torque limits, root finding
-        otherwise; ``inf`` where nothing bounds ṡ."""
+        """C_u(s): the lowest of the maximum-velocity curve (largest ṡ with D ≤ A and
+        the zero-inertia state constraints met; closed form for constant limits) and
+        every speed limit; ``inf`` where nothing bounds ṡ."""
         return self.constraint_bounds(s)[1]
 
     def lower_limit(self, s: ArrayLike) -> Array:
@@ -343,26 +286,17 @@ class Problem:
 
     def boundary_with_slope(self, side: Side, s: ArrayLike, direction: str = "right"
                             ) -> tuple[PathSample, Array, Array]:
-        """``(sample at s, C(s), one-sided dC/ds)`` for C_u (``side="upper"``) or C_l.
-
-        At a kink the candidates tied at the minimum (upper) or maximum (lower)
-        are all differentiated and the right (or left) derivative of the min/max is
-        taken, so the result is the correct one-sided slope there.
-        """
+        """``(sample at s, C(s), one-sided dC/ds)`` for C_u (``side="upper"``) or C_l:
+        at a kink, the right (or left) derivative of the min (max) of the tied candidates."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
         direction = as_choice(direction, "direction", ("left", "right"))
         return self.xset.boundary_with_slope(side, as_unit_s(s), direction)
 
     def kinks(self, side: Side = "upper", s_range: tuple[float, float] = (0.0, 1.0),
               n_scan: int = SCAN_POINTS) -> Array:
-        """s-values where the active constraint of C_u (or C_l) changes.
-
-        The active candidate is found on the scan grid (:meth:`scan_points`, ``n_scan``
-        points per unit of s, the boundary table's grid by default) and the ends of
-        ``s_range``; each change is located by root finding (to ~1e-14 in s) on the
-        difference of the two candidates, and breakpoints of table curves that are
-        active are added (:func:`kinoreach.xset.kinks.find_kinks`).
-        """
+        """s-values in ``s_range`` where the active constraint of C_u (or C_l) changes,
+        found on the scan grid of ``n_scan`` points per unit of s and located to ~1e-14
+        (:func:`kinoreach.xset.kinks.find_kinks`)."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
         n_scan = as_int(n_scan, "n_scan", N_SCAN_MIN, N_SCAN_MAX)
         s_range = _check_s_range(s_range)
@@ -375,62 +309,105 @@ class Problem:
         acceleration limits and constant torque limits, ``"torque"`` is the curve of
         the torque rows alone and ``"joint_acceleration"`` that of the pairs with an
         acceleration row (their minimum is the maximum-velocity curve)."""
-        cols = self.columns(self.sample(s)).upper
-        n_t = self.layout.limit_start("upper")
-        out = {"torque": np.sqrt(cols[:, :n_t].min(axis=1))}
-        if self.accel_limits and self.layout.pairs:
-            i, j = self.layout.pair_joints(np.arange(n_t))
-            mixed = (i >= self.robot.nv) | (j >= self.robot.nv)
-            out["torque"] = np.sqrt(cols[:, :n_t][:, ~mixed].min(axis=1))
-            out["joint_acceleration"] = np.sqrt(cols[:, :n_t][:, mixed].min(axis=1))
-        for lim, sl in zip(self.limits, self.layout.limit_slices("upper")):
-            if lim.n_upper:
-                out[lim.name] = np.sqrt(cols[:, sl].min(axis=1))
-        return out
+        return self.xset.candidates.limit_curves(self.sample(s))
 
     def active_constraint(self, s: ArrayLike, side: Side = "upper") -> list[str]:
         """Name of the active candidate of C_u (or C_l) at each s."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
-        cols = self.columns(self.sample(s)).side(side)
+        cols = self.xset.candidates.side(side, self.sample(s))
         labels = self.layout.labels(side)
         return [labels[k] for k in active(cols, side)]
 
     def describe(self) -> dict[str, object]:
         """A JSON-ready description of the problem's limits."""
-        try:
-            tmin, tmax = self.torque.nominal()
-            torque: dict[str, object] = {"kind": type(self.torque).__name__,
-                                         "min": tmin.tolist(), "max": tmax.tolist()}
-        except NotImplementedError:
-            torque = {"kind": type(self.torque).__name__}
-        return {"robot": self.robot.name, "nv": self.robot.nv, "torque_limits": torque,
+        return {"robot": self.robot.name, "nv": self.robot.nv,
+                "torque_limits": self.torque.describe(),
                 "limits": [*(lim.describe() for lim in self.limits),
                            *(acc.describe() for acc in self.accel_limits)]}
 
 
-def _check_problem_args(joint_velocity_limits: object, extra_limits: object,
-                        check_position_limits: object, cache_tol: object) -> None:
+def _check_problem_args(robot: object, path: object, joint_velocity_limits: object,
+                        extra_limits: object, check_position_limits: object,
+                        cache_tol: object) -> None:
     """Raise :class:`InvalidInputError` for arguments of :class:`Problem` of the wrong
-    type (the robot, path and limits check themselves)."""
+    type (the limits check themselves)."""
     from .._util.validation import as_bool, as_scalar
 
+    if not isinstance(robot, Robot):
+        raise InvalidInputError(f"robot: expected a kinoreach.Robot, got {type(robot).__name__}")
+    if not isinstance(path, Path):
+        raise InvalidInputError(f"path: expected a kinoreach Path, got {type(path).__name__}")
+    if path.nv != robot.nv:
+        raise InvalidInputError(
+            f"path: has {path.nv} joints but robot {robot.name!r} has {robot.nv}")
     if isinstance(joint_velocity_limits, str) and joint_velocity_limits != "robot":
         raise InvalidInputError(
             f"joint_velocity_limits: expected None, 'robot' or positive values, got "
             f"{joint_velocity_limits!r}", field="joint_velocity_limits")
-    if isinstance(extra_limits, (StateLimit, JointAccelerationLimit, str, bytes, dict)) \
+    if isinstance(extra_limits, (Limit, str, bytes, dict)) \
             or not isinstance(extra_limits, (list, tuple)):
         raise InvalidInputError(
             f"extra_limits: expected a list of StateLimit objects, got "
             f"{type(extra_limits).__name__} {extra_limits!r:.60}", field="extra_limits")
     for k, lim in enumerate(extra_limits):
-        if not isinstance(lim, (StateLimit, JointAccelerationLimit)):
+        if not isinstance(lim, (SpeedLimit, JointAccelerationLimit)):
             raise InvalidInputError(f"extra_limits: item {k} is a {type(lim).__name__}, not a "
                                     f"StateLimit or JointAccelerationLimit: {lim!r:.60}",
                                     field="extra_limits")
     as_bool(check_position_limits, "check_position_limits")
     if cache_tol is not None:
         as_scalar(cache_tol, "cache_tol", positive=True, hi=1e-2)  # type: ignore[arg-type]
+
+
+def _gather_limits(robot: Robot, limits: Sequence[Limit], torque_limits: object,
+                   joint_velocity_limits: object, joint_acceleration_limits: object,
+                   extra_limits: Sequence[SpeedLimit | JointAccelerationLimit]
+                   ) -> tuple[TorqueLimit, list[SpeedLimit], list[JointAccelerationLimit]]:
+    """The torque limit, the speed limits and the joint acceleration limits of
+    :class:`Problem`'s arguments, the speed and acceleration limits bound to the robot:
+    the keywords' first (joint velocity, joint acceleration, ``extra_limits``), then
+    ``limits``', each kind in order; the robot's constant torque limits if none is given."""
+    listed, speed, accel = split_limits(limits, robot.nv)
+    if listed is not None and torque_limits is not None:
+        k = next(k for k, lim in enumerate(limits) if lim is listed)
+        raise InvalidInputError(
+            f"limits[{k}]: a torque limit ({type(listed).__name__}) beside torque_limits=; "
+            f"give one of them", field=f"limits[{k}]")
+    torque = (listed if listed is not None
+              else ConstantTorqueLimit(*robot.torque_limits) if torque_limits is None
+              else as_torque_limit(torque_limits, robot.nv))
+    kw_speed: list[SpeedLimit] = []
+    if joint_velocity_limits is not None:
+        v = robot.velocity_limits if isinstance(joint_velocity_limits, str) \
+            and joint_velocity_limits == "robot" else joint_velocity_limits
+        kw_speed.append(JointVelocityLimit(v))  # type: ignore[arg-type]
+    kw_accel: list[JointAccelerationLimit] = []
+    if joint_acceleration_limits is not None:
+        kw_accel.append(joint_acceleration_limits
+                        if isinstance(joint_acceleration_limits, JointAccelerationLimit)
+                        else JointAccelerationLimit(joint_acceleration_limits))  # type: ignore[arg-type]
+    for lim in extra_limits:  # checked by _check_problem_args
+        if isinstance(lim, JointAccelerationLimit):
+            kw_accel.append(lim)
+        else:
+            kw_speed.append(lim)
+    speed, accel = [*kw_speed, *speed], [*kw_accel, *accel]
+    to_bind: list[SpeedLimit | JointAccelerationLimit] = [*speed, *accel]
+    for bound in to_bind:
+        bound.bind(robot.model)
+    return torque, speed, accel
+
+
+def _evaluator(candidates: Candidates, dynamics: PathDynamics,
+               beta_floor: Callable[[], float]) -> Evaluator:
+    """How X is evaluated (:mod:`kinoreach.xset.closed_form`), chosen once per problem:
+    the closed form needs constant limits and a dynamics cache that met its tolerance
+    (built now for that reason; an unconverged one is never used)."""
+    cache = dynamics.cache if isinstance(candidates.torque, ConstantTorqueLimit) else None
+    if cache is None:
+        return Numeric(candidates, dynamics.sample)
+    closed = ClosedFormRows if candidates.rows.accel else ClosedForm
+    return closed(candidates, dynamics.sample, lambda: cache, beta_floor)
 
 
 def _check_s_range(s_range: object) -> tuple[float, float]:
