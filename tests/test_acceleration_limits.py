@@ -251,10 +251,10 @@ def test_torque_speed_curve_with_no_feasible_speed_is_empty():
 
 
 def test_corpus_panda_with_acceleration_limits_is_inside_toppras_set():
-    """The benchmark's Panda spline with velocity and acceleration limits: the set
-    used to fail (IndexError) where the active pair of C_u involves an acceleration
-    row and keeps it across a grid cell (kinks.hidden_zero_inertia indexed the torque
-    rows' inertia only). Z_u lies inside toppra's controllable set (collocated torque,
+    """The benchmark's Panda spline with velocity and acceleration limits, where the
+    active pair of C_u involves an acceleration row and keeps it across a grid cell
+    (kinks.hidden_zero_inertia must look at the inertia of every row, not the torque
+    rows' alone). Z_u lies inside toppra's controllable set (collocated torque,
     velocity and acceleration constraints, N = 16000, whose own error there is ~1.5e-4,
     O(h): 1.3e-3 at N = 1000, 5.3e-4 at 4000)."""
     import sys

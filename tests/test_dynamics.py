@@ -65,7 +65,7 @@ def test_shapes(ur5_problem):
 def test_cache_converges_on_a_chord_spline_with_near_duplicate_waypoints():
     """The stress corpus's UR10 chord path 1 has a piece 2.4e-7 long between two
     near-duplicate waypoints: a cache that halves every panel never splits it (it
-    stopped at 2107 panels above its tolerance, and every integration fell back to
+    reaches its panel limit above its tolerance, and every evaluation falls back to
     RNEA); halving only the panels above tol converges with a few dozen."""
     wp = np.loadtxt(Path(__file__).resolve().parent / "data"
                     / "ur10_chord_stubs_31_waypoints.csv", delimiter=",", skiprows=1)

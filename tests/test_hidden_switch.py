@@ -1,35 +1,30 @@
-"""A third candidate of C_u active inside one cell of the scan grid (stress corpus).
+"""Switches of the active candidate of C_u hidden inside one cell of the scan grid.
 
-On the stress corpus's Panda path 6 (9 planner waypoints, uniform knots) the active
-candidate of C_u goes 41 → 46 → 13 within one 5e-4 cell near s = 0.8267; only the first
-kink was found, the piece between was classified with candidate 13, and the I_out of
-candidate 46 (1.2e-4 wide, S ≈ +4e4) was labelled I_in: every closed loop from R_ε left X
-there (``left_upper`` at s = 0.826735). Cells where the active candidate changes are
-now searched on a sub-grid (``kinks._CELL_FRACTIONS``). (The UR10 chord-knot path 1 of
-the same corpus, where C_u doubles within 1e-9 of s between planner stubs, failed the
-same way at s = 0.856402 and now reaches; its closed loop takes 20 s, so it is run by
-``benchmarks/stress_closed_loop.py``, not here.)
+Three shapes, each from the stress corpus (waypoints in tests/data):
 
-A chain of switches inside one cell, narrower than the sub-grid: on the corpus's Panda
-chord-knot path 22 (31 waypoints) C_u goes 41 → 46 → 13 → 10 within 1.3e-11 of s
-near s = 0.1676468072 (C_u rises to 3.9 and falls to 0.011 at a knot 4.7e-7 further);
-only the first switch was found, and the I_out after the peak was labelled I_in. Z_u
-then followed V^u down that fall, which no admissible trajectory can (u = C_u C_u' ≈
-−1e10 against D ≈ −30), and ``fastest((0, 0))`` raised "the extreme trajectory leaves
-R_eps at once". The xArm7 chord-knot path 19 (45 waypoints) had the same at s =
-0.3513773 and 0.7741728. Each switch after one found is now looked for
-(``kinks._missed_switches``).
-
-A chain next to a kink at a zero of inertia: on the xArm7 chord-knot path 19 of seed
-4242 (43 waypoints) the grid cell [0.145, 0.1455] has the torque pair 3|4 active at both
-ends, and inside it C_u goes 3|4 → 2|4 → 2|3 at s = 0.14506578126 and 0.14506579823
-(rising from 1.32 at a knot to 2.25 and falling to 0.211 at the next knot, 8.9e-7
-further), then back to 3|4 at 0.14548470, a zero of M_3 that
-``kinks.hidden_zero_inertia`` finds. That kink was found after ``_missed_switches`` had
-looked for chains beside the others, so the chain before it was not: the fall (S from
-2.6e4 to 1.1e8) was labelled I_in, Z_u was up to 2.04 above what full deceleration can
-pass, and ``fastest((0, 0))`` raised "the extreme trajectory leaves R_eps at once" at
-s = 0.1450658213. The zeros of inertia are now found first.
+- A third candidate active inside one cell: on the Panda path of 9 waypoints (uniform
+  knots) C_u goes 41 → 46 → 13 within one 5e-4 cell near s = 0.8267, the piece of 46
+  an I_out 1.2e-4 wide (S ≈ +4e4). Labelled I_in, it lets closed loops from R_ε leave
+  X there; cells where the active candidate changes are searched on a sub-grid
+  (``kinks._CELL_FRACTIONS``). The corpus's UR10 chord-knot path 1, where C_u doubles
+  within 1e-9 of s between planner stubs, has the same shape; its closed loop is slow
+  and is run by ``benchmarks/stress_closed_loop.py``.
+- A chain of switches narrower than the sub-grid: on the Panda chord-knot path of 31
+  waypoints C_u goes 41 → 46 → 13 → 10 within 1.3e-11 of s near s = 0.1676468 (rising
+  to 3.9, then falling to 0.011 at a knot 4.7e-7 further), and the xArm7 path of 45
+  waypoints has the same near s = 0.3513773 and 0.7741728. With the first switch alone
+  the fall after the peak is labelled I_in and Z_u follows V^u down it, which no
+  admissible trajectory can (u = C_u C_u' ≈ −1e10 against D ≈ −30), so ``fastest``
+  from rest fails; each switch after one found is looked for
+  (``kinks._missed_switches``).
+- A chain beside a kink at a zero of inertia: on the xArm7 chord-knot path of 43
+  waypoints the cell [0.145, 0.1455] has the torque pair 3|4 active at both ends, and
+  inside it C_u goes 3|4 → 2|4 → 2|3 at s = 0.14506578126 and 0.14506579823 (rising
+  from 1.32 at a knot to 2.25 and falling to 0.211 at the next, 8.9e-7 further), then
+  back to 3|4 at 0.14548470, a zero of M_3 that ``kinks.hidden_zero_inertia`` finds.
+  The chain is found only if that kink is known when chains are looked for, so the
+  zeros of inertia are found first; otherwise the fall is labelled I_in and Z_u lies
+  up to 2 above what full deceleration can pass.
 """
 
 from __future__ import annotations
@@ -107,19 +102,19 @@ def xarm19():
 
 
 @pytest.fixture(scope="module")
-def xarm19_4242():
-    """The stress corpus's case xarm7/chord/m=43/path19/target0 of seed 4242, eps = 1e-2."""
+def xarm19_43():
+    """The stress corpus's case xarm7/chord/m=43/path19/target0, eps = 1e-2."""
     problem = _chord_problem("xarm7", "xarm7_chord_43_waypoints.csv")
     target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.010416006529732715)
     return problem, kr.reach_avoid_set(problem, target, 1e-2)
 
 
-#: the knot of xarm7 path 19 (seed 4242) where C_u reaches its dip (0.211) after the chain
-XARM19_4242_DIP = 0.14506666001103669
+#: the knot of the 43-waypoint xarm7 path where C_u reaches its dip (0.211) after the chain
+XARM19_43_DIP = 0.14506666001103669
 
 
-def test_the_chain_before_a_zero_inertia_kink_is_found(xarm19_4242):
-    problem, _ = xarm19_4242
+def test_the_chain_before_a_zero_inertia_kink_is_found(xarm19_43):
+    problem, _ = xarm19_43
     k = problem.kinks("upper", (0.13, 0.16))
     near = k[np.abs(k - 0.1450658) < 1e-7]
     assert near.size == 2
@@ -143,7 +138,7 @@ def test_every_switch_of_the_chain_is_a_kink(panda22):
 
 @pytest.mark.parametrize("case, window", [
     ("panda22", (0.16764, 0.16766)), ("xarm19", (0.351370, 0.351385)),
-    ("xarm19", (0.774165, 0.774180)), ("xarm19_4242", (0.1450650, 0.1450672))])
+    ("xarm19", (0.774165, 0.774180)), ("xarm19_43", (0.1450650, 0.1450672))])
 def test_labels_follow_s_across_the_chain(request, case, window):
     """Classified on a stretch of the scan grid's scale (a narrow one is searched on
     a finer sub-grid and found the chain before), checked on the chain's 1e-5."""
@@ -154,11 +149,11 @@ def test_labels_follow_s_across_the_chain(request, case, window):
 
 @pytest.mark.parametrize("case, s_dip", [
     ("panda22", PANDA22_DIP), ("xarm19", 0.35137893153115446), ("xarm19", 0.7741732254863777),
-    ("xarm19_4242", XARM19_4242_DIP)])
+    ("xarm19_43", XARM19_43_DIP)])
 def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip):
-    """Z_u left of the dip after the chain lies below the independent bound (it was
-    above it by 0.59 at s = 0.1576 on panda path 22, by 2.5 and 1.5 on xarm7 path 19,
-    and by 1.11 at s = 0.1450657 (2.04 at the peak) on xarm7 path 19 of seed 4242)."""
+    """Z_u left of the dip after the chain lies below the independent bound of full
+    deceleration into the dip (with a switch of the chain missed it lies above it, by
+    0.5 to 2.5 on these cases)."""
     problem, ras = request.getfixturevalue(case)
     bound = max_decel_bound(problem, s_dip, 0.01)
     s = np.linspace(s_dip - 0.01, s_dip, 20001)
@@ -167,11 +162,11 @@ def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip):
 
 @pytest.mark.parametrize("case, dips", [
     ("panda22", (PANDA22_DIP,)), ("xarm19", (0.35137893153115446, 0.7741732254863777)),
-    ("xarm19_4242", (XARM19_4242_DIP,))])
+    ("xarm19_43", (XARM19_43_DIP,))])
 def test_fastest_from_rest_passes_the_dip(request, case, dips):
-    """fastest((0, 0)) raised "the extreme trajectory leaves R_eps at once" at the
-    chain. It reaches X_T inside R_ε and X, within the torque limits by RNEA, and
-    below full deceleration into each dip."""
+    """fastest((0, 0)) passes the chain (with a switch missed the extreme trajectory
+    leaves R_ε at once there): it reaches X_T inside R_ε and X, within the torque
+    limits by RNEA, and below full deceleration into each dip."""
     check_fastest_from_rest(*request.getfixturevalue(case), dips)
 
 

@@ -144,8 +144,8 @@ class DynamicsCache:
     near-duplicate waypoints needs a few halvings; halving every panel would never
     reach it). Panels are halved further, down to :data:`CACHE_AIM` · ``tol``, while
     halving still reduces their error (by :data:`CACHE_GAIN`): the reach-avoid set
-    amplifies the cache's error near zero-inertia points (a cache error of 7e-11 moved
-    Z_u by 1.6e-8 relative on the corpus's UR10 spline); where rounding noise stops
+    amplifies the cache's error near zero-inertia points (an error of order 1e-10 can
+    move Z_u by order 1e-8 relative); where rounding noise stops
     the gain (on chord-knot splines, ~1e-11), tol is enough.
     ``max_error`` reports what was reached and ``converged`` whether every panel's
     error is below ``tol`` or its rounding noise (:meth:`_errors`): a cache that

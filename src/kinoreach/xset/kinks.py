@@ -20,10 +20,10 @@ Array = NDArray[np.float64]
 #: sub-grid of one round of :func:`bisect_switch` (each round shrinks a bracket 64-fold)
 _SWITCH_FRACTIONS = np.linspace(0.0, 1.0, 65)[1:-1]
 #: every grid cell where the active candidate changes is checked on this sub-grid for
-#: more changes (a third candidate active inside the cell: the stress corpus's panda
-#: path 6 has 41 → 46 → 13 within one cell of 5e-4, and the I_out of candidate 46,
-#: 1.2e-4 wide, was labelled I_in), and a cell with several is handled on its sub-grid
-#: as the grid is, at most _CELL_DEPTH times
+#: more changes: a third candidate can be active inside one cell (a piece a fraction
+#: of the grid spacing wide), and with only the cell's two end candidates the interval
+#: it bounds gets the wrong label (I_in for an I_out). A cell with several changes is
+#: handled on its sub-grid as the grid is, at most _CELL_DEPTH times
 _CELL_FRACTIONS = np.arange(1, 17) / 17
 _CELL_DEPTH = 2
 #: how far from a kink the candidates on either side of it are looked at (see
@@ -145,14 +145,12 @@ def _missed_switches(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.i
     be the one just left of the next kink, or at the next grid point; where it is not,
     the switches in between are found one after the other by :func:`_chain`. (A cell
     whose switch went through other candidates gets one kink from :func:`bisect_switch`
-    or from a crossing of its end candidates, and the stress corpus's panda path 22
-    has 41 → 46 → 13 → 10 within 1.3e-11 of s at a stub of a chord-knot spline, C_u
-    peaking at the second switch, where S changes sign: with the first switch alone,
-    the I_out after it, 4.7e-7 wide with C_u falling from 3.9 to 0.011, was labelled
-    I_in. On the xArm7 chord-knot path 19 of seed 4242 a cell with the same pair at
-    both ends holds 3|4 → 2|4 → 2|3 → 3|4, the last switch at a zero of M_3 that
-    :func:`hidden_zero_inertia` finds: the chain before it is found only if that kink
-    is among ``kinks``.)"""
+    or from a crossing of its end candidates; a chain of switches far narrower than the
+    sub-grid, as at a stub of a chord-knot spline, then keeps all but that one hidden,
+    and where C_u peaks at a hidden switch (S changes sign there) the I_out after the
+    peak would be labelled I_in. A chain may also end at a zero of inertia, found by
+    :func:`hidden_zero_inertia` with the same pair at both ends of its cell: the chain
+    before it is found only if that kink is among ``kinks``.)"""
     out: list[float] = []
     found = np.unique(np.asarray(kinks, dtype=float))
     lo, hi = float(grid[0]), float(grid[-1])
