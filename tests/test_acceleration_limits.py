@@ -110,7 +110,7 @@ def test_point_evaluations_agree_with_the_arrays(name, request):
         np.testing.assert_allclose(Dk, D[k], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(Ak, A[k], rtol=1e-9, atol=1e-9)
         for row in range(D.shape[1]):
-            d, a = problem.joint_accel_point(s[k], sd[k] ** 2, row)
+            d, a = problem.xset.joint_accel_point(s[k], sd[k] ** 2, row)
             assert (d, a) == (Dk[row], Ak[row])
         lo_sq, up_sq = problem.xset.bounds_sq_point(s[k])
         lo, up = problem.constraint_bounds([s[k]])
@@ -187,7 +187,7 @@ def test_acceleration_limited_set_is_sound(ur5_accel):
     worst = 0.0
     for tr in runs:
         smp = ur5_accel.sample(tr.s)
-        qdd = ur5_accel.joint_accelerations(smp, tr.sd, tr.sdd)  # q' s̈ + q'' ṡ²
+        qdd = smp.joint_accelerations(tr.sd, tr.sdd)  # q' s̈ + q'' ṡ²
         np.testing.assert_allclose(qdd, tr.ddq, rtol=1e-9, atol=1e-9)
         # s̈ of the samples is what the integrator followed: ṡ is its integral (the
         # trapezoid rule at 1 kHz is exact to ~1e-5 here; ignoring the acceleration
@@ -251,10 +251,10 @@ def test_torque_speed_curve_with_no_feasible_speed_is_empty():
 
 
 def test_corpus_panda_with_acceleration_limits_is_inside_toppras_set():
-    """The benchmark's Panda spline with velocity and acceleration limits: the set
-    used to fail (IndexError) where the active pair of C_u involves an acceleration
-    row and keeps it across a grid cell (kinks.hidden_zero_inertia indexed the torque
-    rows' inertia only). Z_u lies inside toppra's controllable set (collocated torque,
+    """The benchmark's Panda spline with velocity and acceleration limits, where the
+    active pair of C_u involves an acceleration row and keeps it across a grid cell
+    (kinks.hidden_zero_inertia must look at the inertia of every row, not the torque
+    rows' alone). Z_u lies inside toppra's controllable set (collocated torque,
     velocity and acceleration constraints, N = 16000, whose own error there is ~1.5e-4,
     O(h): 1.3e-3 at N = 1000, 5.3e-4 at 4000)."""
     import sys
