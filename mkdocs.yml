@@ -47,11 +47,6 @@ plugins:
           paths: [src]
           options:
             docstring_style: numpy
-            docstring_options:
-              # prose paragraphs inside a Parameters section (Robot.with_payload) read
-              # as parameters without types; shown as written instead of failing
-              warn_unknown_params: false
-              warn_missing_types: false
             # `#:` comments above constants (kinoreach.tolerances) are their docstrings
             extensions: [griffe_sphinx]
             show_root_heading: true
