@@ -24,12 +24,19 @@ UR10_CSV = Path(__file__).with_name("ur10_50_waypoints.csv")
 
 def main(out: Path, csv_file: Path, urdf: Path) -> None:
     robot = kr.Robot.from_urdf(urdf)            # torque limits from the URDF's effort
-    # a header row of joint names is matched to the robot's joints, in any order;
-    # chord knots space the waypoints by their joint-space distance
+    # a header row of joint names is matched to the robot's joints, in any order; a C²
+    # spline with chord knots through the waypoints, then the fastest trajectory from
+    # rest to rest inside the set, within the URDF's torque and velocity limits
+    traj = kr.retime(csv_file, robot)
+    print(f"{robot.name}: {robot.nv} joints, retimed to {traj.duration:.3f} s")
+
+    # the same in its steps: the path, the problem with its limits, the set and its
+    # fastest trajectory (kr.time_optimal), for when you need the set itself
     path = kr.JointSpline.from_csv(csv_file, robot, knots="chord")
-    problem = kr.Problem(robot, path, joint_velocity_limits="robot")   # the URDF's velocity
-    traj = kr.time_optimal(problem)             # rest to rest: the set, then its fastest
-    print(f"{robot.name}: {path.nv} joints, retimed to {traj.duration:.3f} s")
+    problem = kr.Problem(robot, path, joint_velocity_limits="robot")
+    ras = kr.reach_avoid_set(problem, kr.Target(s=1.0, sd_min=0.0, sd_max=0.0), eps=1e-4)
+    print(f"in steps: {ras.fastest([0.0, 0.0]).duration:.3f} s; "
+          f"the set admits up to {ras.upper(0.0)[0]:.3f} 1/s at the start")
 
     samples = traj.sample(0.001)
     peak = np.abs(samples["qd"]).max(axis=0) / robot.velocity_limits

@@ -59,6 +59,9 @@ def test_01_paper_ur5(tmp_path):
 def test_02_retime_csv(tmp_path):
     stdout, out = run_example("02_retime_csv.py", tmp_path)
     assert "6 joints, retimed to" in stdout
+    # kr.retime in one call and the same in its steps give the same trajectory
+    one_call = stdout.split("retimed to ")[1].split()[0]
+    assert f"in steps: {one_call} s" in stdout
     jt = kr.read_joint_trajectory(out / "joint_trajectory.yaml")
     robot = kr.robots.load("ur10")
     assert jt["joint_names"] == robot.joint_names
