@@ -369,6 +369,10 @@ def _entry_points(problem, ras):
         ("fastest", kr.fastest, [ras, x0], {}),
         ("time_optimal", kr.time_optimal, [problem, (0.0, 0.0), kr.Target(1.0, 0.0, 0.0), 1e-3],
          {}),
+        ("retime", kr.retime, [[[0.3, 0.2], [1.4, -0.9]], kr.robots.kinematic(
+            2, velocity=[1.0, 1.0], acceleration=[2.0, 2.0])],
+         {"knots": "uniform", "velocity_scaling": 0.5, "acceleration_scaling": 0.5,
+          "eps": 1e-3}),
         ("read_joint_trajectory", kr.read_joint_trajectory, ["/nonexistent/traj.json"], {}),
         ("MappedPath", kr.MappedPath, [_line_q, _line_dq, _line_ddq, (0.0, 2.0), 2],
          {"breakpoints": [0.5], "source": "test", "taylor_outside": False}),
@@ -388,7 +392,7 @@ def _line_ddq(x):
 
 
 #: len(_entry_points(...)), for the parametrisation below (checked by the coverage test)
-N_ENTRIES = 45
+N_ENTRIES = 46
 
 
 @pytest.fixture(scope="module")

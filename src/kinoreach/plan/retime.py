@@ -83,6 +83,12 @@ def retime(waypoints: ArrayLike | str | os.PathLike[str], robot: Robot | str | N
     a_scale = as_scalar(acceleration_scaling, "acceleration_scaling", positive=True, hi=1.0)
     if isinstance(robot, str):
         robot = load(robot)
+    if robot is not None and not isinstance(robot, Robot):
+        raise InvalidInputError(f"robot: expected a kinoreach.Robot, a robot's name or None, "
+                                f"got {type(robot).__name__} {robot!r:.60}", field="robot")
+    if limits is not None and not isinstance(limits, (str, os.PathLike, JointLimits)):
+        raise InvalidInputError(f"limits: expected a joint_limits.yaml file or JointLimits, "
+                                f"got {type(limits).__name__} {limits!r:.60}", field="limits")
     lim = limits
     if robot is None:
         if lim is None:
