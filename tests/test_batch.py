@@ -24,6 +24,9 @@ import pytest
 
 import kinoreach as kr
 from kinoreach import batch
+from kinoreach.app.batch import engine as batch_engine
+from kinoreach.app.batch import solve as batch_solve
+from kinoreach.app.batch import worker as batch_worker
 from kinoreach.io.problem_file import build, parse_problem
 
 distributed = pytest.importorskip("distributed")
@@ -161,7 +164,7 @@ def test_job_settings_are_those_build_makes():
         t.setdefault("solver", {})["n_scan"] = 500
         spec = parse_problem(t, "<t>")
         b = build(spec)
-        target, eps, options, n_scan = batch._settings(spec.echo())
+        target, eps, options, n_scan = batch_solve._settings(spec.echo())
         assert target == b.target and eps == b.eps and options == b.options
         assert n_scan == b.n_scan
 
@@ -219,7 +222,7 @@ def test_bad_arguments(tmp_path, capsys):
 
 
 def test_an_unreachable_scheduler_is_an_engine_error(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(batch, "CONNECT_TIMEOUT", 0.5)
+    monkeypatch.setattr(batch_engine, "CONNECT_TIMEOUT", 0.5)
     argv = [str(DEMO), "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1", "--quiet"]
     assert batch.batch_main(argv) == 1
     assert "scheduler: cannot connect to 'tcp://127.0.0.1:1'" in capsys.readouterr().err
@@ -234,14 +237,14 @@ def test_progress_line_only_on_a_terminal():
             return True
 
     for stream, shown in ((Terminal(), True), (io.StringIO(), False)):
-        bar = batch._Progress(True, 40, stream)
+        bar = batch_engine._Progress(True, 40, stream)
         bar.update(3, {"ok": 2, "bad_input": 1})
         bar.done()
         text = stream.getvalue()
         assert ("3/40  ok 2 infeasible 0 bad_input 1 failed 0 timeout 0" in text) == shown
         assert text.endswith("\r\033[K") == shown
     quiet = Terminal()
-    batch._Progress(False, 40, quiet).update(1, {})
+    batch_engine._Progress(False, 40, quiet).update(1, {})
     assert quiet.getvalue() == ""
 
 
@@ -257,7 +260,7 @@ def test_a_crashed_job_process_is_a_failed_job_and_is_replaced():
     """What a segfault in a job would do: the job fails, the next one gets a new process."""
     import threading
 
-    runner = batch._Runner()
+    runner = batch_worker._Runner()
     runner.start()
     quick = {"table": TABLE, "source": "<quick>", "base_dir": None}
     first = json.loads(runner.run(quick, timeout=120))

@@ -1,0 +1,260 @@
+"""The results folder of a batch: one JSON file per job, the manifest indexing
+them, reading them back (:func:`load`) and the report of a run."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import time
+from collections.abc import Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+from typing import Any
+
+import numpy as np
+
+from ..._util.files import atomic_write
+from ..._version import __version__
+from ...errors import InvalidInputError
+from .jobs import Job
+
+#: the statuses of a job, in the order of the summary table
+STATUSES = ("ok", "infeasible", "bad_input", "failed", "timeout")
+#: seconds between two rewrites of the manifest while a batch runs
+MANIFEST_INTERVAL = 2.0
+#: version of the layout of a job's result file
+RESULT_FORMAT = 1
+MANIFEST = "manifest.json"
+JOBS_DIR = "jobs"
+
+_JOB_ID = re.compile(r"^[0-9a-f]{16}$")
+
+
+@dataclass(frozen=True, eq=False)
+class JobResult:
+    """One job's result as stored in ``OUT/jobs/<id>.json``.
+
+    ``summary`` is the reach-avoid set's summary (situation, x_a, x_d, intervals,
+    ...; ``None`` unless ``status == "ok"``), ``windows`` the speed windows at the
+    start (s_min) and at the target, ``s``/``upper``/``lower`` the boundaries as
+    polylines, ``error`` the error record (``type``, ``field``, ``message``) of a
+    job that did not succeed.
+    """
+
+    id: str
+    status: str
+    source: str
+    table: dict[str, Any] | None
+    error: dict[str, Any] | None
+    timings: dict[str, float]
+    summary: dict[str, Any] | None = field(default=None, repr=False)
+    windows: dict[str, dict[str, float]] | None = None
+    s: np.ndarray | None = field(default=None, repr=False)
+    upper: np.ndarray | None = field(default=None, repr=False)
+    lower: np.ndarray | None = field(default=None, repr=False)
+    worker: dict[str, Any] | None = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def situation(self) -> str | None:
+        return None if self.summary is None else self.summary["situation"]
+
+    @property
+    def time(self) -> float:
+        """Seconds the job took where it ran (0 if unknown)."""
+        return float(self.timings.get("total", 0.0) or 0.0)
+
+    @classmethod
+    def from_document(cls, doc: Mapping[str, Any]) -> JobResult:
+        result = doc.get("result")
+        summary = windows = s = upper = lower = None
+        if result is not None:
+            b = result["boundaries"]
+            s, upper, lower = (np.array(b[k], dtype=float) for k in ("s", "upper", "lower"))
+            windows = result["windows"]
+            summary = {k: v for k, v in result.items() if k not in ("boundaries", "windows")}
+        return cls(id=doc["id"], status=doc["status"], source=doc.get("source", ""),
+                   table=doc.get("table"), error=doc.get("error"),
+                   timings=dict(doc.get("timings_s") or {}), summary=summary, windows=windows,
+                   s=s, upper=upper, lower=lower, worker=doc.get("worker"))
+
+
+def _table_json(obj: Any) -> Any:
+    """A job's table for its result file: like :func:`_jsonable` but a non-finite
+    number is kept as its name (``"nan"``, ``"inf"``) rather than dropped."""
+    if isinstance(obj, Mapping):
+        return {str(k): _table_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_table_json(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return repr(obj)
+    if isinstance(obj, (str, int, float, bool)) or obj is None:
+        return obj
+    return str(obj)
+
+
+def _document(job: Job, record: Mapping[str, Any]) -> dict[str, Any]:
+    return {"format": RESULT_FORMAT, "kinoreach_version": __version__, "id": job.id,
+            "status": record["status"], "source": job.source,
+            "table": None if job.table is None else _table_json(job.table),
+            "error": record.get("error"), "timings_s": record.get("timings_s", {}),
+            "cached_problem": record.get("cached", False), "worker": record.get("worker"),
+            "result": record.get("result")}
+
+
+class _Store:
+    """The output folder: ``jobs/<id>.json`` per job and ``manifest.json``."""
+
+    def __init__(self, out: str | os.PathLike[str]) -> None:
+        self.path = FsPath(out)
+        if self.path.exists() and not self.path.is_dir():
+            raise InvalidInputError(f"out: {str(self.path)!r} exists and is not a folder",
+                                    field="out")
+        self.jobs = self.path / JOBS_DIR
+        self.jobs.mkdir(parents=True, exist_ok=True)
+        try:
+            old = json.loads((self.path / MANIFEST).read_text())["jobs"]
+            self.entries: dict[str, dict[str, Any]] = {e["id"]: e for e in old}
+        except (OSError, ValueError, KeyError, TypeError):
+            self.entries = {}
+        self._written = 0.0
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: list[Future[None]] = []
+
+    @contextmanager
+    def writing_behind(self, threads: int = 2) -> Iterator[None]:
+        """Within this block result files are written by background threads (the
+        fsync of each file then does not hold up the next result); all are on disk,
+        or the first write error is raised, when the block ends."""
+        with ThreadPoolExecutor(threads, thread_name_prefix="kinoreach-batch-write") as pool:
+            self._pool = pool
+            try:
+                yield
+            finally:
+                self._pool = None
+        pending, self._pending = self._pending, []
+        for fut in pending:
+            fut.result()
+
+    def read(self, jid: str) -> JobResult | None:
+        try:
+            return JobResult.from_document(json.loads((self.jobs / f"{jid}.json").read_text()))
+        except (OSError, ValueError, KeyError, TypeError):
+            return None  # missing, or half-written by another tool: computed again
+
+    def write(self, job: Job, record: Mapping[str, Any]) -> JobResult:
+        doc = _document(job, record)
+        path = self.jobs / f"{job.id}.json"
+        text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
+        if self._pool is None:
+            atomic_write(path, text)
+        else:  # keep only the writes still running or failed
+            self._pending = [f for f in self._pending if not f.done() or f.exception()]
+            self._pending.append(self._pool.submit(atomic_write, path, text))
+        result = JobResult.from_document(doc)
+        self.note(job, result)
+        return result
+
+    def note(self, job: Job, result: JobResult | None) -> None:
+        self.entries[job.id] = {"id": job.id, "source": job.source,
+                                "status": "pending" if result is None else result.status,
+                                "file": f"{JOBS_DIR}/{job.id}.json",
+                                "time_s": None if result is None else result.time}
+
+    def save_manifest(self, force: bool = True) -> None:
+        now = time.monotonic()
+        if not force and now - self._written < MANIFEST_INTERVAL:
+            return
+        counts = {st: 0 for st in (*STATUSES, "pending")}
+        for e in self.entries.values():
+            counts[e["status"]] = counts.get(e["status"], 0) + 1
+        doc = {"format": RESULT_FORMAT, "kinoreach_version": __version__,
+               "updated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+               "counts": counts, "jobs": list(self.entries.values())}
+        atomic_write(self.path / MANIFEST, json.dumps(doc, indent=0))
+        self._written = now
+
+
+def load(out: str | os.PathLike[str]) -> dict[str, JobResult]:
+    """Read the results of a batch folder: ``{job id: JobResult}``, in the manifest's
+    order, then any result file the manifest does not list (a batch stopped between
+    two manifest writes).
+
+    Raises
+    ------
+    InvalidInputError
+        ``out`` is not a batch folder.
+    """
+    path = FsPath(out)
+    jobs = path / JOBS_DIR
+    if not jobs.is_dir():
+        raise InvalidInputError(f"out: {str(path)!r} is not a batch folder (no {JOBS_DIR}/)",
+                                field="out")
+    try:
+        order = [e["id"] for e in json.loads((path / MANIFEST).read_text())["jobs"]]
+    except (OSError, ValueError, KeyError, TypeError):
+        order = []
+    files = {f.stem: f for f in jobs.glob("*.json") if _JOB_ID.match(f.stem)}
+    out_: dict[str, JobResult] = {}
+    for jid in [*[j for j in order if j in files], *sorted(set(files) - set(order))]:
+        try:
+            out_[jid] = JobResult.from_document(json.loads(files[jid].read_text()))
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+    return out_
+
+
+@dataclass(frozen=True, eq=False)
+class BatchReport:
+    """What :func:`run` did: every job's result, how many were computed now and how
+    many were already done, and the wall time."""
+
+    out: str
+    results: dict[str, JobResult]
+    computed: int
+    skipped: int
+    wall_time: float
+    workers: int | None
+
+    @property
+    def counts(self) -> dict[str, int]:
+        counts = {st: 0 for st in STATUSES}
+        for r in self.results.values():
+            counts[r.status] = counts.get(r.status, 0) + 1
+        return counts
+
+    def times(self) -> dict[str, dict[str, float]]:
+        """Per status: ``n``, ``total`` and ``mean`` seconds per job (where it ran)."""
+        out: dict[str, dict[str, float]] = {}
+        for st in (*STATUSES, "all"):
+            t = [r.time for r in self.results.values() if st in ("all", r.status)]
+            out[st] = {"n": len(t), "total": float(sum(t)),
+                       "mean": float(sum(t) / len(t)) if t else 0.0,
+                       "max": float(max(t)) if t else 0.0}
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"out": self.out, "jobs": len(self.results), "computed": self.computed,
+                "skipped": self.skipped, "workers": self.workers,
+                "wall_time_s": self.wall_time, "counts": self.counts, "time_s": self.times(),
+                "problems": [{"id": r.id, "source": r.source, "status": r.status,
+                              "error": r.error} for r in self.results.values() if not r.ok]}
+
+    def table(self) -> str:
+        """The summary table printed by ``kinoreach batch``."""
+        where = f" on {self.workers} workers" if self.workers else ""
+        lines = [(f"kinoreach batch: {len(self.results)} jobs in {self.out}/ ({self.computed} "
+                  f"computed, {self.skipped} already done){where}, {self.wall_time:.2f} s"),
+                 (f"  {'status':<11}{'jobs':>6}{'total (s)':>12}{'per job (s)':>13}"
+                  f"{'max (s)':>10}")]
+        for st, t in self.times().items():
+            lines.append(f"  {st:<11}{t['n']:>6}{t['total']:>12.3f}{t['mean']:>13.4f}"
+                         f"{t['max']:>10.3f}")
+        return "\n".join(lines)
