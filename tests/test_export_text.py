@@ -16,7 +16,7 @@ import pytest
 
 import kinoreach as kr
 from kinoreach._util.files import json_text
-from kinoreach.io import export
+from kinoreach.io import export, figures, results
 
 ODD = [0.1, -1e-17, 3.0, math.inf, -math.inf, math.nan, 1e17, -0.0, 0.0, 5e-324, 1e16,
        123456789012345678.0, 1.5e300, -2.5e-7, 1.0, 1e-05, 2 ** 63, -5, 0]
@@ -72,7 +72,7 @@ def test_json_text_raises_what_json_raises():
 
 def test_json_safe_arrays_as_before():
     a = np.array([[1.0, np.inf], [np.nan, -0.0]])
-    assert export.json_safe({"a": a, "b": np.arange(3), "c": np.array([True, False]),
+    assert results.json_safe({"a": a, "b": np.arange(3), "c": np.array([True, False]),
                              "d": np.array([0.5, 2.0], np.float32)}) == \
         {"a": [[1.0, None], [None, -0.0]], "b": [0, 1, 2], "c": [True, False],
          "d": [0.5, 2.0]}
@@ -187,9 +187,9 @@ def _small_figure(k: int):
 
 def test_figures_drawn_in_a_child_are_the_same_files():
     jobs = [(f"f{k}.png", lambda k=k: _small_figure(k), 50) for k in range(3)]
-    alone = export.render_figures(jobs, processes=1)
+    alone = figures.render_figures(jobs, processes=1)
     assert list(alone) == ["f0.png", "f1.png", "f2.png"]
-    assert export.render_figures(jobs, processes=2) == alone
+    assert figures.render_figures(jobs, processes=2) == alone
 
 
 def test_a_failing_child_is_redone_here_and_a_failure_here_reaps_the_child(monkeypatch):
@@ -203,16 +203,16 @@ def test_a_failing_child_is_redone_here_and_a_failure_here_reaps_the_child(monke
         return _small_figure(5)
 
     jobs = [("a.png", lambda: _small_figure(1), 50), ("b.png", only_here, 50)]
-    assert export.render_figures(jobs, processes=2) == export.render_figures(jobs, processes=1)
+    assert figures.render_figures(jobs, processes=2) == figures.render_figures(jobs, processes=1)
 
     def fails():
         raise RuntimeError("drawing failed")
 
     forked = []
-    fork_png = export._fork_png
-    monkeypatch.setattr(export, "_fork_png", lambda job: forked.append(fork_png(job)) or forked[-1])
+    fork_png = figures._fork_png
+    monkeypatch.setattr(figures, "_fork_png", lambda job: forked.append(fork_png(job)) or forked[-1])
     with pytest.raises(RuntimeError, match="drawing failed"):
-        export.render_figures([("a.png", fails, 50), ("b.png", lambda: _small_figure(2), 50)],
+        figures.render_figures([("a.png", fails, 50), ("b.png", lambda: _small_figure(2), 50)],
                               processes=2)
     assert forked and forked[0] is not None
     with pytest.raises(ChildProcessError):  # the child was stopped and reaped
@@ -233,14 +233,14 @@ def test_a_child_that_hangs_is_stopped_and_its_figure_drawn_here(monkeypatch):
         return _small_figure(3)
 
     forked = []
-    fork_png = export._fork_png
-    monkeypatch.setattr(export, "_fork_png", lambda job: forked.append(fork_png(job)) or forked[-1])
-    monkeypatch.setattr(export, "FIGURE_CHILD_TIMEOUT", 0.5)
+    fork_png = figures._fork_png
+    monkeypatch.setattr(figures, "_fork_png", lambda job: forked.append(fork_png(job)) or forked[-1])
+    monkeypatch.setattr(figures, "FIGURE_CHILD_TIMEOUT", 0.5)
     jobs = [("a.png", lambda: _small_figure(1), 50), ("b.png", hangs_in_child, 50)]
     t0 = time.monotonic()
-    got = export.render_figures(jobs, processes=2)
+    got = figures.render_figures(jobs, processes=2)
     assert time.monotonic() - t0 < 10.0
-    assert got == export.render_figures(jobs, processes=1)
+    assert got == figures.render_figures(jobs, processes=1)
     with pytest.raises(ChildProcessError):  # stopped and reaped
         os.waitpid(forked[0][0], os.WNOHANG)
 
@@ -249,9 +249,9 @@ def test_a_child_whose_status_cannot_be_read_is_redrawn_here(monkeypatch):
     """E.g. SIGCHLD ignored: waitpid raises ChildProcessError; the figure is drawn in
     this process instead of the command failing."""
     def no_status(pid, read):
-        export._stop(pid, read)
+        figures._stop(pid, read)
         raise ChildProcessError("no child processes")
 
-    monkeypatch.setattr(export, "_collect", no_status)
+    monkeypatch.setattr(figures, "_collect", no_status)
     jobs = [("a.png", lambda: _small_figure(1), 50), ("b.png", lambda: _small_figure(2), 50)]
-    assert export.render_figures(jobs, processes=2) == export.render_figures(jobs, processes=1)
+    assert figures.render_figures(jobs, processes=2) == figures.render_figures(jobs, processes=1)

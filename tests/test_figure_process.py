@@ -16,7 +16,7 @@ import pytest
 
 import kinoreach as kr
 from helpers import PLANAR2R_PROBLEM
-from kinoreach.io import export
+from kinoreach.io import figures, outputs
 from kinoreach.io.problem_file import build, parse_problem
 
 X0 = [0.1, 3.0]
@@ -34,7 +34,7 @@ def run():
 
 def _write(out, run, **kw):
     ras, loop = run
-    export.write_outputs(out, ras, loop, {"file": "p.toml"}, TIMINGS,
+    outputs.write_outputs(out, ras, loop, {"file": "p.toml"}, TIMINGS,
                          chosen=loop.path_trajectory(), dt=0.01, **kw)
     return {p.name: p.read_bytes() for p in sorted(out.iterdir())}
 
@@ -49,13 +49,13 @@ def _reaped(pid: int) -> bool:
 
 def test_the_figure_process_draws_the_same_files(tmp_path, run, monkeypatch):
     here = _write(tmp_path / "here", run)
-    drawer = export.FigureProcess.start(three_d=False)
+    drawer = figures.FigureProcess.start(three_d=False)
     assert drawer is not None
 
     def not_here(*args, **kwargs):
         raise AssertionError("the figures were to be drawn by the child")
 
-    monkeypatch.setattr(export, "render_figures", not_here)  # the child forked before
+    monkeypatch.setattr(outputs, "render_figures", not_here)  # the child forked before
     try:
         there = _write(tmp_path / "there", run, figure_process=drawer)
     finally:
@@ -69,8 +69,8 @@ def test_the_figure_process_draws_the_same_files(tmp_path, run, monkeypatch):
 def test_a_figure_process_that_fails_or_hangs_is_redone_here(tmp_path, run, monkeypatch,
                                                              fault):
     here = _write(tmp_path / "here", run)
-    monkeypatch.setattr(export, "FIGURE_CHILD_TIMEOUT", 1.0)
-    drawer = export.FigureProcess.start(three_d=False)
+    monkeypatch.setattr(figures, "FIGURE_CHILD_TIMEOUT", 1.0)
+    drawer = figures.FigureProcess.start(three_d=False)
     assert drawer is not None
     os.kill(drawer.pid, signal.SIGKILL if fault == "killed" else signal.SIGSTOP)
     try:
@@ -86,8 +86,8 @@ def test_a_figure_process_is_stopped_when_the_run_fails(tmp_path, monkeypatch, c
     from kinoreach.app.cli import main
 
     started = []
-    start = export.FigureProcess.start.__func__  # type: ignore[attr-defined]
-    monkeypatch.setattr(export.FigureProcess, "start",
+    start = figures.FigureProcess.start.__func__  # type: ignore[attr-defined]
+    monkeypatch.setattr(figures.FigureProcess, "start",
                         classmethod(lambda cls, **kw: started.append(start(cls, **kw))
                                     or started[-1]))
 
@@ -104,7 +104,7 @@ def test_a_figure_process_is_stopped_when_the_run_fails(tmp_path, monkeypatch, c
 
 
 def test_a_figure_process_sent_nothing_exits_on_its_own():
-    drawer = export.FigureProcess.start(three_d=False)
+    drawer = figures.FigureProcess.start(three_d=False)
     assert drawer is not None
     os.close(drawer._jobs)  # type: ignore[arg-type]  # as when the parent is gone
     drawer._jobs = None
@@ -126,13 +126,13 @@ def test_plot_imports_matplotlib_only_to_draw():
 
 def test_a_run_writes_the_manifest_once_before_its_files(tmp_path, run, monkeypatch):
     saved = []
-    save = export.OutputDir._save_manifest
+    save = outputs.OutputDir._save_manifest
 
     def counted(self):
         saved.append(sorted(p.name for p in self.path.iterdir() if not p.name.startswith(".")))
         save(self)
 
-    monkeypatch.setattr(export.OutputDir, "_save_manifest", counted)
+    monkeypatch.setattr(outputs.OutputDir, "_save_manifest", counted)
     files = _write(tmp_path / "o", run, figures=False)
     assert saved == [[]]  # one manifest write, before any output
     manifest = json.loads(files[".kinoreach-manifest.json"])["files"]

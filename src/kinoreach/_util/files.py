@@ -1,6 +1,6 @@
 """Writing files atomically and the indented JSON text of a document: the helpers
 every layer that writes files uses (:mod:`kinoreach.motion.trajectory` for its ROS exports,
-:mod:`kinoreach.io.export` for a run's outputs)."""
+:mod:`kinoreach.io.outputs` for a run's outputs)."""
 
 from __future__ import annotations
 
@@ -49,8 +49,8 @@ def json_text(obj: Any) -> str:
     """``json.dumps(obj, indent=1)``, the same text: written here directly for
     documents of dicts with ``str`` keys, lists, tuples, ``str``, ``int``, ``float``,
     ``bool`` and ``None`` (exact types), where lists of numbers are joined in one go
-    (the standard library's indented encoder is pure Python: a 1.2 MB
-    JointTrajectory took 0.13 s), else by :func:`json.dumps` itself."""
+    (the standard library's indented encoder is pure Python, slow on a
+    JointTrajectory of thousands of points), else by :func:`json.dumps` itself."""
     parts: list[str] = []
     try:
         _json_into(obj, "\n", parts, 0)
@@ -85,36 +85,45 @@ def _json_into(x: Any, nl: str, out: list[str], depth: int) -> None:
     elif depth > _JSON_DEPTH:
         raise _NotPlain
     elif t is dict:
-        if not x:
-            out.append("{}")
-            return
-        inner = nl + " "
-        lead = "{" + inner
-        for key, value in x.items():
-            if type(key) is not str:
-                raise _NotPlain
-            out.append(lead + encode_basestring_ascii(key) + ": ")
-            _json_into(value, inner, out, depth + 1)
-            lead = "," + inner
-        out.append(nl + "}")
+        _json_object_into(x, nl, out, depth)
     elif t is list or t is tuple:
-        if not x:
-            out.append("[]")
-            return
-        inner = nl + " "
-        kinds = set(map(type, x))
-        if kinds <= {float, int}:  # repr is json's text of a finite float and an int
-            text = ("," + inner).join(map(repr, x))
-            if "n" in text:  # nan or inf
-                text = ("," + inner).join(_json_number(v) if type(v) is float else repr(v)
-                                          for v in x)
-            out.append("[" + inner + text + nl + "]")
-            return
-        lead = "[" + inner
-        for value in x:
-            out.append(lead)
-            _json_into(value, inner, out, depth + 1)
-            lead = "," + inner
-        out.append(nl + "]")
+        _json_array_into(x, nl, out, depth)
     else:
         raise _NotPlain
+
+
+def _json_object_into(x: dict[Any, Any], nl: str, out: list[str], depth: int) -> None:
+    if not x:
+        out.append("{}")
+        return
+    inner = nl + " "
+    lead = "{" + inner
+    for key, value in x.items():
+        if type(key) is not str:
+            raise _NotPlain
+        out.append(lead + encode_basestring_ascii(key) + ": ")
+        _json_into(value, inner, out, depth + 1)
+        lead = "," + inner
+    out.append(nl + "}")
+
+
+def _json_array_into(x: list[Any] | tuple[Any, ...], nl: str, out: list[str],
+                     depth: int) -> None:
+    if not x:
+        out.append("[]")
+        return
+    inner = nl + " "
+    kinds = set(map(type, x))
+    if kinds <= {float, int}:  # repr is json's text of a finite float and an int
+        text = ("," + inner).join(map(repr, x))
+        if "n" in text:  # nan or inf
+            text = ("," + inner).join(_json_number(v) if type(v) is float else repr(v)
+                                      for v in x)
+        out.append("[" + inner + text + nl + "]")
+        return
+    lead = "[" + inner
+    for value in x:
+        out.append(lead)
+        _json_into(value, inner, out, depth + 1)
+        lead = "," + inner
+    out.append(nl + "]")

@@ -162,8 +162,8 @@ def _robots(args: argparse.Namespace) -> int:
 
 
 def _check(spec, args) -> int:
-    from ..io.export import json_safe
     from ..io.problem_file import build
+    from ..io.results import json_safe
 
     built = build(spec)
     problem = built.problem
@@ -219,7 +219,8 @@ def _unenforced_velocity(problem: Any, trajectory: Any) -> list[dict[str, Any]]:
 
 
 def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
-    from ..io.export import FigureProcess, check_output_folder
+    from ..io.figures import FigureProcess
+    from ..io.outputs import check_output_folder
     from ..io.problem_file import build
 
     check_output_folder(out)  # before any work: e.g. --out naming the problem file
@@ -244,7 +245,8 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
 
 def _solve_built(spec, built, out: FsPath, args, progress: Progress, build_time: float,
                  with_fastest: bool, drawer) -> int:
-    from ..io.export import json_safe, write_outputs
+    from ..io.outputs import write_outputs
+    from ..io.results import json_safe
     from ..reachavoid import reach_avoid_set
 
     t1 = time.perf_counter()
@@ -400,9 +402,8 @@ def _print_summary(sm: dict[str, Any]) -> None:
 def _keep_freed_memory() -> None:
     """Have glibc's malloc keep freed blocks for reuse: by default it returns every
     block of more than 128 KB to the system when it is freed, and a solve allocates and
-    frees arrays of a few MB thousands of times, each page-faulted in afresh (~30 000
-    faults, ~60 ms of system time on the UR10 benchmark). Nothing where the C library
-    has no ``mallopt``."""
+    frees arrays of a few MB many times, each then page-faulted in afresh (system time
+    that grows with the solve). Nothing where the C library has no ``mallopt``."""
     import ctypes
 
     try:
@@ -416,17 +417,17 @@ def _keep_freed_memory() -> None:
 
 def run() -> None:
     """The ``kinoreach`` console script and ``python -m kinoreach``: :func:`main`, then
-    exit without the interpreter's teardown (~0.1 s of freeing SciPy's, Pinocchio's
-    and matplotlib's modules one by one). Every file is written (atomically, fsynced)
-    and every child process reaped when main returns; only the standard streams are
-    flushed. The ordinary exit is kept for ``batch`` (Dask's clusters shut down at
-    exit), when other threads or child processes are still running, and when flushing
-    fails (a closed pipe: reported as before).
+    exit without the interpreter's teardown (freeing SciPy's, Pinocchio's and
+    matplotlib's modules one by one, which a short command would notice). Every file
+    is written (atomically, fsynced) and every child process reaped when main returns;
+    only the standard streams are flushed. The ordinary exit is kept for ``batch``
+    (Dask's clusters shut down at exit), when other threads or child processes are
+    still running, and when flushing fails (a closed pipe: reported as before).
 
     But for ``batch``, a command runs without the cyclic garbage collector (its passes
-    over the imported modules' objects cost ~60 ms; a solve of any corpus case leaves
-    at most ~2 300 objects of cyclic garbage, and collecting them frees no measurable
-    memory) and with freed memory kept by malloc (:func:`_keep_freed_memory`)."""
+    over the imported modules' objects cost more than the little cyclic garbage a
+    solve leaves, whose collection frees no measurable memory) and with freed memory
+    kept by malloc (:func:`_keep_freed_memory`)."""
     argv = sys.argv[1:]
     if argv[:1] != ["batch"]:
         gc.disable()

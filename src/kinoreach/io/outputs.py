@@ -1,0 +1,232 @@
+"""A run's output folder: the files kinoreach wrote there (its manifest), refusing
+to replace a user's file, and :func:`write_outputs`, which writes a run's result.json,
+trajectory.csv, JointTrajectory files and figures into it.
+
+An output folder is reused without deleting anything of the user's: kinoreach keeps a
+manifest (``.kinoreach-manifest.json``) of the files it wrote there, refuses to replace
+a file it did not write, and after a run removes its own files of an earlier run that
+this run did not write (a ``trajectory.csv`` of a run with ``x0`` after a run without).
+Every file is written to a temporary file in the same folder and then renamed over the
+target, so a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path as FsPath
+from typing import TYPE_CHECKING, Any
+
+from .._util.files import atomic_write, json_text
+from ..errors import InvalidInputError
+from .export import path_joint_trajectory_texts, trajectory_csv
+from .figures import FigureProcess, FigureSpec, figure_jobs, png, render_figures
+from .results import result_document
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ..motion.closed_loop import ClosedLoopTrajectory
+    from ..motion.trajectory import PathTrajectory
+    from ..reachavoid import ReachAvoidSet
+
+MANIFEST = ".kinoreach-manifest.json"
+
+
+class OutputDir:
+    """A folder kinoreach writes into, guarding files it did not write.
+
+    Every failure to create, read or write in it (read-only file system, a parent
+    that is a file, ``/proc``, a manifest that is a folder) is an
+    :class:`InvalidInputError` naming ``out``.
+    """
+
+    def __init__(self, path: str | FsPath) -> None:
+        self.path = FsPath(path)
+        check_output_folder(self.path)
+        with _out_errors(self.path):
+            self.path.mkdir(parents=True, exist_ok=True)
+        self._manifest = self.path / MANIFEST
+        with _out_errors(self._manifest):
+            try:
+                self.owned: set[str] = set(json.loads(self._manifest.read_text())["files"])
+            except (FileNotFoundError, ValueError, KeyError, TypeError):
+                self.owned = set()
+        self.written: list[str] = []
+
+    def check(self, names: list[str]) -> None:
+        """Refuse before writing anything if a name is taken by a user's file."""
+        for name in names:
+            if (self.path / name).exists() and name not in self.owned:
+                raise InvalidInputError(
+                    f"out: {str(self.path / name)!r} exists and was not written by kinoreach; "
+                    "move it or choose another --out folder", field="out")
+
+    def claim(self, names: list[str]) -> None:
+        """Record ``names`` in the manifest before any of them is written: one manifest
+        write for a run's files instead of one per file (the manifest names a file
+        before it exists, as :meth:`write` does for one file)."""
+        new = set(names) - self.owned
+        if new:
+            self.owned |= new
+            with _out_errors(self._manifest):
+                self._save_manifest()
+
+    def write(self, name: str, data: bytes | str) -> FsPath:
+        target = self.path / name
+        if target.exists() and name not in self.owned:
+            raise InvalidInputError(
+                f"out: {str(target)!r} exists and was not written by kinoreach", field="out")
+        with _out_errors(target):
+            if name not in self.owned:  # the manifest lists it before it is written
+                self.owned.add(name)
+                self._save_manifest()
+            atomic_write(target, data)
+        self.written.append(name)
+        return target
+
+    def remove_stale(self, names: list[str]) -> list[str]:
+        """Delete the files among ``names`` that kinoreach wrote here in an earlier run
+        (the manifest lists them) but not in this one; a user's file is never touched."""
+        stale = [n for n in names if n in self.owned and n not in self.written]
+        for name in stale:
+            with _out_errors(self.path / name):
+                try:
+                    (self.path / name).unlink()
+                except FileNotFoundError:
+                    pass
+            self.owned.discard(name)
+        if stale:
+            with _out_errors(self._manifest):
+                self._save_manifest()
+        return stale
+
+    def _save_manifest(self) -> None:
+        atomic_write(self._manifest, json.dumps({"files": sorted(self.owned)}, indent=1))
+
+    def figure(self, name: str, fig: Figure, dpi: int = 130) -> FsPath:
+        return self.write(name, png(fig, dpi))
+
+
+def check_output_folder(path: str | FsPath) -> None:
+    """Refuse an output folder that cannot be one, before any work is done: an
+    existing non-folder (e.g. the problem file itself), a manifest that is not a
+    regular file, or a nearest existing ancestor that is not a folder."""
+    path = FsPath(path)
+    if path.exists() and not path.is_dir():
+        raise InvalidInputError(f"out: {str(path)!r} exists and is not a folder", field="out")
+    manifest = path / MANIFEST
+    if (manifest.exists() or manifest.is_symlink()) and not manifest.is_file():
+        raise InvalidInputError(f"out: {str(manifest)!r} (kinoreach's manifest) is not a "
+                                "regular file; remove it or choose another --out folder",
+                                field="out")
+    parent = path
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if parent.exists() and not parent.is_dir():
+        raise InvalidInputError(f"out: cannot create {str(path)!r}: {str(parent)!r} is not a "
+                                "folder", field="out")
+
+
+@contextmanager
+def _out_errors(path: FsPath) -> Iterator[None]:
+    """An OS error while creating, reading or writing ``path`` as a one-line input error."""
+    try:
+        yield
+    except OSError as exc:
+        raise InvalidInputError(f"out: cannot write {str(path)!r}: {exc.strerror or exc}",
+                                field="out") from exc
+
+
+#: every file a run may write: a re-run removes those of an earlier run it did not
+#: write again (the fastest* files: ``kinoreach demo``)
+OUTPUT_FILES = ["result.json", "trajectory.csv", "joint_trajectory.json",
+                "joint_trajectory.yaml", "fastest.csv", "fastest_joint_trajectory.json",
+                "phase_plane.png", "triptych.png", "time_histories.png"]
+
+
+def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
+                  trajectory: ClosedLoopTrajectory | None, inputs: dict[str, Any],
+                  timings: dict[str, float], figures: bool = True, *,
+                  chosen: PathTrajectory | None = None, dt: float = 1e-3,
+                  info: dict[str, Any] | None = None,
+                  fastest: PathTrajectory | None = None,
+                  figure_processes: int = 1,
+                  figure_process: FigureProcess | None = None) -> list[FsPath]:
+    """Write result.json, trajectory.csv, the JointTrajectory files and the figures
+    into ``out``.
+
+    ``trajectory`` is a closed-loop run (result.json's ``closed_loop``); ``chosen``
+    the trajectory to export, sampled every ``dt`` seconds: joint_trajectory.json and
+    .yaml (ROS 2 ``trajectory_msgs/JointTrajectory``). trajectory.csv, the time
+    histories and the phase plane show the closed loop when there is one, else
+    ``chosen``. ``info`` is result.json's ``trajectory`` entry. ``fastest`` (the demo's
+    fastest trajectory from its x0) adds fastest.csv and fastest_joint_trajectory.json.
+    ``figure_processes``: see :func:`render_figures`. ``figure_process``: a
+    :class:`FigureProcess` started by the caller, which draws the figures while the
+    other files are written (the caller stops it); the files are the same without.
+    """
+    folder = OutputDir(out)
+    shown = trajectory if trajectory is not None else chosen
+    names = ["result.json"] + ["trajectory.csv"] * (shown is not None) + \
+        ["joint_trajectory.json", "joint_trajectory.yaml"] * (chosen is not None) + \
+        ["fastest.csv", "fastest_joint_trajectory.json"] * (fastest is not None) + \
+        (["phase_plane.png", "triptych.png"] + ["time_histories.png"] * (shown is not None)
+         if figures else [])
+    folder.check(names)  # before writing anything
+    folder.claim(names)
+    poly = ras.polylines()  # result.json's and the phase plane's
+    specs: list[FigureSpec] | None = None
+    if figures and figure_process is not None:
+        try:
+            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly)
+        except Exception:  # raised again below, after the other files, as without the child
+            specs = None
+        if specs is not None:
+            figure_process.send(specs)
+    paths = [folder.write("result.json", json_text(
+        result_document(ras, trajectory, inputs, timings, info, polylines=poly)))]
+    if shown is not None:
+        paths.append(folder.write("trajectory.csv", trajectory_csv(shown, dt)))
+    if chosen is not None:
+        json_doc, yaml_doc = path_joint_trajectory_texts(chosen, dt)
+        paths.append(folder.write("joint_trajectory.json", json_doc))
+        paths.append(folder.write("joint_trajectory.yaml", yaml_doc))
+    if fastest is not None:
+        paths.append(folder.write("fastest.csv", trajectory_csv(fastest, dt)))
+        paths.append(folder.write("fastest_joint_trajectory.json",
+                                  path_joint_trajectory_texts(fastest, dt)[0]))
+    if figures:
+        pngs = figure_process.collect() if specs is not None and figure_process else None
+        if specs is None:
+            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly)
+        if pngs is None:  # no child, or it failed: drawn here, the same files
+            pngs = render_figures(figure_jobs(specs), figure_processes)
+        for name, _, _, _ in specs:
+            paths.append(folder.write(name, pngs[name]))
+    folder.remove_stale(OUTPUT_FILES)
+    return paths
+
+
+def _figure_specs(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
+                  chosen: PathTrajectory | None, fastest: PathTrajectory | None,
+                  info: dict[str, Any] | None, polylines: dict[str, Any]) -> list[FigureSpec]:
+    """The figures of :func:`write_outputs` as data: the phase plane, the triptych
+    and, with a trajectory to show, its time histories."""
+    from . import plot  # no matplotlib: that is imported by the drawing
+
+    shown = trajectory if trajectory is not None else chosen
+    label = None if info is None or trajectory is not None else str(info.get("kind"))
+    others: dict[str, PathTrajectory | ClosedLoopTrajectory] | None = (
+        None if fastest is None else {"fastest": fastest})
+    phase = plot.phase_plane_data(ras, shown, label=label, others=others, polylines=polylines)
+    specs: list[FigureSpec] = [
+        ("phase_plane.png", "phase_plane", phase, 130),
+        ("triptych.png", "triptych", plot.triptych_data(ras, shown, phase=phase), 100)]
+    if shown is not None:
+        title = None if trajectory is not None else \
+            f"{label} trajectory: {shown.duration:.3f} s"  # type: ignore[union-attr]
+        specs.append(("time_histories.png", "time_histories",
+                      plot.time_histories_data(shown, title), 100))
+    return specs
