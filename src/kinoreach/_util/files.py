@@ -7,16 +7,34 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import tempfile
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from json.encoder import encode_basestring_ascii
 from pathlib import Path as FsPath
 from typing import Any
+
+from ..errors import InvalidInputError
 
 
 def atomic_write(path: str | FsPath, data: bytes | str) -> None:
     """Write ``data`` to ``path`` atomically: a temporary file in the same folder,
     fsync, then a rename over ``path``, so a reader never sees half a file. A ``str``
     is written as UTF-8; the file gets the usual mode (0666 less the umask)."""
+    tmp = write_temp(path, data)
+    try:
+        os.replace(tmp, path)
+    except BaseException:
+        discard_temp(tmp)
+        raise
+
+
+def write_temp(path: str | FsPath, data: bytes | str) -> str:
+    """The first half of :func:`atomic_write`: ``data`` in a new temporary file beside
+    ``path``, fsynced; returns its name (``os.replace`` it over ``path`` to finish, or
+    :func:`discard_temp` it). Nothing is left behind when this raises."""
     path = FsPath(path)
     raw = data.encode("utf-8") if isinstance(data, str) else data
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -28,13 +46,62 @@ def atomic_write(path: str | FsPath, data: bytes | str) -> None:
             fh.write(raw)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        discard_temp(tmp)
         raise
+    return tmp
+
+
+def discard_temp(tmp: str) -> None:
+    """Remove a temporary file of :func:`write_temp` (gone already: nothing)."""
+    try:
+        os.unlink(tmp)
+    except FileNotFoundError:
+        pass
+
+
+def os_error_text(exc: OSError) -> str:
+    """The reason of an OS error in words ("No space left on device"): its
+    ``strerror``, else the message of its error number, else its text."""
+    if exc.strerror:
+        return exc.strerror
+    code = exc.errno
+    if code is None and exc.args and type(exc.args[0]) is int:
+        code = exc.args[0]
+    return os.strerror(code) if code is not None else (str(exc) or type(exc).__name__)
+
+
+@contextmanager
+def out_errors(path: str | FsPath, field: str = "out") -> Iterator[None]:
+    """An OS error while creating, reading or writing ``path`` (a full disk, a
+    read-only file system, a parent that is a file) as the one-line input error
+    naming ``field`` and the path."""
+    try:
+        yield
+    except OSError as exc:
+        raise InvalidInputError(f"{field}: cannot write {str(path)!r}: {os_error_text(exc)}",
+                                field=field) from exc
+
+
+@contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """Hold back Ctrl-C (SIGINT) for the block: a file set renamed into place is then
+    renamed whole, and the interrupt is handled as it would have been (Python's
+    handler raises KeyboardInterrupt) when the block ends. Only the main thread can
+    handle signals; elsewhere the block runs as is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):  # the handler that was held back, now
+        previous(signal.SIGINT, None)
+    elif caught and previous == signal.SIG_DFL:
+        raise KeyboardInterrupt
 
 
 class _NotPlain(Exception):

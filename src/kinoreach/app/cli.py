@@ -1,10 +1,13 @@
 """The ``kinoreach`` command: ``demo``, ``solve`` and ``check``.
 
-Exit codes: 0 success, 2 bad input (file, field, value or output folder), 3
+Exit codes: 0 success, 2 bad input (file, field, value or output folder, also a
+full disk or a folder that cannot be written), 3
 infeasible problem (empty R_ε, X empty, target outside X, x0 outside R_ε, or a
 trajectory.duration outside the range the set allows), 4 the closed loop did
 not reach the target (status ``missed``, ``timeout``, ``left_upper`` or
-``left_lower``; the outputs are still written), 1 anything else. Every error is one
+``left_lower``; the outputs are still written), 130 interrupted (Ctrl-C: the output
+folder keeps the earlier run's files or holds this run's, never a mix), 1 anything
+else. Every error is one
 line on stderr; with ``--json`` it is also a JSON object on stdout
 (``{"error": type, "field": dotted name or null, "message": text}``).
 """
@@ -23,8 +26,12 @@ from pathlib import Path as FsPath
 from typing import Any, TextIO
 
 from ..errors import InfeasibleError, InvalidInputError, KinoreachError
+from ._out import EMPTY_OUT_HELP, check_out_argument
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_NOT_REACHED = 0, 1, 2, 3, 4
+#: the shell's code of a command stopped by Ctrl-C (128 + SIGINT)
+EXIT_INTERRUPTED = 130
+
 DEMOS = ("ur5", "planar2r")
 
 
@@ -62,13 +69,14 @@ def _parser() -> argparse.ArgumentParser:
                           description="Run a built-in example and write its outputs.")
     demo.add_argument("name", nargs="?", default="ur5", choices=DEMOS,
                       help="ur5 (the paper's Section VI) or planar2r (its Fig. 1)")
-    demo.add_argument("--out", default="kinoreach-demo", help="output folder (default: %(default)s)")
+    demo.add_argument("--out", default="kinoreach-demo", help="output folder (default: "
+                      f"%(default)s; {EMPTY_OUT_HELP})")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     solve = sub.add_parser("solve", parents=[common], help="solve a problem file",
                            description="Solve a TOML problem file and write its outputs.")
     solve.add_argument("problem", help="PROBLEM.toml")
     solve.add_argument("--out", default=None, help="output folder (default: next to the file, "
-                       "named after it)")
+                       f"named after it; {EMPTY_OUT_HELP})")
     solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     check = sub.add_parser("check", parents=[common], help="validate a problem file",
                            description="Validate a problem file and print what was understood.")
@@ -106,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KinoreachError as exc:
         return _fail(exc, "failed", EXIT_ERROR, as_json)
     except KeyboardInterrupt as exc:
-        return _fail(exc, "interrupted", EXIT_ERROR, as_json)
+        return _fail(exc, "interrupted", EXIT_INTERRUPTED, as_json)
     except BrokenPipeError:  # the reader went away (kinoreach robots | head): say nothing
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_ERROR
@@ -132,6 +140,7 @@ def _run(args: argparse.Namespace) -> int:
     # robots` load neither SciPy nor matplotlib, `check` no matplotlib
     if args.command == "robots":
         return _robots(args)
+    check_out_argument(getattr(args, "out", None))
     from ..io.problem_file import load_problem_file
 
     if args.command == "demo":
@@ -143,8 +152,8 @@ def _run(args: argparse.Namespace) -> int:
     spec = load_problem_file(args.problem)
     if args.command == "check":
         return _check(spec, args)
-    out = FsPath(args.out) if args.out else FsPath(args.problem).with_suffix("")
-    if not args.out and out == FsPath(args.problem):
+    out = FsPath(args.out) if args.out is not None else FsPath(args.problem).with_suffix("")
+    if args.out is None and out == FsPath(args.problem):
         out = out.with_name(out.name + "-out")
     return _solve(spec, out, args)
 

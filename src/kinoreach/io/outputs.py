@@ -13,12 +13,18 @@ target, so a reader never sees half a file.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
-from contextlib import contextmanager
+import os
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Any
 
-from .._util.files import atomic_write, json_text
+from .._util.files import (
+    atomic_write,
+    discard_temp,
+    interrupts_deferred,
+    json_text,
+    out_errors,
+    write_temp,
+)
 from ..errors import InvalidInputError
 from .export import path_joint_trajectory_texts, trajectory_csv
 from .figures import FigureProcess, FigureSpec, figure_jobs, png, render_figures
@@ -45,15 +51,16 @@ class OutputDir:
     def __init__(self, path: str | FsPath) -> None:
         self.path = FsPath(path)
         check_output_folder(self.path)
-        with _out_errors(self.path):
+        with out_errors(self.path):
             self.path.mkdir(parents=True, exist_ok=True)
         self._manifest = self.path / MANIFEST
-        with _out_errors(self._manifest):
+        with out_errors(self._manifest):
             try:
                 self.owned: set[str] = set(json.loads(self._manifest.read_text())["files"])
             except (FileNotFoundError, ValueError, KeyError, TypeError):
                 self.owned = set()
         self.written: list[str] = []
+        self._staged: dict[str, str] = {}  # name -> its temporary file
 
     def check(self, names: list[str]) -> None:
         """Refuse before writing anything if a name is taken by a user's file."""
@@ -70,35 +77,70 @@ class OutputDir:
         new = set(names) - self.owned
         if new:
             self.owned |= new
-            with _out_errors(self._manifest):
+            with out_errors(self._manifest):
                 self._save_manifest()
 
     def write(self, name: str, data: bytes | str) -> FsPath:
+        """Write ``name`` now (atomically; the manifest lists it first)."""
+        target = self.stage(name, data)
+        tmp = self._staged.pop(name)
+        try:
+            with out_errors(target):
+                os.replace(tmp, target)
+        except BaseException:
+            discard_temp(tmp)
+            raise
+        self.written.append(name)
+        return target
+
+    def stage(self, name: str, data: bytes | str) -> FsPath:
+        """Write ``name``'s content to a temporary file beside it (fsynced), to be
+        renamed into place by :meth:`commit` with every other staged file."""
         target = self.path / name
         if target.exists() and name not in self.owned:
             raise InvalidInputError(
                 f"out: {str(target)!r} exists and was not written by kinoreach", field="out")
-        with _out_errors(target):
+        with out_errors(target):
             if name not in self.owned:  # the manifest lists it before it is written
                 self.owned.add(name)
                 self._save_manifest()
-            atomic_write(target, data)
-        self.written.append(name)
+            old = self._staged.pop(name, None)
+            if old is not None:
+                discard_temp(old)
+            self._staged[name] = write_temp(target, data)
         return target
+
+    def commit(self, stale: list[str]) -> None:
+        """Rename every staged file into place and remove the files among ``stale``
+        that this run did not write, with Ctrl-C held back meanwhile: the folder
+        holds either the earlier run's files or this run's, never a mix."""
+        with interrupts_deferred():
+            for name, tmp in list(self._staged.items()):
+                with out_errors(self.path / name):
+                    os.replace(tmp, self.path / name)
+                del self._staged[name]
+                self.written.append(name)
+            self.remove_stale(stale)
+
+    def discard(self) -> None:
+        """Remove the staged files not committed (a run that failed or was stopped)."""
+        for tmp in self._staged.values():
+            discard_temp(tmp)
+        self._staged = {}
 
     def remove_stale(self, names: list[str]) -> list[str]:
         """Delete the files among ``names`` that kinoreach wrote here in an earlier run
         (the manifest lists them) but not in this one; a user's file is never touched."""
         stale = [n for n in names if n in self.owned and n not in self.written]
         for name in stale:
-            with _out_errors(self.path / name):
+            with out_errors(self.path / name):
                 try:
                     (self.path / name).unlink()
                 except FileNotFoundError:
                     pass
             self.owned.discard(name)
         if stale:
-            with _out_errors(self._manifest):
+            with out_errors(self._manifest):
                 self._save_manifest()
         return stale
 
@@ -129,16 +171,6 @@ def check_output_folder(path: str | FsPath) -> None:
                                 "folder", field="out")
 
 
-@contextmanager
-def _out_errors(path: FsPath) -> Iterator[None]:
-    """An OS error while creating, reading or writing ``path`` as a one-line input error."""
-    try:
-        yield
-    except OSError as exc:
-        raise InvalidInputError(f"out: cannot write {str(path)!r}: {exc.strerror or exc}",
-                                field="out") from exc
-
-
 #: every file a run may write: a re-run removes those of an earlier run it did not
 #: write again (the fastest* files: ``kinoreach demo``)
 OUTPUT_FILES = ["result.json", "trajectory.csv", "joint_trajectory.json",
@@ -166,6 +198,10 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
     ``figure_processes``: see :func:`render_figures`. ``figure_process``: a
     :class:`FigureProcess` started by the caller, which draws the figures while the
     other files are written (the caller stops it); the files are the same without.
+
+    The files are written beside their places first and renamed into place together
+    at the end (Ctrl-C held back meanwhile), so an error or an interrupt leaves the
+    folder with the earlier run's files, and a finished run leaves this run's.
     """
     folder = OutputDir(out)
     shown = trajectory if trajectory is not None else chosen
@@ -185,17 +221,34 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
             specs = None
         if specs is not None:
             figure_process.send(specs)
-    paths = [folder.write("result.json", json_text(
+    try:
+        paths = _stage_outputs(folder, ras, trajectory, inputs, timings, figures, chosen, dt,
+                               info, fastest, figure_processes, figure_process, poly, specs)
+        folder.commit(OUTPUT_FILES)
+    finally:  # a run that failed or was stopped leaves the earlier files as they were
+        folder.discard()
+    return paths
+
+
+def _stage_outputs(folder: OutputDir, ras: ReachAvoidSet,
+                   trajectory: ClosedLoopTrajectory | None, inputs: dict[str, Any],
+                   timings: dict[str, float], figures: bool, chosen: PathTrajectory | None,
+                   dt: float, info: dict[str, Any] | None, fastest: PathTrajectory | None,
+                   figure_processes: int, figure_process: FigureProcess | None,
+                   poly: dict[str, Any], specs: list[FigureSpec] | None) -> list[FsPath]:
+    """Stage every file of :func:`write_outputs` in ``folder`` (not yet in place)."""
+    shown = trajectory if trajectory is not None else chosen
+    paths = [folder.stage("result.json", json_text(
         result_document(ras, trajectory, inputs, timings, info, polylines=poly)))]
     if shown is not None:
-        paths.append(folder.write("trajectory.csv", trajectory_csv(shown, dt)))
+        paths.append(folder.stage("trajectory.csv", trajectory_csv(shown, dt)))
     if chosen is not None:
         json_doc, yaml_doc = path_joint_trajectory_texts(chosen, dt)
-        paths.append(folder.write("joint_trajectory.json", json_doc))
-        paths.append(folder.write("joint_trajectory.yaml", yaml_doc))
+        paths.append(folder.stage("joint_trajectory.json", json_doc))
+        paths.append(folder.stage("joint_trajectory.yaml", yaml_doc))
     if fastest is not None:
-        paths.append(folder.write("fastest.csv", trajectory_csv(fastest, dt)))
-        paths.append(folder.write("fastest_joint_trajectory.json",
+        paths.append(folder.stage("fastest.csv", trajectory_csv(fastest, dt)))
+        paths.append(folder.stage("fastest_joint_trajectory.json",
                                   path_joint_trajectory_texts(fastest, dt)[0]))
     if figures:
         pngs = figure_process.collect() if specs is not None and figure_process else None
@@ -204,8 +257,7 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         if pngs is None:  # no child, or it failed: drawn here, the same files
             pngs = render_figures(figure_jobs(specs), figure_processes)
         for name, _, _, _ in specs:
-            paths.append(folder.write(name, pngs[name]))
-    folder.remove_stale(OUTPUT_FILES)
+            paths.append(folder.stage(name, pngs[name]))
     return paths
 
 
