@@ -3,6 +3,7 @@ each result as it arrives (:func:`run`)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -14,6 +15,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, TextIO
 
+from ..._util.files import interrupts_deferred
 from ...errors import InvalidInputError
 from .jobs import Job, expand_jobs
 from .store import STATUSES, BatchReport, JobResult, _Store
@@ -157,7 +159,17 @@ def run(jobs: Any, out: str | os.PathLike[str], *, client: Client | None = None,
     job_list = expand_jobs(jobs, vary)
     if not job_list:
         raise InvalidInputError("jobs: no jobs", field="jobs")
-    store = _Store(out)
+    with _Store(out) as store:
+        return _run_jobs(store, job_list, redo, client=client, scheduler=scheduler,
+                         workers=workers, timeout=timeout, progress=progress,
+                         on_result=on_result, t0=t0)
+
+
+def _run_jobs(store: _Store, job_list: Sequence[Job], redo: set[str], *,
+              client: Client | None, scheduler: str | None, workers: int | None,
+              timeout: float | None, progress: bool,
+              on_result: Callable[[JobResult], None] | None, t0: float) -> BatchReport:
+    """:func:`run` in its locked folder: reuse the results there, compute the rest."""
     results: dict[str, JobResult | None] = {}
     todo: list[Job] = []
     skipped = 0
@@ -183,12 +195,17 @@ def run(jobs: Any, out: str | os.PathLike[str], *, client: Client | None = None,
                 n_workers = n_workers or len(cl.scheduler_info().get("workers", {}))
                 _compute(cl, todo, timeout, store, results, bar,
                          len(job_list) - len(todo), on_result)
-    finally:  # also when interrupted: the manifest lists what is done
+    except BaseException:  # also when interrupted: the manifest lists what is done
+        with interrupts_deferred(), contextlib.suppress(InvalidInputError):
+            store.save_manifest()  # (a full disk: the first error is the one reported)
+        raise
+    else:
         store.save_manifest()
+    finally:
         bar.done()
     final = {jid: r for jid, r in results.items() if r is not None}
-    return BatchReport(out=str(out), results=final, computed=len(job_list) - skipped,
-                       skipped=skipped,
+    return BatchReport(out=store.name, results=final,
+                       computed=len(job_list) - skipped, skipped=skipped,
                        wall_time=time.perf_counter() - t0, workers=n_workers)
 
 

@@ -4,12 +4,17 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
+import difflib
+import functools
 import hashlib
 import itertools
 import json
 import os
 import re
 import tomllib
+import types
+import typing
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
@@ -147,7 +152,8 @@ def expand_jobs(jobs: Any, vary: Mapping[str, Sequence[Any]] | None = None) -> l
     Raises
     ------
     InvalidInputError
-        A path does not exist, a folder holds no problem, or ``vary`` is malformed.
+        A path does not exist, a folder holds no problem, or ``vary`` is malformed
+        or names a field the problem file does not have.
         (A file or line that cannot be read is a job with status ``bad_input``.)
     """
     vary = dict(vary or {})
@@ -157,6 +163,7 @@ def expand_jobs(jobs: Any, vary: Mapping[str, Sequence[Any]] | None = None) -> l
         if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
             raise InvalidInputError(f"vary: {name}: expected a non-empty list of values, "
                                     f"got {values!r}", field="vary")
+    check_vary_fields(list(vary))
     combos = list(itertools.product(*vary.values())) if vary else [()]
     out: dict[str, Job] = {}
     for base in _base_jobs(jobs):
@@ -165,6 +172,69 @@ def expand_jobs(jobs: Any, vary: Mapping[str, Sequence[Any]] | None = None) -> l
         for job in variants:
             out.setdefault(job.id, job)
     return list(out.values())
+
+
+@functools.cache
+def problem_fields() -> tuple[frozenset[str], frozenset[str], frozenset[str]]:
+    """The dotted fields of a problem file (``target.sd_max``, ``robot.payload``,
+    ``robot.payload.mass``, ...), those of them that are tables of fields
+    (``robot.payload``) and those whose keys are free (``robot.lock``: joint names),
+    read from the schema's dataclasses in :mod:`kinoreach.io.problem_file`."""
+    from ...io.problem_file import ProblemSpec
+
+    names: set[str] = set()
+    tables: set[str] = set()
+    free: set[str] = set()
+
+    def walk(cls: type, prefix: str) -> None:
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            name = prefix + f.name
+            for kind in _union_members(hints[f.name]):
+                if dataclasses.is_dataclass(kind):
+                    names.add(name)
+                    tables.add(name)
+                    walk(typing.cast(type, kind), name + ".")
+                elif typing.get_origin(kind) is dict:
+                    free.add(name)
+            if prefix or name in names:  # ProblemSpec's own source / base_dir are no fields
+                names.add(name)
+
+    walk(ProblemSpec, "")
+    return frozenset(names), frozenset(tables), frozenset(free)
+
+
+def _union_members(hint: Any) -> tuple[Any, ...]:
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return typing.get_args(hint)
+    return (hint,)
+
+
+def check_vary_fields(names: Sequence[str]) -> None:
+    """Refuse a swept field the problem file does not have, naming the nearest one
+    (a misspelt field would otherwise make every job a ``bad_input``).
+
+    Raises
+    ------
+    InvalidInputError
+        (Field ``vary``) the first unknown name, with the closest valid field.
+    """
+    known, tables, free = problem_fields()
+    for name in names:
+        if name in known or any(name.startswith(t + ".") for t in free):
+            continue
+        parts = name.split(".")
+        for k in range(1, len(parts)):
+            head = ".".join(parts[:k])
+            if head in known and head not in tables:
+                raise InvalidInputError(f"vary: {name!r}: {head} is a value, not a table",
+                                        field="vary")
+        near = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+        hint = (f"; did you mean {near[0]!r}?" if near else
+                f"; fields start with a section: "
+                f"{', '.join(sorted(n for n in known if '.' not in n))}")
+        raise InvalidInputError(f"vary: {name!r} is not a field of the problem file{hint}",
+                                field="vary")
 
 
 def _vary(base: Job, values: Mapping[str, Any]) -> Job:

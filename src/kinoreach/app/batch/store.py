@@ -13,14 +13,16 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
+from types import TracebackType
 from typing import Any
 
 import numpy as np
 
-from ..._util.files import atomic_write
+from ..._util.files import atomic_write, out_errors
 from ..._version import __version__
 from ...errors import InvalidInputError
 from .jobs import Job
+from .lock import FolderLock
 
 #: the statuses of a job, in the order of the summary table
 STATUSES = ("ok", "infeasible", "bad_input", "failed", "timeout")
@@ -113,20 +115,34 @@ class _Store:
     """The output folder: ``jobs/<id>.json`` per job and ``manifest.json``."""
 
     def __init__(self, out: str | os.PathLike[str]) -> None:
+        self.name = str(out)  # as given: the report's and the summary's
         self.path = FsPath(out)
         if self.path.exists() and not self.path.is_dir():
             raise InvalidInputError(f"out: {str(self.path)!r} exists and is not a folder",
                                     field="out")
         self.jobs = self.path / JOBS_DIR
-        self.jobs.mkdir(parents=True, exist_ok=True)
-        try:
-            old = json.loads((self.path / MANIFEST).read_text())["jobs"]
-            self.entries: dict[str, dict[str, Any]] = {e["id"]: e for e in old}
-        except (OSError, ValueError, KeyError, TypeError):
-            self.entries = {}
+        self.entries: dict[str, dict[str, Any]] = {}
         self._written = 0.0
         self._pool: ThreadPoolExecutor | None = None
         self._pending: list[Future[None]] = []
+        self._lock = FolderLock(self.path)
+
+    def __enter__(self) -> _Store:
+        """Create the folder, take its lock (refusing while another batch holds it),
+        then read its manifest: what is read is what the last batch left."""
+        with out_errors(self.jobs):
+            self.jobs.mkdir(parents=True, exist_ok=True)
+        self._lock.__enter__()
+        try:
+            old = json.loads((self.path / MANIFEST).read_text())["jobs"]
+            self.entries = {e["id"]: e for e in old}
+        except (OSError, ValueError, KeyError, TypeError):
+            self.entries = {}
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self._lock.__exit__(kind, exc, tb)
 
     @contextmanager
     def writing_behind(self, threads: int = 2) -> Iterator[None]:
@@ -154,10 +170,10 @@ class _Store:
         path = self.jobs / f"{job.id}.json"
         text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
         if self._pool is None:
-            atomic_write(path, text)
+            _write_file(path, text)
         else:  # keep only the writes still running or failed
             self._pending = [f for f in self._pending if not f.done() or f.exception()]
-            self._pending.append(self._pool.submit(atomic_write, path, text))
+            self._pending.append(self._pool.submit(_write_file, path, text))
         result = JobResult.from_document(doc)
         self.note(job, result)
         return result
@@ -178,8 +194,15 @@ class _Store:
         doc = {"format": RESULT_FORMAT, "kinoreach_version": __version__,
                "updated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                "counts": counts, "jobs": list(self.entries.values())}
-        atomic_write(self.path / MANIFEST, json.dumps(doc, indent=0))
+        _write_file(self.path / MANIFEST, json.dumps(doc, indent=0))
         self._written = now
+
+
+def _write_file(path: FsPath, text: str) -> None:
+    """Write a file of the folder atomically; a full disk or any other OS error is the
+    one-line error naming ``out`` and the file."""
+    with out_errors(path):
+        atomic_write(path, text)
 
 
 def load(out: str | os.PathLike[str]) -> dict[str, JobResult]:

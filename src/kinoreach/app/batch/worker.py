@@ -8,6 +8,7 @@ import functools
 import json
 import os
 import queue
+import signal
 import subprocess
 import sys
 import threading
@@ -24,6 +25,10 @@ PLUGIN_NAME = "kinoreach-batch-runner"
 def _serve(parent_pid: int) -> int:
     """The loop of a worker's child process: one JSON job per line on stdin, one JSON
     record per line on stdout, until stdin closes or the parent is gone."""
+    # Ctrl-C reaches the whole process group; the batch in front stops this process
+    # itself (and it exits when its parent is gone), so a job is never recorded as
+    # crashed because the user interrupted the batch
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     protocol = os.fdopen(os.dup(1), "w", encoding="utf-8")
     os.dup2(2, 1)  # stray prints (Python or C) go to stderr, never into the protocol
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
