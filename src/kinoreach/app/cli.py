@@ -1,10 +1,13 @@
 """The ``kinoreach`` command: ``demo``, ``solve`` and ``check``.
 
-Exit codes: 0 success, 2 bad input (file, field, value or output folder), 3
+Exit codes: 0 success, 2 bad input (file, field, value or output folder, also a
+full disk or a folder that cannot be written), 3
 infeasible problem (empty R_ε, X empty, target outside X, x0 outside R_ε, or a
 trajectory.duration outside the range the set allows), 4 the closed loop did
 not reach the target (status ``missed``, ``timeout``, ``left_upper`` or
-``left_lower``; the outputs are still written), 1 anything else. Every error is one
+``left_lower``; the outputs are still written), 130 interrupted (Ctrl-C: the output
+folder keeps the earlier run's files or holds this run's, never a mix), 1 anything
+else. Every error is one
 line on stderr; with ``--json`` it is also a JSON object on stdout
 (``{"error": type, "field": dotted name or null, "message": text}``).
 """
@@ -23,8 +26,12 @@ from pathlib import Path as FsPath
 from typing import Any, TextIO
 
 from ..errors import InfeasibleError, InvalidInputError, KinoreachError
+from ._out import EMPTY_OUT_HELP, check_out_argument
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_NOT_REACHED = 0, 1, 2, 3, 4
+#: the shell's code of a command stopped by Ctrl-C (128 + SIGINT)
+EXIT_INTERRUPTED = 130
+
 DEMOS = ("ur5", "planar2r")
 
 
@@ -62,13 +69,14 @@ def _parser() -> argparse.ArgumentParser:
                           description="Run a built-in example and write its outputs.")
     demo.add_argument("name", nargs="?", default="ur5", choices=DEMOS,
                       help="ur5 (the paper's Section VI) or planar2r (its Fig. 1)")
-    demo.add_argument("--out", default="kinoreach-demo", help="output folder (default: %(default)s)")
+    demo.add_argument("--out", default="kinoreach-demo", help="output folder (default: "
+                      f"%(default)s; {EMPTY_OUT_HELP})")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     solve = sub.add_parser("solve", parents=[common], help="solve a problem file",
                            description="Solve a TOML problem file and write its outputs.")
     solve.add_argument("problem", help="PROBLEM.toml")
     solve.add_argument("--out", default=None, help="output folder (default: next to the file, "
-                       "named after it)")
+                       f"named after it; {EMPTY_OUT_HELP})")
     solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     check = sub.add_parser("check", parents=[common], help="validate a problem file",
                            description="Validate a problem file and print what was understood.")
@@ -106,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KinoreachError as exc:
         return _fail(exc, "failed", EXIT_ERROR, as_json)
     except KeyboardInterrupt as exc:
-        return _fail(exc, "interrupted", EXIT_ERROR, as_json)
+        return _fail(exc, "interrupted", EXIT_INTERRUPTED, as_json)
     except BrokenPipeError:  # the reader went away (kinoreach robots | head): say nothing
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_ERROR
@@ -132,6 +140,7 @@ def _run(args: argparse.Namespace) -> int:
     # robots` load neither SciPy nor matplotlib, `check` no matplotlib
     if args.command == "robots":
         return _robots(args)
+    check_out_argument(getattr(args, "out", None))
     from ..io.problem_file import load_problem_file
 
     if args.command == "demo":
@@ -143,8 +152,8 @@ def _run(args: argparse.Namespace) -> int:
     spec = load_problem_file(args.problem)
     if args.command == "check":
         return _check(spec, args)
-    out = FsPath(args.out) if args.out else FsPath(args.problem).with_suffix("")
-    if not args.out and out == FsPath(args.problem):
+    out = FsPath(args.out) if args.out is not None else FsPath(args.problem).with_suffix("")
+    if args.out is None and out == FsPath(args.problem):
         out = out.with_name(out.name + "-out")
     return _solve(spec, out, args)
 
@@ -162,8 +171,8 @@ def _robots(args: argparse.Namespace) -> int:
 
 
 def _check(spec, args) -> int:
-    from ..io.export import json_safe
     from ..io.problem_file import build
+    from ..io.results import json_safe
 
     built = build(spec)
     problem = built.problem
@@ -219,7 +228,8 @@ def _unenforced_velocity(problem: Any, trajectory: Any) -> list[dict[str, Any]]:
 
 
 def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
-    from ..io.export import FigureProcess, check_output_folder
+    from ..io.figures import FigureProcess
+    from ..io.outputs import check_output_folder
     from ..io.problem_file import build
 
     check_output_folder(out)  # before any work: e.g. --out naming the problem file
@@ -244,7 +254,8 @@ def _solve(spec, out: FsPath, args, with_fastest: bool = False) -> int:
 
 def _solve_built(spec, built, out: FsPath, args, progress: Progress, build_time: float,
                  with_fastest: bool, drawer) -> int:
-    from ..io.export import json_safe, write_outputs
+    from ..io.outputs import write_outputs
+    from ..io.results import json_safe
     from ..reachavoid import reach_avoid_set
 
     t1 = time.perf_counter()
@@ -400,9 +411,8 @@ def _print_summary(sm: dict[str, Any]) -> None:
 def _keep_freed_memory() -> None:
     """Have glibc's malloc keep freed blocks for reuse: by default it returns every
     block of more than 128 KB to the system when it is freed, and a solve allocates and
-    frees arrays of a few MB thousands of times, each page-faulted in afresh (~30 000
-    faults, ~60 ms of system time on the UR10 benchmark). Nothing where the C library
-    has no ``mallopt``."""
+    frees arrays of a few MB many times, each then page-faulted in afresh (system time
+    that grows with the solve). Nothing where the C library has no ``mallopt``."""
     import ctypes
 
     try:
@@ -416,17 +426,17 @@ def _keep_freed_memory() -> None:
 
 def run() -> None:
     """The ``kinoreach`` console script and ``python -m kinoreach``: :func:`main`, then
-    exit without the interpreter's teardown (~0.1 s of freeing SciPy's, Pinocchio's
-    and matplotlib's modules one by one). Every file is written (atomically, fsynced)
-    and every child process reaped when main returns; only the standard streams are
-    flushed. The ordinary exit is kept for ``batch`` (Dask's clusters shut down at
-    exit), when other threads or child processes are still running, and when flushing
-    fails (a closed pipe: reported as before).
+    exit without the interpreter's teardown (freeing SciPy's, Pinocchio's and
+    matplotlib's modules one by one, which a short command would notice). Every file
+    is written (atomically, fsynced) and every child process reaped when main returns;
+    only the standard streams are flushed. The ordinary exit is kept for ``batch``
+    (Dask's clusters shut down at exit), when other threads or child processes are
+    still running, and when flushing fails (a closed pipe: reported as before).
 
     But for ``batch``, a command runs without the cyclic garbage collector (its passes
-    over the imported modules' objects cost ~60 ms; a solve of any corpus case leaves
-    at most ~2 300 objects of cyclic garbage, and collecting them frees no measurable
-    memory) and with freed memory kept by malloc (:func:`_keep_freed_memory`)."""
+    over the imported modules' objects cost more than the little cyclic garbage a
+    solve leaves, whose collection frees no measurable memory) and with freed memory
+    kept by malloc (:func:`_keep_freed_memory`)."""
     argv = sys.argv[1:]
     if argv[:1] != ["batch"]:
         gc.disable()
