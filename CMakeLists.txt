@@ -28,7 +28,8 @@ if(KINOREACH_SANITIZE)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()
 
-add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp)
+add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp
+            cpp/src/closed_form.cpp cpp/src/extreme.cpp)
 target_include_directories(kinoreach_kernels PUBLIC cpp/include)
 kinoreach_strict(kinoreach_kernels)
 

@@ -9,6 +9,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 
 #include <cmath>
 #include <cstddef>
@@ -19,7 +20,10 @@
 #include <vector>
 
 #include "kinoreach/candidates.hpp"
+#include "kinoreach/closed_form.hpp"
+#include "kinoreach/dopri.hpp"
 #include "kinoreach/errors.hpp"
+#include "kinoreach/extreme.hpp"
 #include "kinoreach/path_dynamics.hpp"
 #include "kinoreach/tolerances.hpp"
 
@@ -112,6 +116,67 @@ PathDynamics make_dynamics(const In& coef, const In& starts, const In& half,
                       terms - 1, width, s_lo, s_hi);
 }
 
+/// A fresh 1-d NumPy array holding a copy of v.
+Out from_vector(const std::vector<double>& v) {
+  double* data;
+  Out res = new_array({v.size()}, data);
+  std::copy(v.begin(), v.end(), data);
+  return res;
+}
+
+const char* end_name(kinoreach::End e) {
+  switch (e) {
+    case kinoreach::End::upper: return "upper";
+    case kinoreach::End::lower: return "lower";
+    case kinoreach::End::start: return "start";
+    case kinoreach::End::stop: return "stop";
+  }
+  return "start";
+}
+
+/// The poll of a long call (the GIL released): reacquire it for PyErr_CheckSignals only,
+/// and abandon the computation when a handler raised (Ctrl-C: KeyboardInterrupt).
+void poll_signals() {
+  nb::gil_scoped_acquire acquire;
+  if (PyErr_CheckSignals() != 0) throw kinoreach::Interrupted();
+}
+
+nb::dict backward_extreme(const kinoreach::ClosedFormSet& x, double s0, double sd0, double lam,
+                          double s_stop, double rtol, double atol, double max_step,
+                          long max_steps, const In& grid, const In& tangents) {
+  KINOREACH_REQUIRE(max_steps > 0, "options.max_steps",
+                    "must be > 0, got " + std::to_string(max_steps));
+  kinoreach::ExtremeOptions opt;
+  opt.tol = kinoreach::dopri::Tolerances{rtol, atol, max_step};
+  opt.max_steps = static_cast<std::size_t>(max_steps);
+  const std::vector<double> g = to_vector(grid, "grid"), t = to_vector(tangents, "tangents");
+  kinoreach::Extreme r;
+  try {
+    nb::gil_scoped_release release;
+    r = kinoreach::backward_extreme(x, s0, sd0, lam, s_stop, opt, g, t, poll_signals);
+  } catch (const kinoreach::Interrupted&) {
+    throw nb::python_error();  // the GIL is held again; the handler's error is set
+  }
+  const std::size_t n = r.s_old.size();
+  double* F;
+  Out coef = new_array({n, kinoreach::dopri::kDensePower}, F);
+  std::copy(r.F.begin(), r.F.end(), F);
+  nb::dict out;
+  out["end"] = end_name(r.end);
+  out["s_end"] = r.s_end;
+  out["y_end"] = r.y_end;
+  out["s"] = from_vector(r.s);
+  out["y"] = from_vector(r.y);
+  out["dy"] = from_vector(r.dy);
+  out["s_old"] = from_vector(r.s_old);
+  out["h"] = from_vector(r.h);
+  out["y_old"] = from_vector(r.y_old);
+  out["F"] = coef;
+  out["n_rhs"] = r.n_rhs;
+  out["n_segments"] = r.n_segments;
+  return out;
+}
+
 }  // namespace
 
 NB_MODULE(_core, m) {
@@ -132,10 +197,25 @@ NB_MODULE(_core, m) {
         }
       },
       invalid_input);
+  // IntegrationFailure: a RuntimeError the seam turns into IntegrationError
+  static PyObject* integration_error =
+      PyErr_NewException("kinoreach._core.IntegrationError", PyExc_RuntimeError, nullptr);
+  m.attr("IntegrationError") = nb::handle(integration_error);
+  nb::register_exception_translator(
+      [](const std::exception_ptr& p, void* payload) {
+        try {
+          std::rethrow_exception(p);
+        } catch (const kinoreach::IntegrationFailure& e) {
+          PyErr_SetString(static_cast<PyObject*>(payload), e.what());
+        }
+      },
+      integration_error);
 
   m.attr("ZERO_INERTIA_RTOL") = kinoreach::tol::ZERO_INERTIA_RTOL;
   m.attr("BETA_SAMPLE_RTOL") = kinoreach::tol::BETA_SAMPLE_RTOL;
   m.attr("ALPHA_RTOL") = kinoreach::tol::ALPHA_RTOL;
+  m.attr("MODE_TIE_RTOL") = kinoreach::tol::MODE_TIE_RTOL;
+  m.attr("SLOPE_STEP") = kinoreach::tol::SLOPE_STEP;
 
   nb::class_<PathDynamics>(m, "PathDynamics",
                            "The certified dynamics cache's polynomials (path_dynamics.hpp).")
@@ -259,4 +339,60 @@ NB_MODULE(_core, m) {
       },
       "dyn"_a, "s"_a, "v_max"_a, "side"_a = "right",
       "Joint velocity candidates (v_i / |q'_i|)², (n, nv).");
+
+  nb::class_<kinoreach::ClosedFormSet>(
+      m, "ClosedFormSet", "X of constant limits on a dynamics cache (closed_form.hpp).")
+      .def(
+          "__init__",
+          [](kinoreach::ClosedFormSet* self, const PathDynamics& dyn, const In& tau_min,
+             const In& tau_max, long n_blocks, double beta_floor, const In& v_max) {
+            new (self) kinoreach::ClosedFormSet(dyn, constant_rows(dyn, tau_min, tau_max, n_blocks),
+                                                beta_floor, to_vector(v_max, "v_max"));
+          },
+          "dyn"_a, "tau_min"_a, "tau_max"_a, "n_blocks"_a, "beta_floor"_a, "v_max"_a)
+      .def_prop_ro("n_rows", &kinoreach::ClosedFormSet::n_rows);
+
+  m.def("backward_extreme", &backward_extreme, "xset"_a, "s0"_a, "sd0"_a, "lam"_a, "s_stop"_a,
+        "rtol"_a, "atol"_a, "max_step"_a, "max_steps"_a, "grid"_a, "tangents"_a,
+        "T_b((s0, sd0), lam) of eqs. (12)-(14) down to s_stop or an exit from X (extreme.hpp): "
+        "a dict of the end, the step points and the per-step dense output.");
+
+  m.def(
+      "dense_eval",
+      [](const In& ends, const In& s_old, const In& h, const In& y_old, const In& F,
+         const In& s) {
+        const std::size_t n = vector_size(s_old, "s_old");
+        KINOREACH_REQUIRE(n > 0, "s_old", "expected at least one step, got none");
+        KINOREACH_REQUIRE(vector_size(ends, "ends") == n + 1, "ends",
+                          "expected one value more than steps (" + std::to_string(n + 1) +
+                              "), got " + std::to_string(ends.shape(0)));
+        KINOREACH_REQUIRE(vector_size(h, "h") == n, "h", "expected one value per step");
+        KINOREACH_REQUIRE(vector_size(y_old, "y_old") == n, "y_old",
+                          "expected one value per step");
+        KINOREACH_REQUIRE(F.ndim() == 2 && F.shape(0) == n &&
+                              F.shape(1) == kinoreach::dopri::kDensePower,
+                          "F", "expected shape (n_steps, 7)");
+        const std::size_t m = points(s, "s");
+        double* out;
+        Out res = new_array({m}, out);
+        const double *e = ends.data(), *so = s_old.data(), *hh = h.data(), *yo = y_old.data();
+        const double *ff = F.data(), *sp = s.data();
+        nb::gil_scoped_release release;
+        for (std::size_t i = 0; i < m; ++i) {
+          // step k spans [ends[k + 1], ends[k]] (right to left; the last one may end
+          // inside its dense output's span, at an exit or switch): the first k with
+          // ends[k + 1] <= s, else the last step
+          std::size_t lo = 0, hi = n - 1;
+          while (lo < hi) {
+            const std::size_t mid = (lo + hi) / 2;
+            if (e[mid + 1] <= sp[i]) hi = mid;
+            else lo = mid + 1;
+          }
+          out[i] = kinoreach::dopri::DenseStep::eval(so[lo], hh[lo], yo[lo],
+                                                     ff + lo * kinoreach::dopri::kDensePower, sp[i]);
+        }
+        return res;
+      },
+      "ends"_a, "s_old"_a, "h"_a, "y_old"_a, "F"_a, "s"_a,
+      "y at s on the dense output of a trajectory's steps (DenseStep of dopri.hpp).");
 }

@@ -102,9 +102,8 @@ std::size_t PathDynamics::panel(double s, Side side) const noexcept {
   return idx == 0 ? 0 : std::min(idx - 1, n_panels_ - 1);
 }
 
-void PathDynamics::values(double s, Side side, std::size_t first, std::size_t last,
-                          double* out) const noexcept {
-  const std::size_t k = panel(s, side);
+void PathDynamics::values_in(std::size_t k, double s, std::size_t first, std::size_t last,
+                             double* out) const noexcept {
   const double u = (s - centres_[k]) / half_[k];
   const std::size_t terms = degree_ + 1;
   const double* c = coef_.data() + k * terms * width_;

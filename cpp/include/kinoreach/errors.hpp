@@ -25,6 +25,20 @@ class InvalidInput : public std::invalid_argument {
   std::string field_;
 };
 
+/// A computation that cannot finish (a trajectory that stalls at a singularity of the
+/// path dynamics, or exceeds its step budget): kinoreach.errors.IntegrationError.
+class IntegrationFailure : public std::runtime_error {
+ public:
+  explicit IntegrationFailure(const std::string& what) : std::runtime_error(what) {}
+};
+
+/// Thrown by a caller's poll (a pending Ctrl-C) to abandon a long computation; the
+/// Python error it stands for is already set.
+class Interrupted : public std::exception {
+ public:
+  const char* what() const noexcept override { return "interrupted"; }
+};
+
 /// Formats a value for a message with all its digits (17 significant).
 inline std::string repr(double x) {
   std::ostringstream out;

@@ -56,7 +56,18 @@ class PathDynamics {
 
   /// Columns [first, last) of [q, q', q'', M, C, g] at s (out has last − first values).
   void values(double s, Side side, std::size_t first, std::size_t last,
-              double* out) const noexcept;
+              double* out) const noexcept {
+    values_in(panel(s, side), s, first, last, out);
+  }
+
+  /// The same from the polynomials of panel k (k < n_panels), wherever s is: an
+  /// integrator step inside one panel evaluates that panel's polynomials at both of its
+  /// ends, so the right-hand side is smooth over the step.
+  void values_in(std::size_t k, double s, std::size_t first, std::size_t last,
+                 double* out) const noexcept;
+
+  /// Left end of panel k (k < n_panels).
+  double start(std::size_t k) const noexcept { return starts_[k]; }
 
   /// d/ds of M, C and g at s (3 nv values: the exact derivatives of the panel
   /// polynomials, one-sided at a panel boundary as `side` says).

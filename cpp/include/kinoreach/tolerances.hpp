@@ -12,4 +12,9 @@ inline constexpr double BETA_SAMPLE_RTOL = 1e-14;
 /// a speed-independent pair with α_ij below −ALPHA_RTOL · max|u0| · max|M| empties X
 inline constexpr double ALPHA_RTOL = 1e-12;
 
+/// two rows' candidates within this fraction of their size are tied (the mode probe)
+inline constexpr double MODE_TIE_RTOL = 1e-10;
+/// the step of the one-sided differences of a boundary's slope
+inline constexpr double SLOPE_STEP = 1e-6;
+
 }  // namespace kinoreach::tol
