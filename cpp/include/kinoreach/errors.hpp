@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -39,12 +40,18 @@ class Interrupted : public std::exception {
   const char* what() const noexcept override { return "interrupted"; }
 };
 
-/// Formats a value for a message with all its digits (17 significant).
+/// Formats a value for a message as Python's repr does: the shortest of 15, 16 or 17
+/// significant digits that reads back as the same double.
 inline std::string repr(double x) {
-  std::ostringstream out;
-  out.precision(17);
-  out << x;
-  return out.str();
+  std::string text;
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream out;
+    out.precision(digits);
+    out << x;
+    text = out.str();
+    if (digits == 17 || std::strtod(text.c_str(), nullptr) == x || x != x) break;
+  }
+  return text;
 }
 
 /// Throws InvalidInput(field, message) unless `ok`. A macro, so that the message (its
