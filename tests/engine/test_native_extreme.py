@@ -2,8 +2,9 @@
 
 Differential tests: the same end reason, the end points |s_end − s_end_ref| <= 1e-9
 (seen: <= 2e-11), and on a grid over the common range |y − y_ref| <= 1e-8 (1 + y) for
-y = ṡ² (seen: <= 1e-9) and |ṡ − ṡ_ref| <= 1e-8 (1 + ṡ) where ṡ_ref >= 0.01 (seen:
-<= 3.3e-9; the square root amplifies y's 1e-10 near a lower exit, where ṡ → 0). Both
+y = ṡ² (seen: <= 1e-9) and |ṡ − ṡ_ref| <= 1e-8 (1 + ṡ) where ṡ_ref >= 0.05 (seen:
+<= 3.3e-9; next to a lower exit ṡ → 0 and a 1e-11 shift of the exit moves ṡ by
+~u 1e-11 / ṡ: 4.6e-8 at ṡ = 0.01 on the xArm7_32 corpus spline). Both
 engines integrate to rtol = atol = 1e-10 in y with different methods (the reference
 mostly by exact frozen-row segments, the native engine by DOP853), so they agree to
 the integration tolerance, not to rounding.
@@ -43,7 +44,7 @@ from kinoreach.engine.extreme import backward_extreme, supports  # noqa: E402
 S_END_TOL = 1e-9
 Y_RTOL = 1e-8
 SD_RTOL = 1e-8
-SD_FLOOR = 1e-2
+SD_FLOOR = 5e-2
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
 
