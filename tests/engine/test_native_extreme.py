@@ -260,3 +260,10 @@ def test_ctrl_c_interrupts_a_long_call(paper):
     latency = time.perf_counter() - fired[0]
     t.join()
     assert latency < 0.1, latency
+
+
+def test_tolerances_are_the_reference_ones():
+    from kinoreach import tolerances
+    core = engine.native()
+    assert core.MODE_TIE_RTOL == tolerances.MODE_TIE_RTOL
+    assert core.SLOPE_STEP == tolerances.SLOPE_STEP
