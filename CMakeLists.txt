@@ -28,7 +28,8 @@ if(KINOREACH_SANITIZE)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()
 
-add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp)
+add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp
+            cpp/src/closed_form.cpp cpp/src/extreme.cpp)
 target_include_directories(kinoreach_kernels PUBLIC cpp/include)
 kinoreach_strict(kinoreach_kernels)
 
@@ -48,4 +49,8 @@ if(KINOREACH_TESTS)
   target_link_libraries(test_kernels PRIVATE kinoreach_kernels)
   kinoreach_strict(test_kernels)
   add_test(NAME kernels COMMAND test_kernels)
+  add_executable(test_extreme cpp/tests/test_extreme.cpp)
+  target_link_libraries(test_extreme PRIVATE kinoreach_kernels)
+  kinoreach_strict(test_extreme)
+  add_test(NAME extreme COMMAND test_extreme)
 endif()
