@@ -46,7 +46,7 @@ from ..xset.problem import Problem
 from ..xset.target import Target
 from . import _collocation
 from .control import Controller
-from .trajectory import PathTrajectory
+from .path_trajectory import PathTrajectory
 
 Array = NDArray[np.float64]
 
