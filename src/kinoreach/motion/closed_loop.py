@@ -1,15 +1,15 @@
 """Closed-loop simulation of the path dynamics under an actuation-level controller.
 
-The forward system (11), ẋ1 = x2, ẋ2 = D + λ(x)(A − D), is integrated in time
-with an adaptive Runge–Kutta method (DOP853) until the state is
-``APPROACH_WIDTH`` short of the target slice s = c; the last stretch is integrated
-in s with y = ṡ² as state, dy/ds = 2 (D + λ (A − D)), up to s = c exactly, and the
-time is recovered as ∫ ds / ṡ. Coming to rest at s = c (a target with
-sd_min = 0) takes finite time (along the deceleration boundary ṡ ≈ √(2|D|(c − s)),
-s(t) is a parabola), but in time the float values of s next to c cannot resolve it:
-a step that moves s by less than half an ulp leaves s unchanged, and the run used to
-stall a few ulps short of c with ṡ ≈ 1e-7 forever. In s the independent variable
-runs to c by construction and the state y → 0 is well resolved.
+The forward system (11), ẋ1 = x2, ẋ2 = D + λ(x)(A − D), is integrated in time with
+an adaptive Runge–Kutta method (DOP853, :func:`kinoreach.flow.forward.integrate_forward`)
+until the state is ``APPROACH_WIDTH`` short of the target slice s = c; the last
+stretch is integrated in s with y = ṡ² as state, dy/ds = 2 (D + λ (A − D)), up to
+s = c exactly, and the time is recovered as ∫ ds / ṡ. Coming to rest at s = c (a
+target with sd_min = 0) takes finite time (along the deceleration boundary
+ṡ ≈ √(2|D|(c − s)), s(t) is a parabola), but in time the float values of s next to c
+cannot resolve it: a step that moves s by less than half an ulp leaves s unchanged,
+so a run in time would stall a few ulps short of c with ṡ ≈ 1e-7. In s the
+independent variable runs to c by construction and the state y → 0 is well resolved.
 
 With ``method="collocation"`` the stretches before the last one where ṡ ≥ 0.02 are
 integrated in s instead, by Gauss collocation on the Theorem 1 controller's own knots,
@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._util.rows import row_all, row_max, row_min
 from .._util.validation import as_scalar, as_vector
 from ..errors import InfeasibleError, IntegrationError, InvalidInputError
+from ..flow.forward import integrate_forward, terminal_event
 from ..tolerances import (
     APPROACH_WIDTH,
     ARC_ATOL_SCALE,
@@ -235,12 +236,6 @@ def _crossing_in_last_step(sol, level: float) -> float | None:
     from scipy.optimize import brentq
 
     return float(brentq(lambda t: sol.sol(t)[0] - level, ts[k - 1], ts[k], xtol=1e-14))
-
-
-def _terminal(fn: Callable, direction: float) -> Callable:
-    fn.terminal = True  # type: ignore[attr-defined]
-    fn.direction = direction  # type: ignore[attr-defined]
-    return fn
 
 
 def _check_solution(sol, phase: str, rejected: tuple[float, float] | None = None) -> None:
@@ -494,20 +489,18 @@ def _time_phase(loop: _ClosedLoop, t0: float, x0: tuple[float, float], s_arc: fl
     """The run in time from (t0, x0) with DOP853 until s = s_arc (status ``"arc"`` and
     the state there), X is left, t_max passes or, with ``sd_fast``, ṡ rises to it
     (status ``"fast"``: the caller continues in s)."""
-    def rhs(t: float, x: Array) -> Array:
+    def accel(s: float, sd: float) -> float:
         # a trial stage where u is not finite gets nan: DOP853 rejects the step
         # (a first step of max_step at |D| ~ 1e5 overshoots to s ~ 1e49 otherwise)
-        return np.array([x[1], loop.trial_accel(x[0], max(x[1], 0.0))])
+        return loop.trial_accel(s, max(sd, 0.0))
 
-    events = [_terminal(lambda t, x: x[0] - s_arc, 1.0),
-              _terminal(lambda t, x: above_sd(x[0], x[1]), 1.0),
-              _terminal(lambda t, x: below_sd(x[0], x[1]), -1.0)]
+    events = [terminal_event(lambda t, x: x[0] - s_arc, 1.0),
+              terminal_event(lambda t, x: above_sd(x[0], x[1]), 1.0),
+              terminal_event(lambda t, x: below_sd(x[0], x[1]), -1.0)]
     if sd_fast is not None:
-        events.append(_terminal(lambda t, x: x[1] - sd_fast, 1.0))
-    from scipy.integrate import solve_ivp
-
-    sol = solve_ivp(rhs, (t0, t_max), np.array(x0, dtype=float), method="DOP853", rtol=rtol,
-                    atol=atol, events=events, dense_output=True, max_step=max_step)
+        events.append(terminal_event(lambda t, x: x[1] - sd_fast, 1.0))
+    sol = integrate_forward(accel, np.array(x0, dtype=float), (t0, t_max), independent="time",
+                            events=events, rtol=rtol, atol=atol, max_step=max_step).sol
     _check_solution(sol, "in time", loop.rejected)
     t_end = float(sol.t[-1])
     t_cross = _crossing_in_last_step(sol, s_arc)
@@ -536,18 +529,17 @@ def _arc(loop: _ClosedLoop, start: tuple[float, float, float], c: float, target:
     def sd_of(y: float) -> float:  # signed: y < 0 means the run stopped and turns back
         return math.copysign(math.sqrt(abs(y)), y)
 
-    def rhs(s: float, y: Array) -> Array:
-        return np.array([2.0 * loop.accel(s, math.sqrt(max(y[0], 0.0)))])
+    def accel(s: float, y: float) -> float:
+        return loop.accel(s, math.sqrt(max(y, 0.0)))
 
-    events = (_terminal(lambda s, y: above_sd(s, sd_of(y[0])), 1.0),
-              _terminal(lambda s, y: below_sd(s, sd_of(y[0])), -1.0))
-    from scipy.integrate import solve_ivp
-
+    events = (terminal_event(lambda s, y: above_sd(s, sd_of(y[0])), 1.0),
+              terminal_event(lambda s, y: below_sd(s, sd_of(y[0])), -1.0))
     for scale in (ARC_ATOL_SCALE, 1.0):  # if the tight atol_y cannot be met, once with atol
         atol_y = scale * atol
-        sol = solve_ivp(rhs, (s_a, c), [sd_a * sd_a], method="DOP853", rtol=rtol, atol=atol_y,
-                        events=events, dense_output=True)
-        if sol.status >= 0:
+        run = integrate_forward(accel, sd_a * sd_a, (s_a, c), independent="s", events=events,
+                                rtol=rtol, atol=atol_y)
+        sol = run.sol
+        if run.reason != "failed":
             break
     _check_solution(sol, "in s")
     s_end = float(sol.t[-1])

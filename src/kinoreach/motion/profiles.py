@@ -5,9 +5,9 @@ and the check of a result against the set (:func:`verify`).
 A trajectory along the path is a profile ṡ(s) on [s0, c] (phase plane) that is
 turned into time by t(s) = ∫ ds / ṡ. Profiles are built from arcs in s: forward
 extreme trajectories (λ = 1 or λ = 0 of eq. (10), integrated in s with y = ṡ² as
-the state like :mod:`kinoreach.flow.backward`), the pieces of Z_u / Z_l of the set
-(:meth:`~kinoreach.ReachAvoidSet.pieces`) and stretches of V^u / V^l followed with
-u = d(C²/2)/ds.
+the state, :func:`kinoreach.flow.forward.integrate_forward`), the pieces of Z_u / Z_l
+of the set (:meth:`~kinoreach.ReachAvoidSet.pieces`) and stretches of V^u / V^l
+followed with u = d(C²/2)/ds.
 
 * :func:`fastest` - from x0 in R_ε, λ = 1 until Z_u is met, then along Z_u (its
   λ = 0 trajectories with u = D and the stretches of C_u where u = d(C_u²/2)/ds is
@@ -41,12 +41,12 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .._util.validation import as_scalar, as_vector
 from ..errors import InfeasibleError, IntegrationError, InvalidInputError
 from ..flow.extreme import ExtremeTrajectory
+from ..flow.forward import integrate_forward, terminal_event
 from ..flow.options import IntegrationOptions
 from ..tolerances import DURATION_RTOL, FOLLOW_RTOL, ON_BOUNDARY_RTOL, TRAJECTORY_TORQUE_RTOL
 from ..xset.blend import blend
@@ -239,12 +239,12 @@ def _sweep(ras: SetView, side: Side, x0: Array,
     s, y = float(x0[0]), float(x0[1]) ** 2
     arcs: list[_Arc] = []
 
-    def rhs(x: float, yv: Array) -> Array:
-        D, A = problem.accel_candidates_point(x, float(yv[0]))
+    def accel(x: float, y: float) -> float:  # u = D (λ = 0) or A (λ = 1), eq. (10)
+        D, A = problem.accel_candidates_point(x, float(y))
         u = max(D) if lam == 0.0 else min(A)
         if not math.isfinite(u):
-            raise IntegrationError(f"non-finite acceleration at s = {x:.9g}, sd^2 = {yv[0]:.6g}")
-        return np.array([2.0 * u])
+            raise IntegrationError(f"non-finite acceleration at s = {x:.9g}, sd^2 = {y:.6g}")
+        return u
 
     def follow(z: _Arc, end: float) -> tuple[float, float]:
         arcs.append(_Arc(s, end, z.kind, z.y, z.u, z.knots[(z.knots > s) & (z.knots < end)],
@@ -276,14 +276,14 @@ def _sweep(ras: SetView, side: Side, x0: Array,
         def cross(x: float, yv: Array, oz: _Arc = oz) -> float:
             return sign * (float(oz.y(np.array([x]))[0]) - float(yv[0]))
 
-        meet.terminal = cross.terminal = True  # type: ignore[attr-defined]
-        meet.direction = cross.direction = 1.0  # type: ignore[attr-defined]
-        sol = solve_ivp(rhs, (s, s_to), [y], method=options.method, rtol=options.rtol,
-                        atol=options.atol, max_step=options.max_step, events=(meet, cross),
-                        dense_output=True)
-        if sol.status < 0:
+        run = integrate_forward(accel, y, (s, s_to), independent="s",
+                                events=(terminal_event(meet, 1.0), terminal_event(cross, 1.0)),
+                                rtol=options.rtol, atol=options.atol, method=options.method,
+                                max_step=options.max_step)
+        sol = run.sol
+        if run.reason == "failed":
             raise IntegrationError(f"forward trajectory from s = {s:.9g} failed: {sol.message}")
-        hit = None if sol.status != 1 else (0 if sol.t_events[0].size else 1)
+        hit = run.event
         s_end = s_to if hit is None else float(sol.t_events[hit][0])
         if s_end <= s + 1e-14:  # crosses Z at once: the state was on Z, not followed
             raise IntegrationError(
