@@ -12,7 +12,7 @@ import pytest
 
 import kinoreach as kr
 from helpers import BOUNDARY_INSET, arm2r
-from kinoreach.motion import _collocation
+from kinoreach.motion import _collocation, _collocation_field, _collocation_grid
 
 README = kr.Target(s=0.9, sd_min=2.0, sd_max=4.0)
 REST = kr.Target(s=0.9, sd_min=0.0, sd_max=0.0)
@@ -67,10 +67,10 @@ def test_collocation_is_used_and_its_cost_follows_the_knots(ur5_problem, readme)
     phase = calls[0][0]
     assert phase.sol.s[0] == 0.1 and phase.sol.s[-1] == pytest.approx(0.9 - 1e-6, abs=1e-15)
     knots = np.count_nonzero((readme.s > 0.1) & (readme.s < 0.9))
-    grid = max(knots, int(0.8 / _collocation.H_MAX))
+    grid = max(knots, int(0.8 / _collocation_grid.H_MAX))
     assert phase.sol.s.size < 3 * grid
     # the evaluation budget counts stage evaluations: about 2 per interval
-    bound = 6 * (knots + int(0.8 / _collocation.H_MAX)) + 20_000
+    bound = 6 * (knots + int(0.8 / _collocation_grid.H_MAX)) + 20_000
     kr.simulate(ur5_problem, readme, [0.1, 2.0], README, method="collocation",
                 max_evaluations=bound)
     assert run.reached
@@ -241,7 +241,7 @@ def test_rows_from_the_cache_equal_the_sampled_rows(name):
 
     sim = importlib.import_module("kinoreach.motion.closed_loop")
     problem, ctrl, _ = _corpus_controller(name)
-    field = _collocation._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
+    field = _collocation_field._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
     assert field._mcg is not None
     rng = np.random.default_rng(7)
     starts = problem.dynamics_cache.starts
@@ -264,7 +264,7 @@ def test_a_guess_past_a_coarse_end_below_zero_is_finite(monkeypatch):
 
     sim = importlib.import_module("kinoreach.motion.closed_loop")
     problem, ctrl, target = _corpus_controller("ur10_uniform")
-    field = _collocation._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
+    field = _collocation_field._Field(problem, ctrl, sim._ClosedLoop(problem, ctrl, 10**9))
     guess = _collocation._band_guess(field, np.linspace(0.5, 0.6, 101), 0.5, -1e-3, -0.2)
     assert np.all(np.isfinite(guess))
     base = kr.simulate(problem, ctrl, [0.0, 0.0], target)
@@ -316,4 +316,4 @@ def test_bounds_varying_like_a_pole_are_flagged():
     mode = np.array([[4, 4], [4, 4], [4, 5], [4, 4]])
     D = np.array([[-1.0, -1.05], [-1.0, -1.0], [-1.0, -9.0], [-1.0, 1.0]])
     A = np.array([[6200.0, 2500.0], [5.0, 5.2], [5.0, 5.0], [5.0, 5.0]])
-    assert _collocation._bounds_vary(mode, D, A).tolist() == [True, False, False, False]
+    assert _collocation_grid._bounds_vary(mode, D, A).tolist() == [True, False, False, False]

@@ -32,6 +32,11 @@ Only used where this is exact in form (constant torque limits with a dynamics ca
 an :class:`~kinoreach.motion.control.ActuationController` or
 :class:`~kinoreach.motion.control.ConstantController`) and ṡ stays above ``SD_FLOOR``; the
 caller (:func:`kinoreach.motion.closed_loop`) integrates the rest in time as before.
+
+The right-hand side F, its derivative and the modes are
+:mod:`~kinoreach.motion._collocation_field`; the grid, its even splits and the rows of
+a refined grid :mod:`~kinoreach.motion._collocation_grid`; here the Newton solve, the
+switches of mode, the first guess, the ends of a phase and the run.
 """
 
 from __future__ import annotations
@@ -39,39 +44,33 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import IntegrationError
 from ..flow import _exact as frozen
-from ..model.dynamics import _horner
 from ..tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
-from ..tolerances import ZERO_INERTIA_RTOL
-from ..xset.blend import blend_field
-from ..xset.candidates import affine_coefficients, inertia_scale
+from ._collocation_field import _Field, _Rows
+from ._collocation_grid import (
+    _A,
+    _C,
+    KINK_LEVELS,
+    _bounds_vary,
+    _even_cuts,
+    _fast,
+    _grid,
+    _insert,
+    _split_bounds,
+    _split_fast,
+    _split_steep,
+    _stages,
+)
 
 Array = NDArray[np.float64]
 
 #: ṡ below which the run is integrated in time (in s, dt/ds = 1/ṡ and dF/dy ~ 1/ṡ
 #: grow without bound); above 2 SD_FLOOR it is integrated in s
 SD_FLOOR = 1e-2
-#: largest grid spacing in s (D, A vary over a few 1e-5 of s near zero-inertia points)
-H_MAX = 5e-5
-#: intervals with a switch of an active row or of λ's clipping are split in this many
-KINK_SPLIT = 8
-#: ... at most this often (each level cuts the order-2 error of a kink by KINK_SPLIT²)
-KINK_LEVELS = 4
-#: intervals where h |F| / y exceeds this are split too (t = ∫ ds / √y needs y smooth)
-Y_VARIATION = 0.05
-#: ... and where Z_u² or Z_l² of the controller changes by more than this part of
-#: itself between the stages (Z = √(cubic) is steep where the cubic piece is near 0)
-Z_VARIATION = 0.05
-#: ... and where the active D or A changes by more than this part of itself between the
-#: stages (with the same active rows: the row's M, and so 1/M in D_i, A_i, is near a
-#: zero there, and F is far from the interval's polynomial)
-BOUND_VARIATION = 0.1
 #: bisections locating where the run leaves X inside an interval (to 2^-30 of it)
 BISECTIONS = 30
 #: a switch of mode is located by rounds of a search on this many points inside its
@@ -83,172 +82,16 @@ SECTION_ROUNDS = 8
 COARSE = 16
 #: sweeps per window before the window is halved
 NEWTON_SWEEPS = 12
-#: fewer points per panel than this on average: evaluate them by gathering
-SCATTERED = 16
 #: after two sweeps, a sweep covers at most this many intervals, or four times the
 #: last advances of the converged prefix if more
 MIN_SPAN = 512
 #: intervals per window of the first Newton solve
 WINDOW = 4096
 
-_R3 = math.sqrt(3.0)
-_C = np.array([0.5 - _R3 / 6.0, 0.5 + _R3 / 6.0])
-_A = np.array([[0.25, 0.25 - _R3 / 6.0], [0.25 + _R3 / 6.0, 0.25]])
-
 
 def applies(problem, controller) -> bool:
     """Whether the vectorised s-integration is exact in form for this pair."""
     return getattr(controller, "tabulated", False) and frozen.applies(problem)
-
-
-@dataclass
-class _Rows:
-    """Per-stage data on a grid: the rows' D_i = aD + bD y, A_i = aA + bA y (K, n): a
-    contiguous line of stages per row, so gathers and reductions run along n) and the
-    controller's inner boundaries (n,)."""
-
-    aD: Array
-    bD: Array
-    aA: Array
-    bA: Array
-    zu: Array
-    zl: Array
-
-    def fields(self) -> tuple[Array, ...]:
-        return self.aD, self.bD, self.aA, self.bA, self.zu, self.zl
-
-    def slice(self, a: int, b: int) -> _Rows:
-        """Stages a … b − 1 (views)."""
-        return _Rows(*(x[..., a:b] for x in self.fields()))
-
-    def take(self, idx: NDArray[np.intp]) -> _Rows:
-        return _Rows(*(x.take(idx, axis=-1) for x in self.fields()))
-
-
-class _Field:
-    """F(s, y), dF/dy and the mode (active rows, λ clipped) at stage points."""
-
-    def __init__(self, problem, controller, loop) -> None:
-        self.problem = problem
-        self.controller = controller
-        self.loop = loop
-        self.constant = getattr(controller, "level", None) is not None
-        #: the cache's polynomials the rows are made of (M, C, g; and q', q'' for
-        #: acceleration rows), for problems whose limits are constant (closed form)
-        self._mcg: Array | None = None
-        if problem.xset.closed_form:  # with acceleration rows too
-            cache = problem.dynamics_cache
-            nv = problem.robot.nv
-            rows = problem.rows
-            self._blocks = len(getattr(rows, "accel", ()))
-            self._groups = getattr(rows, "groups", None)
-            first = nv if self._blocks else 3 * nv
-            self._mcg = np.ascontiguousarray(cache.coef[:, :, first:6 * nv])
-            self._tau = (rows.tau_min[:, None], rows.tau_max[:, None])
-
-    def _coefficients(self, s: Array) -> tuple[Array, Array, Array, Array]:
-        """``(aD, bD, aA, bA)``: D_i = aD + bD y and A_i = aA + bA y of every row at s."""
-        p = self.problem
-        cache = p.dynamics_cache
-        if self._mcg is not None and cache.covers(s):
-            # the rows from the cache's polynomials alone (eqs. (2)–(3); acceleration
-            # rows: M = q', C = q'', g = 0, as AffineRows.sample stacks them)
-            y = _panel_horner(self._mcg, cache, s)
-            nv = p.robot.nv
-            if self._blocks:
-                b = self._blocks
-                dq, ddq, M, C, g = (y[k * nv:(k + 1) * nv] for k in range(5))
-                M = np.concatenate([M] + [dq] * b)
-                C = np.concatenate([C] + [ddq] * b)
-                g = np.concatenate([g, np.zeros((nv * b, s.size))])
-            else:
-                M, C, g = y[:nv], y[nv:2 * nv], y[2 * nv:]
-            absM = np.abs(M)
-            if self._groups is None:
-                scale = absM.max(axis=0, keepdims=True)
-            else:  # inertia_scale's groups, in this (K, n) layout
-                scale = np.concatenate([np.repeat(absM[a:b_].max(axis=0, keepdims=True),
-                                                  b_ - a, axis=0) for a, b_ in self._groups])
-            active = absM > ZERO_INERTIA_RTOL * scale
-            lo, hi = self._tau
-            return affine_coefficients(M, C, g, lo, hi, None if active.all() else active)
-        rows = p.rows
-        smp = rows.sample(p.sample(s))
-        absM = np.abs(smp.M)
-        active = absM > ZERO_INERTIA_RTOL * inertia_scale(absM, rows.groups)
-        return tuple(np.ascontiguousarray(x.T) for x in affine_coefficients(  # type: ignore[return-value]
-            smp.M, smp.C, smp.g, rows.tau_min, rows.tau_max, active))
-
-    def rows(self, s: Array) -> _Rows:
-        """Evaluate the rows' coefficients and λ's boundaries at the points ``s``
-        (counted as right-hand-side evaluations against the run's budget)."""
-        loop = self.loop
-        loop.evaluations += s.size
-        if loop.evaluations > loop.max_evaluations:
-            raise IntegrationError(
-                f"max_evaluations: the closed loop needed more than {loop.max_evaluations} "
-                f"right-hand-side evaluations (last state s = {float(s[-1])!r}); the run "
-                "stalls or the controller chatters")
-        D0, bD, A0, bA = self._coefficients(s)
-        zero = np.zeros(s.size)
-        if self.constant:
-            zu = zl = zero
-        else:
-            zu, zl = self.controller.inner_boundaries(s)
-        return _Rows(D0, bD, A0, bA, zu, zl)
-
-    def evaluate(self, r: _Rows, Y: Array) -> tuple[Array, Array, Array, Array, Array]:
-        """``(F, dF/dy, mode, D, A)`` at stage values ``Y`` (same shape as r.zu)."""
-        K, n = r.aD.shape
-        base = np.arange(n)
-        Di = r.bD * Y
-        Di += r.aD
-        row_d = Di.argmax(axis=0)
-        Ai = r.bA * Y
-        Ai += r.aA
-        row_a = Ai.argmin(axis=0)
-        D, A = Di[row_d, base], Ai[row_a, base]
-        dD, dA = r.bD[row_d, base], r.bA[row_a, base]  # r's fields may be views
-        sd = np.sqrt(np.maximum(Y, 0.0))
-        if self.constant:
-            lam = np.full(Y.size, float(self.controller.level))
-            dlam = np.zeros(Y.size)
-            clip = np.zeros(Y.size, dtype=np.intp)
-        else:
-            width = np.minimum(r.zl - r.zu, -1e-12)
-            raw = (sd - r.zu) / width
-            lam = np.clip(raw, 0.0, 1.0)
-            inside = (raw > 0.0) & (raw < 1.0)
-            dlam = np.where(inside, 1.0 / width, 0.0)
-            clip = np.where(raw <= 0.0, 0, np.where(raw >= 1.0, 2, 1))
-        F = 2.0 * blend_field(lam, D, A)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            J = 2.0 * (dD + lam * (dA - dD)) + np.where(dlam != 0.0, (A - D) * dlam / sd, 0.0)
-        mode = clip + 3 * (row_d + K * row_a)
-        return F, J, mode, D, A
-
-
-def _panel_horner(coef: Array, cache, s: Array) -> Array:
-    """The cache's panel polynomials ``coef`` (deg+1, panels, m) at sorted ``s``, as
-    (m, len(s)), a panel at a time (no per-point gather of coefficients), or by the gathering
-    :func:`~kinoreach.model.dynamics._horner` where the points are spread over many panels
-    (the switch searches' points); the same operations in the same order either way."""
-    starts = cache.starts
-    k = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, starts.size - 1)
-    cuts = np.flatnonzero(np.diff(k)) + 1
-    if SCATTERED * (cuts.size + 1) > s.size:  # few points per panel: gather instead
-        return np.ascontiguousarray(_horner(coef, k, (s - cache.centres[k]) / cache.half[k]).T)
-    out = np.empty((coef.shape[2], s.size))
-    bounds = np.concatenate([[0], cuts, [s.size]])
-    for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
-        j = int(k[a])
-        u = (s[a:b] - cache.centres[j]) / cache.half[j]
-        acc = np.broadcast_to(coef[0, j][:, None], (coef.shape[2], b - a)).copy()
-        for c in coef[1:, j]:
-            acc *= u
-            acc += c[:, None]
-        out[:, a:b] = acc
-    return out
 
 
 def _scan(phi: Array, psi: Array, y0: float) -> Array:
@@ -366,78 +209,12 @@ def _newton(field: _Field, s: Array, rows: _Rows, y0: float, guess: Array
                      A_all[:k])
 
 
-def _stages(s: Array, k: NDArray[np.intp] | None = None) -> Array:
-    """The Gauss points of the grid's intervals (of the intervals ``k`` only), flat."""
-    a, b = (s[:-1], s[1:]) if k is None else (s[k], s[k + 1])
-    return (a[:, None] + (b - a)[:, None] * _C[None, :]).ravel()
-
-
 def _collocation_y(sol: _Solution, k: NDArray[np.intp], theta: Array) -> Array:
     """The collocation polynomial of interval k at s_k + θ h_k."""
     h = sol.s[k + 1] - sol.s[k]
     F1, F2 = sol.F[k, 0], sol.F[k, 1]
     c1, c2 = _C
     return sol.y[k] + h * (F1 * theta + (F2 - F1) * (0.5 * theta * theta - c1 * theta) / (c2 - c1))
-
-
-def _steep(zu: Array, zl: Array) -> NDArray[np.bool_]:
-    """Intervals where λ's boundary Z_u² or Z_l² (at the stages, flat) changes by a
-    large part of itself between the stages (√ of a cubic piece that starts near 0,
-    where Z_l leaves 0)."""
-    bad = np.zeros(zu.size // 2, dtype=bool)
-    for z in (zu, zl):
-        z2 = (z * z).reshape(-1, 2)
-        bad |= np.abs(z2[:, 1] - z2[:, 0]) > Z_VARIATION * np.maximum(np.minimum(z2[:, 0], z2[:, 1]), 1e-300)
-    return bad
-
-
-def _split_grid(s: Array, cuts: Array
-                ) -> tuple[Array, NDArray[np.bool_], NDArray[np.intp], NDArray[np.bool_]]:
-    """The grid with the points ``cuts`` (inside its intervals) added:
-    ``(new s, changed, parent, split)``, where ``changed`` marks the new intervals that
-    lie in a split old one, ``parent`` the old interval each new one lies in and
-    ``split`` the old intervals that were split."""
-    n = s.size - 1
-    cuts = np.unique(cuts)
-    cuts = cuts[~np.isin(cuts, s)]
-    pos = np.searchsorted(s, cuts)
-    new_s = np.insert(s, pos, cuts)
-    # old interval k becomes intervals k + (cuts before it) ... : its parent index
-    counts = np.bincount(pos - 1, minlength=n)[:n]  # cuts inside each old interval
-    parent = np.repeat(np.arange(n), counts + 1)
-    split = counts > 0
-    return new_s, np.repeat(split, counts + 1), parent, split
-
-
-def _insert(s: Array, rows: _Rows, cuts: Array, field: _Field
-            ) -> tuple[Array, _Rows, NDArray[np.bool_], NDArray[np.intp]]:
-    """The grid with the points ``cuts`` (inside its intervals) added:
-    ``(new s, rows at its stages, changed, parent)``, where ``changed`` marks the new
-    intervals whose stages were evaluated afresh and ``parent`` the old interval each
-    new one lies in."""
-    new_s, changed, parent, split = _split_grid(s, cuts)
-    fresh = np.flatnonzero(changed)
-    new_rows = field.rows(_stages(new_s, fresh))
-    # each new stage: its old stage (kept intervals), gathered, then the fresh
-    # evaluations written over the placeholders (no concatenated copy of the rows)
-    keep = np.repeat(~changed, 2)
-    index = np.zeros(keep.size, dtype=np.intp)
-    index[keep] = np.flatnonzero(np.repeat(~split, 2))
-    put = np.flatnonzero(~keep)
-    merged = []
-    for a, b in zip(rows.fields(), new_rows.fields()):
-        m = a.take(index, axis=-1)
-        m[..., put] = b
-        merged.append(m)
-    return new_s, _Rows(*merged), changed, parent
-
-
-def _even_cuts(s: Array, bad: NDArray[np.bool_]) -> Array:
-    """Points splitting every ``bad`` interval in KINK_SPLIT equal parts."""
-    k = np.flatnonzero(bad)
-    frac = np.arange(1, KINK_SPLIT) / KINK_SPLIT
-    h = s[k + 1] - s[k]
-    return (s[k][:, None] + h[:, None] * frac).ravel()
 
 
 def _kinks(field: _Field, sol: _Solution, kink: NDArray[np.bool_]
@@ -566,99 +343,6 @@ def _predictor(field: _Field, s: Array, y0: float, slope: float) -> Callable[[Ar
     return guess
 
 
-def _fast(h: Array, Y: Array, F: Array) -> NDArray[np.bool_]:
-    """Intervals where y changes by more than Y_VARIATION of itself (stage values and
-    slopes (n, 2); node values may be appended as more columns of ``Y``)."""
-    ymin = Y.min(axis=1)
-    fmax = np.abs(F).max(axis=1)
-    return h * fmax > Y_VARIATION * np.maximum(ymin, 1e-300)
-
-
-def _split_levels(s: Array, flagged: Callable[[Array, NDArray[np.intp]], NDArray[np.bool_]]
-                  ) -> Array:
-    """The grid with the intervals ``flagged(s, check)`` marks among the intervals
-    ``check`` split evenly, at most KINK_LEVELS times, each time looking only at the
-    pieces of the last splits."""
-    check = np.arange(s.size - 1)
-    for _ in range(KINK_LEVELS):
-        bad = np.zeros(s.size - 1, dtype=bool)
-        bad[check[flagged(s, check)]] = True
-        if not bad.any():
-            break
-        s, fresh, _, _ = _split_grid(s, _even_cuts(s, bad))
-        check = np.flatnonzero(fresh)
-    return s
-
-
-def _split_steep(field: _Field, s: Array) -> Array:
-    """The grid with the intervals where λ's boundaries are steep (:func:`_steep`)
-    split evenly, at most KINK_LEVELS times (the controller's table alone: no rows)."""
-    if field.constant:
-        return s
-    return _split_levels(s, lambda s, check: _steep(
-        *field.controller.inner_boundaries(_stages(s, check))))
-
-
-def _bounds_vary(mode: NDArray[Any], D: Array, A: Array) -> NDArray[np.bool_]:
-    """Intervals (stage values (n, 2)) whose stages have the same mode but whose D or A
-    differ by more than BOUND_VARIATION of the smaller: a zero of the active row's M
-    is near, D_i or A_i ~ 1/M varies like a pole and a 2-stage rule misses it (seen:
-    ṡ² 1.6e-5 off in one interval of an xArm7 spline, t_final 1.7e-8)."""
-    bad = np.zeros(mode.shape[0], dtype=bool)
-    with np.errstate(invalid="ignore"):
-        for B in (D, A):
-            bad |= ((np.abs(B[:, 1] - B[:, 0]) > BOUND_VARIATION * np.minimum(np.abs(B[:, 0]),
-                                                                               np.abs(B[:, 1])))
-                    & (B[:, 0] * B[:, 1] > 0.0))
-    return bad & (mode[:, 0] == mode[:, 1])
-
-
-def _split_bounds(field: _Field, s: Array, rows: _Rows, predict: Callable[[Array], Array]
-                  ) -> tuple[Array, _Rows, Array]:
-    """The grid, its rows and the guess on it, with the intervals where D or A vary
-    fast on the guess (:func:`_bounds_vary`) split evenly, at most KINK_LEVELS times,
-    before the solve (they depend on s much more than on y); each level looks only at
-    the pieces of the last one's splits, the rows of the new grid are made once."""
-    guess = predict(_stages(s).reshape(-1, 2))
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        _, _, mode, D, A = field.evaluate(rows, guess.ravel())
-    k = np.flatnonzero(_bounds_vary(mode.reshape(-1, 2), D.reshape(-1, 2), A.reshape(-1, 2)))
-    if k.size == 0:
-        return s, rows, guess
-    a, b = s[k], s[k + 1]
-    frac = np.arange(KINK_SPLIT + 1) / KINK_SPLIT
-    cuts = []
-    for level in range(KINK_LEVELS):
-        edges = a[:, None] + (b - a)[:, None] * frac  # each split interval's pieces
-        cuts.append(edges[:, 1:-1].ravel())
-        if level == KINK_LEVELS - 1:
-            break
-        a, b = edges[:, :-1].ravel(), edges[:, 1:].ravel()
-        st = (a[:, None] + (b - a)[:, None] * _C).ravel()
-        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            _, _, mode, D, A = field.evaluate(field.rows(st), predict(st))
-        vary = _bounds_vary(mode.reshape(-1, 2), D.reshape(-1, 2), A.reshape(-1, 2))
-        if not vary.any():
-            break
-        a, b = a[vary], b[vary]
-    s, rows, _, _ = _insert(s, rows, np.concatenate(cuts), field)
-    return s, rows, predict(_stages(s).reshape(-1, 2))
-
-
-def _split_fast(s: Array, predict: Callable[[Array], Array]) -> Array:
-    """The grid with the intervals where y varies fast on the guess (its slope between
-    the stages) split evenly, at most KINK_LEVELS times, before the solve: each split
-    found only after a solve costs a solve of the rest of the window."""
-    def fast(s: Array, check: NDArray[np.intp]) -> NDArray[np.bool_]:
-        h = np.diff(s)[check]
-        g = predict(_stages(s, check).reshape(-1, 2))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            slope = np.abs(g[:, 1] - g[:, 0]) / (h * (_C[1] - _C[0]))
-        return _fast(h, g, slope[:, None])
-
-    return _split_levels(s, fast)
-
-
 def _join(parts: list[_Solution]) -> _Solution:
     return _Solution(np.concatenate([parts[0].s] + [p.s[1:] for p in parts[1:]]),
                      np.concatenate([parts[0].y] + [p.y[1:] for p in parts[1:]]),
@@ -706,23 +390,6 @@ class Outcome:
     t: float
     s: float
     sd: float
-
-
-def _grid(field: _Field, s_a: float, s_b: float) -> Array:
-    parts = [np.array([s_a, s_b])]
-    if not field.constant:
-        ks = field.controller.s
-        parts.append(ks[(ks > s_a) & (ks < s_b)])
-    st = field.problem.dynamics_cache.starts
-    parts.append(st[(st > s_a) & (st < s_b)])
-    s = np.unique(np.concatenate(parts))
-    h = np.diff(s)
-    m = np.maximum(np.ceil(h / H_MAX).astype(np.intp), 1)
-    owner = np.repeat(np.arange(h.size), m)
-    sub = np.arange(owner.size) - np.repeat(np.cumsum(m) - m, m)
-    fine = s[owner] + h[owner] * (sub / m[owner])
-    fine[sub == 0] = s[owner[sub == 0]]
-    return np.append(fine, s_b)
 
 
 def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: float,
@@ -891,3 +558,4 @@ def _first_end(field: _Field, sol: _Solution, leave_tol: float) -> tuple[int | N
     if k_left is not None:
         return k_left, why
     return None, ""
+
