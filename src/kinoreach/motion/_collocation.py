@@ -31,7 +31,7 @@ state limits) and located by bisection.
 Only used where this is exact in form (constant torque limits with a dynamics cache,
 an :class:`~kinoreach.motion.control.ActuationController` or
 :class:`~kinoreach.motion.control.ConstantController`) and ṡ stays above ``SD_FLOOR``; the
-caller (:func:`kinoreach.motion.closed_loop`) integrates the rest in time as before.
+caller (:func:`kinoreach.simulate`) integrates the rest in time.
 
 The right-hand side F, its derivative and the modes are
 :mod:`~kinoreach.motion._collocation_field`; the grid, its even splits and the rows of

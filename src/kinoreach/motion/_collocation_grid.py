@@ -142,8 +142,8 @@ def _split_steep(field: _Field, s: Array) -> Array:
 def _bounds_vary(mode: NDArray[Any], D: Array, A: Array) -> NDArray[np.bool_]:
     """Intervals (stage values (n, 2)) whose stages have the same mode but whose D or A
     differ by more than BOUND_VARIATION of the smaller: a zero of the active row's M
-    is near, D_i or A_i ~ 1/M varies like a pole and a 2-stage rule misses it (seen:
-    ṡ² 1.6e-5 off in one interval of an xArm7 spline, t_final 1.7e-8)."""
+    is near, D_i or A_i ~ 1/M varies like a pole and a 2-stage rule misses it (ṡ² off
+    by ~1e-5 in such an interval, far beyond the rule's error elsewhere)."""
     bad = np.zeros(mode.shape[0], dtype=bool)
     with np.errstate(invalid="ignore"):
         for B in (D, A):

@@ -13,8 +13,8 @@ independent variable runs to c by construction and the state y → 0 is well res
 
 With ``method="collocation"`` the stretches before the last one where ṡ ≥ 0.02 are
 integrated in s instead, by Gauss collocation on the Theorem 1 controller's own knots,
-vectorised (:mod:`kinoreach.motion._collocation`); the run switches between that and the time
-integration as ṡ crosses 0.01 / 0.02, and keeps the last stretch above.
+vectorised (:mod:`kinoreach.motion._collocation`); the run switches between that and the
+time integration as ṡ crosses 0.01 / 0.02, and keeps the last stretch above.
 
 A run ends at the target slice, when the state leaves X, at ``t_max``, or raises:
 every run is bounded by ``max_evaluations`` right-hand-side evaluations (the
@@ -389,7 +389,8 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         dynamics cache, the stretches with ṡ ≥ 0.02 are integrated in s by Gauss
         collocation on the controller's own knots, vectorised
         (:mod:`kinoreach.motion._collocation`): its cost does not depend on the controller's
-        kinks meeting a step-size control (a 1.5 s UR10 run: 0.29 s against 3.6 s).
+        kinks meeting a step-size control (on a planner spline about ten times
+        faster than ``"time"``).
         The rest of the run (slow stretches, the last ``APPROACH_WIDTH``, other
         controllers and problems) is integrated as with ``"time"``; the statuses, the
         events (checked at every stage) and the checks of every sample are the same.

@@ -239,9 +239,9 @@ def _sweep(ras: SetView, side: Side, x0: Array,
     s, y = float(x0[0]), float(x0[1]) ** 2
     arcs: list[_Arc] = []
 
-    def accel(x: float, y: float) -> float:  # u = D (λ = 0) or A (λ = 1), eq. (10)
+    def accel(x: float, y: float) -> float:
         D, A = problem.accel_candidates_point(x, float(y))
-        u = max(D) if lam == 0.0 else min(A)
+        u = blend(lam, max(D), min(A))  # (10): u = D (λ = 0) or A (λ = 1) exactly
         if not math.isfinite(u):
             raise IntegrationError(f"non-finite acceleration at s = {x:.9g}, sd^2 = {y:.6g}")
         return u
