@@ -17,6 +17,7 @@ import pytest
 import kinoreach as kr
 from kinoreach._util.files import json_text
 from kinoreach.io import export, figures, results
+from kinoreach.motion import joint_trajectory as jt
 
 ODD = [0.1, -1e-17, 3.0, math.inf, -math.inf, math.nan, 1e17, -0.0, 0.0, 5e-324, 1e16,
        123456789012345678.0, 1.5e300, -2.5e-7, 1.0, 1e-05, 2 ** 63, -5, 0]
@@ -124,14 +125,14 @@ def _both(doc) -> tuple[str, str]:
 def test_joint_trajectory_texts_are_json_dumps_and_safe_dump(ur5_problem):
     ras = kr.reach_avoid_set(ur5_problem, kr.Target(0.9, 2.0, 4.0), 0.01)
     doc = ras.fastest([0.1, 2.0]).to_joint_trajectory(1e-3)
-    assert export._joint_trajectory_texts(doc) is not None  # the template path
-    assert export.joint_trajectory_texts(doc) == _both(doc)
+    assert jt._joint_trajectory_texts(doc) is not None  # the template path
+    assert jt.joint_trajectory_texts(doc) == _both(doc)
     rng = random.Random(7)
     for m in (1, 2, 6, 7):
         doc = {"joint_names": [f"j{k}" for k in range(m)],
                "points": [_point(rng, m, 10**7 * k + k) for k in range(rng.randint(1, 40))]}
-        assert export._joint_trajectory_texts(doc) is not None
-        assert export.joint_trajectory_texts(doc) == _both(doc)
+        assert jt._joint_trajectory_texts(doc) is not None
+        assert jt.joint_trajectory_texts(doc) == _both(doc)
 
 
 @pytest.mark.parametrize("value", [None, 1e-05, -3e-07, math.nan])
@@ -151,7 +152,7 @@ def test_path_joint_trajectory_texts_are_those_of_its_document(ur5_problem, monk
 
         monkeypatch.setattr(type(fast), "_joint_trajectory_rows", changed)
     doc = fast.to_joint_trajectory(1e-2)
-    assert export.path_joint_trajectory_texts(fast, 1e-2) == _both(doc)
+    assert jt.path_joint_trajectory_texts(fast, 1e-2) == _both(doc)
 
 
 @pytest.mark.parametrize("change", [
@@ -167,14 +168,14 @@ def test_path_joint_trajectory_texts_are_those_of_its_document(ur5_problem, monk
     lambda d: d["points"][0].__setitem__("extra", 1),
     lambda d: d.__setitem__("header", {"frame_id": "base"}),
     lambda d: d.__setitem__("points", []),
-    lambda d: [p[k].clear() for p in d["points"] for k in export._POINT_KEYS[:4]],
+    lambda d: [p[k].clear() for p in d["points"] for k in jt._POINT_KEYS[:4]],
 ])
 def test_other_joint_trajectory_documents_take_the_general_writers(change):
     rng = random.Random(11)
     doc = {"joint_names": ["a", "b"], "points": [_point(rng, 2, k) for k in range(3)]}
     change(doc)
-    assert export._joint_trajectory_texts(doc) is None
-    assert export.joint_trajectory_texts(doc) == _both(doc)
+    assert jt._joint_trajectory_texts(doc) is None
+    assert jt.joint_trajectory_texts(doc) == _both(doc)
 
 
 def _small_figure(k: int):

@@ -109,7 +109,7 @@ def test_model_without_meshes_equals_example_robot_data(name):
 
 def test_yaml_text_is_pyyaml_safe_dump():
     yaml = pytest.importorskip("yaml")
-    from kinoreach.io.export import _yaml
+    from kinoreach.motion.joint_trajectory import to_yaml_text as _yaml
 
     doc = {"joint_names": ["a", "b"], "points": [
         {"positions": [0.1, -1e-17, 3.0, float("inf")], "time_from_start": {"sec": 1,

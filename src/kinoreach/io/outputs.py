@@ -26,7 +26,8 @@ from .._util.files import (
     write_temp,
 )
 from ..errors import InvalidInputError
-from .export import path_joint_trajectory_texts, trajectory_csv
+from ..motion.joint_trajectory import path_joint_trajectory_texts
+from .export import trajectory_csv
 from .figures import FigureProcess, FigureSpec, figure_jobs, png, render_figures
 from .results import result_document
 

@@ -452,7 +452,7 @@ class ProblemSpec:
     def file_hashes(self) -> dict[str, str]:
         """SHA-256 of the files the problem names (``robot.urdf``,
         ``path.waypoints_file``), keyed by field: result.json records them."""
-        from .export import file_sha256
+        from .results import file_sha256
 
         named = {"robot.urdf": self.robot.urdf, "path.waypoints_file": self.path.waypoints_file}
         return {k: file_sha256(self.base_dir / v) for k, v in named.items()
