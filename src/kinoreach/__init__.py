@@ -43,7 +43,9 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers
     from .model.robot import Robot
     from .motion.closed_loop import ClosedLoopTrajectory, simulate
     from .motion.control import ActuationController, ConstantController
-    from .motion.trajectory import PathTrajectory, fastest, read_joint_trajectory
+    from .motion.joint_trajectory import read_joint_trajectory
+    from .motion.path_trajectory import PathTrajectory
+    from .motion.profiles import fastest
     from .plan.chain import ChainSet, Roadmap, chain, simulate_chain
     from .plan.retime import retime, time_optimal
     from .reachavoid import BoundaryInterval, ReachAvoidSet, reach_avoid_set

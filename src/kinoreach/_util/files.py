@@ -1,5 +1,5 @@
 """Writing files atomically and the indented JSON text of a document: the helpers
-every layer that writes files uses (:mod:`kinoreach.motion.trajectory` for its ROS exports,
+every layer that writes files uses (:mod:`kinoreach.motion.joint_trajectory` for its ROS exports,
 :mod:`kinoreach.io.outputs` for a run's outputs)."""
 
 from __future__ import annotations

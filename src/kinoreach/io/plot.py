@@ -26,7 +26,7 @@ import pinocchio as pin
 
 from .._util.polyline import decimate
 from ..model.robot import configuration
-from ..motion.trajectory import PathTrajectory
+from ..motion.path_trajectory import PathTrajectory
 from .plot_joints import draw_joint_histories, joint_histories_data
 
 if TYPE_CHECKING:

@@ -38,7 +38,7 @@ from ..flow.options import IntegrationOptions
 from ..model.path import Path
 from ..model.robot import Robot
 from ..motion.closed_loop import ClosedLoopTrajectory, simulate
-from ..motion.trajectory import PathTrajectory
+from ..motion.path_trajectory import PathTrajectory
 from ..reachavoid import ReachAvoidSet, reach_avoid_set
 from ..tolerances import JUNCTION_POSITION_ATOL, JUNCTION_SPEED_RTOL, TANGENT_PARALLEL_ATOL
 from ..xset.problem import Problem

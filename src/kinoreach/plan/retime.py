@@ -2,7 +2,7 @@
 as a toppra or TOTG user retimes them (:func:`retime`).
 
 :func:`time_optimal` sits above :mod:`kinoreach.reachavoid` (it builds the set), while
-the trajectories themselves (:mod:`kinoreach.motion.trajectory`) sit below it, so that the
+the trajectories themselves (:mod:`kinoreach.motion.profiles`) sit below it, so that the
 set's methods :meth:`~kinoreach.ReachAvoidSet.fastest` and
 :meth:`~kinoreach.ReachAvoidSet.trajectory` can use them.
 """
@@ -18,7 +18,8 @@ from ..flow.options import IntegrationOptions
 from ..model.moveit import JointLimits
 from ..model.path import JointSpline
 from ..model.robot import Robot
-from ..motion.trajectory import PathTrajectory, fastest
+from ..motion.path_trajectory import PathTrajectory
+from ..motion.profiles import fastest
 from ..reachavoid import reach_avoid_set
 from ..xset.problem import Problem
 from ..xset.target import Target
@@ -33,7 +34,7 @@ def time_optimal(problem: Problem, x0: ArrayLike = (0.0, 0.0),
                  target: Target = REST_TO_REST, eps: float = 1e-4, *,
                  options: IntegrationOptions | None = None) -> PathTrajectory:
     """Retime a path in one call: R_ε(X_T) with :func:`~kinoreach.reach_avoid_set`,
-    then :func:`~kinoreach.motion.trajectory.fastest` from ``x0`` (rest to rest by default).
+    then :func:`~kinoreach.motion.profiles.fastest` from ``x0`` (rest to rest by default).
 
     ``eps`` is the ε of Algorithm 2: the fastest trajectory dips by up to ε below
     V^u at each switch point of Z_u, so a small ε gives a duration close to the
