@@ -17,7 +17,7 @@ take an array ``s`` of shape ``(n,)`` and return shape ``(n, nv)``.
 from .adapters import MappedPath, path_from
 from .arc import PlanarArc
 from .base import JointLine, Path
-from .spline import KNOT_RULES, JointSpline
+from .spline import KNOT_RULES, MAX_WAYPOINTS, JointSpline
 
-__all__ = ["KNOT_RULES", "JointLine", "JointSpline", "MappedPath", "Path", "PlanarArc",
+__all__ = ["KNOT_RULES", "MAX_WAYPOINTS", "JointLine", "JointSpline", "MappedPath", "Path", "PlanarArc",
            "path_from"]

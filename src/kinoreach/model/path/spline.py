@@ -14,10 +14,13 @@ from numpy.typing import ArrayLike
 from ..._util.validation import as_vector
 from ...errors import InvalidInputError
 from . import _waypoints
+from ._waypoints import MAX_WAYPOINTS
 from .base import Array, Path
 
 if TYPE_CHECKING:
     from ..robot import Robot
+
+__all__ = ["KNOT_RULES", "MAX_WAYPOINTS", "JointSpline"]
 
 
 def _knots(wp: Array, knots: str | ArrayLike, field: str) -> tuple[str, Array]:
@@ -60,7 +63,9 @@ class JointSpline(Path):
     Parameters
     ----------
     waypoints
-        Shape ``(m, nv)``, ``m ≥ 2``.
+        Shape ``(m, nv)``, 2 ≤ ``m`` ≤ :data:`MAX_WAYPOINTS` (10,000: the path
+        dynamics cost grows with the knots; thin a denser trajectory to every k-th
+        row).
     knots
         The path parameters s of the waypoints: ``"uniform"`` (equally spaced, the
         default), ``"chord"`` (spaced by the joint-space distance ‖q_{k+1} − q_k‖
@@ -93,9 +98,11 @@ class JointSpline(Path):
         except (TypeError, ValueError) as exc:
             raise InvalidInputError("path.waypoints: expected a 2-D array of numbers",
                                     field="path.waypoints") from exc
-        if wp.ndim != 2 or wp.shape[0] < 2:
-            raise InvalidInputError(f"path.waypoints: expected shape (m >= 2, nv), got {wp.shape}",
-                                    field="path.waypoints")
+        if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] < 1:
+            raise InvalidInputError(
+                f"path.waypoints: expected shape (m >= 2, nv >= 1), got {wp.shape}",
+                field="path.waypoints")
+        _waypoints.check_count(wp.shape[0], "path.waypoints", "has")
         if not np.all(np.isfinite(wp)):
             raise InvalidInputError("path.waypoints: values must be finite", field="path.waypoints")
         if s is not None:
@@ -144,8 +151,9 @@ class JointSpline(Path):
         Raises
         ------
         InvalidInputError
-            ``path.waypoints_file``: the file cannot be read; ``path.waypoints``: not
-            a 2-D array of finite numbers with at least 2 rows and ``robot.nv`` columns.
+            ``path.waypoints_file``: the file cannot be read, is not a regular file or
+            is larger than 16 MiB; ``path.waypoints``: not a 2-D array of finite numbers
+            with 2 to :data:`MAX_WAYPOINTS` rows and ``robot.nv`` columns.
         """
         wp = _waypoints.array_waypoints(data, robot)
         names = tuple(robot.joint_names) if robot is not None else ()
@@ -155,13 +163,21 @@ class JointSpline(Path):
     def from_csv(cls, file: str | os.PathLike[str] | io.TextIOBase, robot: Robot | None = None,
                  *, knots: str | ArrayLike = "uniform", bc_type: str = "not-a-knot",
                  delimiter: str | None = None) -> JointSpline:
-        """A spline through the waypoints of a CSV file (one waypoint per row).
+        """A spline through the waypoints of a CSV file (one waypoint per row), or of
+        a JSON or ``.npy`` file.
 
         Parameters
         ----------
         file
             A path or an open text file. Empty lines and lines starting with ``#`` are
             skipped; the delimiter (``,``, ``;``, tab or space) is detected unless given.
+            A path must name a regular file of at most 16 MiB
+            (:data:`~kinoreach.model.path._waypoints.MAX_FILE_BYTES`). A file named
+            ``*.json``, or whose text starts with ``[`` or ``{``, is read as JSON: a list
+            of rows ``[[q0, q1, ...], ...]`` in the robot's joint order, or an object
+            ``{"joint_names": [...], "waypoints": [[...], ...]}`` whose ``joint_names``
+            (optional) act as a CSV header. A ``.npy`` file (by its contents) is read as
+            by :meth:`from_array`.
         robot
             The robot the path is for. If the first row holds joint names (a header),
             the columns are put in ``robot.joint_names`` order; every joint must be
@@ -174,12 +190,14 @@ class JointSpline(Path):
         Raises
         ------
         InvalidInputError
-            ``path.waypoints_file``: unreadable file, missing / unknown / repeated
-            joint names (named in the message), a cell that is not a number or not
-            finite (row and column named), rows of different lengths, fewer than 2
-            waypoints, or a column count that is not the robot's.
+            ``path.waypoints_file``: unreadable file, not a regular file (a device, a
+            FIFO, a directory), larger than 16 MiB, JSON not of the two forms, missing /
+            unknown / repeated joint names (named in the message), a cell that is not a
+            number or not finite (row and column named), rows of different lengths,
+            fewer than 2 or more than :data:`MAX_WAYPOINTS` waypoints, or a column
+            count that is not the robot's; ``delimiter``: not one character.
         """
-        wp, names = _waypoints.read_csv(file, robot, delimiter)
+        wp, names = _waypoints.read_file(file, robot, delimiter)
         return cls(wp, knots, bc_type, joint_names=names)
 
     def evaluate(self, s: Array) -> tuple[Array, Array, Array]:

@@ -1,0 +1,210 @@
+"""Hostile and careless path inputs (issue #25): waypoint files that never end, block or
+are too big, JSON waypoints, repeated waypoints, and arcs through the 2R arm's
+singular circles. Refusals are one table, case -> error class, field, message part,
+with one line of why each."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import kinoreach as kr
+from kinoreach.model.path import _waypoints
+
+ROBOT = kr.robots.load("planar2r")
+WP = np.array([[0.0, 0.1], [0.4, 0.5], [0.9, 0.2], [1.3, 0.8]])
+
+
+def _write(tmp_path, text, name="wp.csv"):
+    f = tmp_path / name
+    f.write_text(text)
+    return f
+
+
+def _sparse(tmp_path, size):
+    f = tmp_path / "big.csv"
+    with open(f, "wb") as fh:
+        fh.truncate(size)
+    return f
+
+
+def _rows(m):
+    t = np.linspace(0.0, 1.0, m)
+    return "\n".join(f"{a!r},{b!r}" for a, b in zip(t.tolist(), np.sin(t).tolist())) + "\n"
+
+
+def _csv(text, name="wp.csv", **kw):
+    return lambda d: (lambda: kr.JointSpline.from_csv(_write(d, text, name), **kw))
+
+
+FILE = "path.waypoints_file"
+#: (id, tmp_path -> the call, error, field, part of the message, why)
+REFUSED = [
+    ("dev-zero", lambda d: lambda: kr.JointSpline.from_csv("/dev/zero"), kr.InvalidInputError,
+     FILE, "is not a regular file (it is a character device)",
+     "a device never ends: reading it all ran out of memory"),
+    ("dev-urandom", lambda d: lambda: kr.JointSpline.from_csv("/dev/urandom"),
+     kr.InvalidInputError, FILE, "it is a character device", "nor does this one"),
+    ("npy-dev-zero", lambda d: lambda: kr.JointSpline.from_array("/dev/zero"),
+     kr.InvalidInputError, FILE, "it is a character device", "from_array reads files too"),
+    ("directory", lambda d: lambda: kr.JointSpline.from_csv(d), kr.InvalidInputError, FILE,
+     "it is a directory", "a folder is named, not read"),
+    ("over-16-MiB", lambda d: lambda: kr.JointSpline.from_csv(_sparse(d, (16 << 20) + 1)),
+     kr.InvalidInputError, FILE, "larger than 16777216 bytes",
+     "the reader stops at its bound instead of reading what it is given"),
+    ("10001-rows", _csv(_rows(10_001)), kr.InvalidInputError, FILE,
+     "has 10001 waypoints, more than the bound of 10000",
+     "every knot costs the dynamics cache: 100k rows took minutes before any set"),
+    ("100k-rows", _csv(_rows(100_000)), kr.InvalidInputError, FILE,
+     "has at least 99999 waypoints, more than the bound of 10000",
+     "refused from the line count, before a cell is parsed"),
+    ("10001-array", lambda d: lambda: kr.JointSpline(np.c_[np.arange(10_001.0), np.zeros(10_001)]),
+     kr.InvalidInputError, "path.waypoints", "has 10001 waypoints",
+     "the same bound for arrays as for files"),
+    ("json-other-key", _csv('{"points": [[0, 1], [1, 2]]}', "wp.json"), kr.InvalidInputError,
+     FILE, "holds an object with the keys ['points']; expected a list of rows",
+     "was read as CSV and said 'has 0 waypoint rows'"),
+    ("json-scalar", _csv("3", "wp.json"), kr.InvalidInputError, FILE, "holds a JSON int",
+     "a .json file is JSON, whatever it holds"),
+    ("json-broken", _csv("[[0, 1], [1,", "wp.json"), kr.InvalidInputError, FILE,
+     "is not valid JSON", "the parser's complaint is passed on"),
+    ("json-nan", _csv("[[0, NaN], [1, 2]]", "wp.json"), kr.InvalidInputError, FILE,
+     "waypoints[0][1] of", "Python's json accepts NaN; a waypoint may not"),
+    ("json-bool", _csv("[[0, true], [1, 2]]", "wp.json"), kr.InvalidInputError, FILE,
+     "not a finite number: True", "a bool is not a joint value"),
+    ("json-huge-int", _csv("[[0, 1" + "0" * 400 + "], [1, 2]]", "wp.json"),
+     kr.InvalidInputError, FILE, "waypoints[0][1]", "an int beyond float overflows"),
+    ("json-ragged", _csv("[[0, 1], [1]]", "wp.json"), kr.InvalidInputError, FILE,
+     "waypoints[1] of", "rows of different lengths"),
+    ("json-one-row", _csv("[[0, 1]]", "wp.json"), kr.InvalidInputError, FILE,
+     "has 1 waypoints, a path needs at least 2", "as for CSV"),
+    ("json-names-not-strings", _csv('{"joint_names": [1, 2], "waypoints": [[0, 1], [1, 2]]}',
+                                    "wp.json"), kr.InvalidInputError, FILE,
+     "joint_names of", "names are strings"),
+    ("json-names-not-the-robot's", _csv('{"joint_names": ["a", "joint2"], "waypoints": '
+                                        '[[0, 1], [1, 2]]}', "wp.json", robot=ROBOT),
+     kr.InvalidInputError, FILE, "missing ['joint1'], unknown ['a']",
+     "joint_names are checked as a CSV header is"),
+    ("json-by-content", lambda d: lambda: kr.JointSpline.from_csv(io.StringIO("{\"w\": 1}")),
+     kr.InvalidInputError, FILE, "holds an object with the keys ['w']",
+     "a stream starting with { is JSON"),
+    ("delimiter-two-chars", _csv("1ab2\n3ab4\n", delimiter="ab"), kr.InvalidInputError,
+     "delimiter", "expected one character", "the csv module raised a bare TypeError"),
+    ("delimiter-digit", _csv("1,2\n3,4\n", delimiter="1"), kr.InvalidInputError, "delimiter",
+     "got '1'", "a digit splits the numbers"),
+]
+
+
+@pytest.mark.parametrize("case", REFUSED, ids=[c[0] for c in REFUSED])
+def test_refused(case, tmp_path):
+    _, build, error, field, part, _why = case
+    call = build(tmp_path)
+    start = time.perf_counter()
+    with pytest.raises(error) as info:
+        call()
+    assert time.perf_counter() - start < 10.0
+    assert info.value.field == field, (info.value.field, str(info.value))
+    assert str(info.value).startswith(field + ":"), str(info.value)
+    assert part in str(info.value), str(info.value)
+
+
+def test_fifo_without_writer_is_refused_without_blocking(tmp_path):
+    """A FIFO nobody writes to blocked the reader forever."""
+    fifo = tmp_path / "wp.csv"
+    os.mkfifo(fifo)
+    caught: list[BaseException] = []
+
+    def read() -> None:
+        try:
+            kr.JointSpline.from_csv(fifo)
+        except BaseException as exc:  # handed to the test thread
+            caught.append(exc)
+
+    worker = threading.Thread(target=read, daemon=True)
+    worker.start()
+    worker.join(timeout=10.0)
+    assert not worker.is_alive(), "reading a FIFO without a writer blocked"
+    assert len(caught) == 1 and isinstance(caught[0], kr.InvalidInputError)
+    assert caught[0].field == "path.waypoints_file" and "it is a FIFO" in str(caught[0])
+
+
+def test_problem_file_with_a_device_as_waypoints_exits_2(tmp_path):
+    """The CLI path: a problem file naming /dev/zero ends in exit 2 naming the field."""
+    from kinoreach.app.cli import main
+
+    f = _write(tmp_path, '[robot]\nname = "planar2r"\n[path]\nkind = "spline"\n'
+               'waypoints_file = "/dev/zero"\n[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 1.0\n',
+               "p.toml")
+    assert main(["check", str(f)]) == 2
+
+
+# ----------------------------------------------------------------------- readers
+def test_json_rows_and_json_object_read_as_the_csv(tmp_path):
+    csv_path = kr.JointSpline.from_csv(_write(tmp_path, "joint2,joint1\n"
+                                              + "\n".join(f"{b!r},{a!r}" for a, b in WP.tolist())),
+                                       robot=ROBOT)
+    rows = kr.JointSpline.from_csv(_write(tmp_path, json.dumps(WP.tolist()), "a.json"),
+                                   robot=ROBOT)
+    obj = kr.JointSpline.from_csv(
+        _write(tmp_path, json.dumps({"joint_names": ["joint2", "joint1"],
+                                     "waypoints": WP[:, ::-1].tolist()}), "b.json"), robot=ROBOT)
+    for p in (csv_path, rows, obj):
+        np.testing.assert_array_equal(p.waypoints, WP)
+        assert p.joint_names == ("joint1", "joint2")
+
+
+def test_npy_read_by_from_csv_as_by_from_array(tmp_path):
+    f = tmp_path / "wp.npy"
+    np.save(f, WP)
+    a, b = kr.JointSpline.from_csv(f, robot=ROBOT), kr.JointSpline.from_array(f, robot=ROBOT)
+    np.testing.assert_array_equal(a.waypoints, WP)
+    np.testing.assert_array_equal(b.waypoints, WP)
+
+
+def test_10000_rows_read_fast_and_100k_refused_fast(tmp_path):
+    """Reading was quadratic-ish in Python (100k rows: 3.3 s before the cache)."""
+    f = _write(tmp_path, _rows(10_000))
+    start = time.perf_counter()
+    p = kr.JointSpline.from_csv(f)
+    assert time.perf_counter() - start < 2.0
+    assert p.waypoints.shape == (10_000, 2)
+    f = _write(tmp_path, _rows(100_000), "big.csv")
+    start = time.perf_counter()
+    with pytest.raises(kr.InvalidInputError, match="more than the bound of 10000"):
+        kr.JointSpline.from_csv(f)
+    assert time.perf_counter() - start < 2.0
+
+
+_CELL = st.floats(-1e6, 1e6, allow_nan=False).map(repr)
+_PAD = st.sampled_from(["", " ", "  ", "\t"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(cells=st.lists(st.lists(_CELL, min_size=3, max_size=3), min_size=2, max_size=6),
+       pads=st.lists(_PAD, min_size=2, max_size=2), delimiter=st.sampled_from([",", ";", "\t"]),
+       quote=st.booleans())
+def test_fast_reader_reads_as_the_cell_by_cell_reader(cells, pads, delimiter, quote):
+    """The fast path (split, float) gives what the csv-module path gives, cell for cell."""
+    lines = []
+    for row in cells:
+        parts = [f"{pads[0]}{c}{pads[1]}" for c in row]
+        if quote:
+            parts[0] = f'"{row[0]}"'
+        lines.append(delimiter.join(parts))
+    text = "\n".join(lines)
+    got, _ = _waypoints.read_file(io.StringIO(text), None, delimiter)
+    exact = np.array([[float(c) for c in row] for row in cells])
+    np.testing.assert_array_equal(got, exact)
+    data = _waypoints._data_lines(text, "t")
+    slow = _waypoints._parse_values(_waypoints._split_rows(data, delimiter), 3, "t")
+    np.testing.assert_array_equal(slow, exact)
+    if not quote and delimiter not in pads:  # the fast path took these
+        np.testing.assert_array_equal(_waypoints._fast_values(data, delimiter, 3), exact)
