@@ -100,6 +100,17 @@ REFUSED = [
      "delimiter", "expected one character", "the csv module raised a bare TypeError"),
     ("delimiter-digit", _csv("1,2\n3,4\n", delimiter="1"), kr.InvalidInputError, "delimiter",
      "got '1'", "a digit splits the numbers"),
+    ("all-repeats-chord", lambda d: lambda: kr.JointSpline([[1.0, 2.0]] * 3, knots="chord"),
+     kr.InvalidInputError, "path.knots", "all 3 waypoints are the same point",
+     "fewer than 2 distinct waypoints: no chord length to place knots by"),
+    ("all-repeats-uniform", lambda d: lambda: kr.Problem(ROBOT, kr.JointSpline([[1.0, 2.0]] * 3)),
+     kr.AssumptionError, "path", "Assumption 1 fails",
+     "a path that does not move, refused as JointLine(q, q) is"),
+    ("repeat-at-given-knots", lambda d: lambda: kr.Problem(
+        ROBOT, kr.JointSpline([[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [2.0, 0.5]],
+                              s=[0.0, 0.4, 0.6, 1.0]), alpha0=0.5),
+     kr.AssumptionError, "path", "Assumption 1 fails",
+     "with knots given a repeat is a stop the caller asked for: kept, then refused"),
 ]
 
 
@@ -208,3 +219,41 @@ def test_fast_reader_reads_as_the_cell_by_cell_reader(cells, pads, delimiter, qu
     np.testing.assert_array_equal(slow, exact)
     if not quote and delimiter not in pads:  # the fast path took these
         np.testing.assert_array_equal(_waypoints._fast_values(data, delimiter, 3), exact)
+
+
+# ----------------------------------------------------------- repeated waypoints
+@pytest.mark.parametrize("knots", ["uniform", "chord", "centripetal"])
+@pytest.mark.parametrize("repeat", [0, 1, 3])
+def test_a_repeated_waypoint_is_dropped(knots, repeat):
+    """A repeat made the spline loop back (TOTG drops them too); the result is the
+    spline without it, and says which was dropped."""
+    given_wp = np.insert(WP, repeat + 1, WP[repeat], axis=0)
+    a, b = kr.JointSpline(given_wp, knots=knots), kr.JointSpline(WP, knots=knots)
+    s = np.linspace(-0.01, 1.01, 503)
+    for x, y in zip(a.evaluate(s), b.evaluate(s)):
+        np.testing.assert_array_equal(x, y)
+    assert a.dropped_waypoints == (repeat + 1 if repeat < 3 else 3,)
+    assert "dropped the waypoints" in a.notes[0]
+    assert b.dropped_waypoints == () and b.notes == ()
+    np.testing.assert_allclose(a.q([1.0])[0], given_wp[-1], rtol=0, atol=1e-12)
+
+
+def test_a_run_of_repeats_at_the_end_keeps_the_last_waypoint():
+    """The path ends where the waypoints end, even if the last ones differ by round-off."""
+    end = WP[-1] + np.array([1e-14, -1e-14])
+    wp = np.vstack([WP, WP[-1], end])
+    p = kr.JointSpline(wp)
+    assert p.dropped_waypoints == (3, 4)
+    np.testing.assert_array_equal(p.q([1.0])[0], end)
+
+
+def test_repeats_dropped_from_a_file_name_their_data_rows(tmp_path):
+    text = "joint1,joint2\n# a comment\n0,0.1\n0.4,0.5\n0.4,0.5\n0.9,0.2\n"
+    p = kr.JointSpline.from_csv(_write(tmp_path, text), robot=ROBOT)
+    assert p.dropped_waypoints == (2,) and p.waypoints.shape == (3, 2)
+
+
+def test_near_repeats_a_planner_meant_are_kept():
+    """The stress corpus has waypoints 2.4e-7 apart on purpose; they are not repeats."""
+    wp = np.vstack([WP[:2], WP[1] + 2.4e-7, WP[2:]])
+    assert kr.JointSpline(wp, knots="chord").dropped_waypoints == ()

@@ -62,10 +62,16 @@ def test_bad_knots_name_their_field(kwargs, field):
     assert info.value.field == field and str(info.value).startswith(field)
 
 
-def test_chord_knots_refuse_repeated_waypoints():
+def test_chord_knots_drop_repeated_waypoints():
+    """A repeated waypoint (a zero chord) is dropped, not a refusal: the spline is the
+    one without it (issue #25; tests/test_path_inputs.py has the other knot rules)."""
     wp = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [2.0, 0.0]])
-    with pytest.raises(kr.InvalidInputError, match="path.knots: waypoints 1 and 2 are equal"):
-        kr.JointSpline(wp, knots="chord")
+    p = kr.JointSpline(wp, knots="chord")
+    q = kr.JointSpline(wp[[0, 1, 3]], knots="chord")
+    assert p.dropped_waypoints == (2,)
+    np.testing.assert_array_equal(p.knots, q.knots)
+    s = np.linspace(0.0, 1.0, 101)
+    np.testing.assert_array_equal(p.q(s), q.q(s))
 
 
 @pytest.mark.parametrize("m", [2, 3, 6])

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.polynomial import Polynomial
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ..._util.validation import as_vector
 from ...errors import InvalidInputError
@@ -20,36 +20,88 @@ from .base import Array, Path
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["KNOT_RULES", "MAX_WAYPOINTS", "JointSpline"]
+__all__ = ["DUPLICATE_RTOL", "KNOT_RULES", "MAX_WAYPOINTS", "JointSpline"]
 
 
-def _knots(wp: Array, knots: str | ArrayLike, field: str) -> tuple[str, Array]:
-    """``(rule, s of each waypoint)`` for the knot rule or array ``knots``."""
-    m = wp.shape[0]
+#: two consecutive waypoints closer than this times the path's extent (the largest
+#: range of a joint) are one point repeated: far above the round-off of a planner's
+#: arithmetic, far below any motion a robot makes
+DUPLICATE_RTOL = 1e-12
+
+
+def _as_waypoints(waypoints: ArrayLike) -> Array:
+    """``waypoints`` as a finite ``(m, nv)`` array, 2 <= m <= MAX_WAYPOINTS."""
+    try:
+        wp = np.asarray(waypoints, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError("path.waypoints: expected a 2-D array of numbers",
+                                field="path.waypoints") from exc
+    if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] < 1:
+        raise InvalidInputError(
+            f"path.waypoints: expected shape (m >= 2, nv >= 1), got {wp.shape}",
+            field="path.waypoints")
+    _waypoints.check_count(wp.shape[0], "path.waypoints", "has")
+    if not np.all(np.isfinite(wp)):
+        raise InvalidInputError("path.waypoints: values must be finite", field="path.waypoints")
+    return wp
+
+
+def _knot_argument(knots: str | ArrayLike | None,
+                   s: ArrayLike | None) -> tuple[str | ArrayLike, str]:
+    """``(knots, its field)`` from the ``knots`` and ``s`` arguments (given once)."""
+    if s is not None:
+        if not (isinstance(knots, str) and knots == "uniform") and knots is not None:
+            raise InvalidInputError(
+                f"path.s: give the knots once, as knots= or s= (got knots={knots!r} and s)",
+                field="path.s")
+        return s, "path.s"
+    field = "path.knots" if not (knots is None or isinstance(knots, str)) else "path.s"
+    return ("uniform" if knots is None else knots), field
+
+
+def _distinct(wp: Array) -> NDArray[np.intp]:
+    """Indices of the waypoints kept when consecutive repeats are dropped: the first of
+    each run of repeats, except that the run ending the path keeps its last (the path
+    still ends at the last waypoint given). A repeat would make the spline loop. If
+    the waypoints are all one point, all are kept: a path that does not move, which
+    Assumption 1 refuses (as it refuses ``JointLine(q, q)``)."""
+    step = np.abs(np.diff(wp, axis=0)).max(axis=1)
+    repeat = step <= DUPLICATE_RTOL * np.ptp(wp, axis=0).max()
+    keep = np.flatnonzero(np.concatenate([[True], ~repeat]))
+    if keep.size < 2:
+        return np.arange(wp.shape[0])
+    if repeat[-1]:
+        keep[-1] = wp.shape[0] - 1
+    return keep
+
+
+def _knots(wp: Array, keep: NDArray[np.intp], knots: str | ArrayLike, field: str) -> tuple[str, Array]:
+    """``(rule, s of each kept waypoint wp[keep])`` for the knot rule or array ``knots``
+    (an array has one s per waypoint given)."""
     if isinstance(knots, str):
         if knots not in KNOT_RULES:
             raise InvalidInputError(
                 f"path.knots: expected one of {list(KNOT_RULES)} or an array, got {knots!r}",
                 field="path.knots")
         if knots == "uniform":
-            return knots, np.linspace(0.0, 1.0, m)
-        step = np.linalg.norm(np.diff(wp, axis=0), axis=1)
+            return knots, np.linspace(0.0, 1.0, keep.size)
+        step = np.linalg.norm(np.diff(wp[keep], axis=0), axis=1)
         if knots == "centripetal":
             step = np.sqrt(step)
-        if np.any(step <= 0):
-            k = int(np.argmax(step <= 0))
+        if not step.sum() > 0:  # repeats dropped, only a single point has no length
             raise InvalidInputError(
-                f"path.knots: waypoints {k} and {k + 1} are equal, so {knots!r} knots "
-                "are not increasing; remove the repeated waypoint", field="path.knots")
+                f"path.knots: all {wp.shape[0]} waypoints are the same point "
+                f"{wp[0].tolist()}, so {knots!r} knots are undefined; a path needs at least "
+                "2 distinct waypoints", field="path.knots")
         cum = np.concatenate([[0.0], np.cumsum(step)])
         s = cum / cum[-1]
         s[-1] = 1.0
         return knots, s
-    s = as_vector(knots, field, m)
+    s = as_vector(knots, field, wp.shape[0])
     if s[0] != 0.0 or s[-1] != 1.0 or np.any(np.diff(s) <= 0):
         raise InvalidInputError(f"{field}: must increase strictly from 0 to 1, got {s.tolist()}",
                                 field=field)
-    return "array", s
+    return "array", s[keep]
 
 
 #: the knot rules of :class:`JointSpline`
@@ -82,38 +134,44 @@ class JointSpline(Path):
     joint_names
         Names of the columns, e.g. from a CSV header (informational).
 
+    With a knot rule, a waypoint that repeats the one before it (to within
+    :data:`DUPLICATE_RTOL` of the path's extent) is dropped, as time-optimal path
+    followers do (a repeat would make the spline loop back on itself);
+    :attr:`dropped_waypoints` and :attr:`notes` say so. With an array of knots a
+    repeat is kept: at its own s it is a stop, which :class:`kinoreach.Problem`
+    refuses (Assumption 1) naming the s. Waypoints that are all one point make a path
+    that does not move (refused by Assumption 1 too; chord knots are undefined).
+
     Attributes
     ----------
+    waypoints
+        The waypoints the spline passes through, ``(m', nv)`` (those given, less
+        the repeats).
     knots
-        The s of each waypoint, ``(m,)``.
+        The s of each of them, ``(m',)``.
     knot_rule
         ``"uniform"``, ``"chord"``, ``"centripetal"`` or ``"array"``.
+    dropped_waypoints
+        Indices (0-based, into the waypoints given; for a file, its data rows) of the
+        repeats dropped; empty if none.
+    notes
+        What was done to the waypoints given, for the caller to report.
     """
 
     def __init__(self, waypoints: ArrayLike, knots: str | ArrayLike | None = "uniform",
                  bc_type: str = "not-a-knot", *, s: ArrayLike | None = None,
                  joint_names: Sequence[str] = ()) -> None:
-        try:
-            wp = np.asarray(waypoints, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError("path.waypoints: expected a 2-D array of numbers",
-                                    field="path.waypoints") from exc
-        if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] < 1:
-            raise InvalidInputError(
-                f"path.waypoints: expected shape (m >= 2, nv >= 1), got {wp.shape}",
-                field="path.waypoints")
-        _waypoints.check_count(wp.shape[0], "path.waypoints", "has")
-        if not np.all(np.isfinite(wp)):
-            raise InvalidInputError("path.waypoints: values must be finite", field="path.waypoints")
-        if s is not None:
-            if not (isinstance(knots, str) and knots == "uniform") and knots is not None:
-                raise InvalidInputError(
-                    f"path.s: give the knots once, as knots= or s= (got knots={knots!r} and s)",
-                    field="path.s")
-            knots, field = s, "path.s"
-        else:
-            field = "path.knots" if not (knots is None or isinstance(knots, str)) else "path.s"
-        self.knot_rule, self.knots = _knots(wp, "uniform" if knots is None else knots, field)
+        wp = _as_waypoints(waypoints)
+        knots, field = _knot_argument(knots, s)
+        # given knots place a repeat at its own s: a stop the caller asked for (which
+        # Assumption 1 refuses), not a repeat to drop
+        keep = _distinct(wp) if isinstance(knots, str) else np.arange(wp.shape[0])
+        self.knot_rule, self.knots = _knots(wp, keep, knots, field)
+        self.dropped_waypoints = tuple(sorted(set(range(wp.shape[0])) - set(keep.tolist())))
+        self.notes: tuple[str, ...] = () if not self.dropped_waypoints else (
+            f"dropped the waypoints {list(self.dropped_waypoints)}: each repeats its neighbour "
+            "(a repeated waypoint makes the spline loop)",)
+        wp = wp[keep]
         self.waypoints = wp
         self.nv = wp.shape[1]
         self.joint_names = tuple(joint_names)
