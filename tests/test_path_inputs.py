@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 import kinoreach as kr
 from kinoreach.model.path import _waypoints
+from kinoreach.model.path.arc import REACH_MARGIN
 
 ROBOT = kr.robots.load("planar2r")
 WP = np.array([[0.0, 0.1], [0.4, 0.5], [0.9, 0.2], [1.3, 0.8]])
@@ -39,6 +40,10 @@ def _sparse(tmp_path, size):
 def _rows(m):
     t = np.linspace(0.0, 1.0, m)
     return "\n".join(f"{a!r},{b!r}" for a, b in zip(t.tolist(), np.sin(t).tolist())) + "\n"
+
+
+def _arc(lengths, center, radius, th0, th1):
+    return lambda d: (lambda: kr.PlanarArc(lengths, center, radius, th0, th1))
 
 
 def _csv(text, name="wp.csv", **kw):
@@ -111,6 +116,22 @@ REFUSED = [
                               s=[0.0, 0.4, 0.6, 1.0]), alpha0=0.5),
      kr.AssumptionError, "path", "Assumption 1 fails",
      "with knots given a repeat is a stop the caller asked for: kept, then refused"),
+    ("arc-through-the-shoulder", _arc((1.0, 1.0), (0.5, 0.0), 0.5, 0.3, 3.5),
+     kr.InvalidInputError, "path", "passes through the shoulder",
+     "check said valid and solve ran past 120 s (the nearest sample 3.7e-5 from it)"),
+    ("circle-through-the-shoulder", _arc((1.0, 1.0), (0.3, 0.4), 0.5, -3.0, -1.0),
+     kr.InvalidInputError, "path", "at s = 0.392849", "the circle meets the shoulder at "
+     "theta = atan2(-0.8, -0.6) = -2.2143"),
+    ("arc-out-between-samples", _arc((1.0, 1.0), (1.5, 0.0), 0.5 + 1e-7, -3.005, 3.1),
+     kr.InvalidInputError, "path", "reaches the outer circle r = l1 + l2 = 2",
+     "was 'internal error: LinAlgError: Singular matrix', exit 1"),
+    ("arc-inner-circle", _arc((1.0, 0.5), (0.9, 0.0), 0.55, 0.0, 3.14), kr.InvalidInputError,
+     "path", "reaches the inner circle r = |l1 - l2| = 0.5", "folded: q2 = pi"),
+    ("arc-starts-outside", _arc((1.0, 1.0), (1.5, 0.0), 1.0, 0.0, 1.0), kr.InvalidInputError,
+     "path", "starts outside the reachable annulus [0, 2] of the arm, at s = 0",
+     "the tip at s = 0 is 2.5 from the shoulder"),
+    ("arc-elbow", lambda d: lambda: kr.PlanarArc((1.0, 0.8), (0.9, 0.3), 0.5, -1.2, 1.8, 0),
+     kr.InvalidInputError, "path.elbow", "must be +1 or -1", "the field was not set"),
 ]
 
 
@@ -155,6 +176,26 @@ def test_problem_file_with_a_device_as_waypoints_exits_2(tmp_path):
                'waypoints_file = "/dev/zero"\n[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 1.0\n',
                "p.toml")
     assert main(["check", str(f)]) == 2
+
+
+@pytest.mark.parametrize("arc, part", [
+    # `check` said valid and `solve` ran past 120 s
+    ("center = [0.5, 0.0]\nradius = 0.5\ntheta_start = 0.3\ntheta_end = 3.5\n",
+     "passes through the shoulder, the arm's base singularity"),
+    # "internal error: LinAlgError: Singular matrix", exit 1
+    ("center = [1.5, 0.0]\nradius = 0.5000001\ntheta_start = -3.005\ntheta_end = 3.1\n",
+     "at s = 0.4916713"),
+], ids=["through-the-shoulder", "out-between-samples"])
+def test_problem_file_arc_off_the_reach_exits_2(tmp_path, capsys, arc, part):
+    from kinoreach.app.cli import main
+
+    f = _write(tmp_path, '[robot]\nname = "planar2r"\nlengths = [1.0, 1.0]\n[path]\n'
+               f'kind = "arc"\n{arc}[target]\ns = 1.0\nsd_min = 0.0\nsd_max = 1.0\n', "p.toml")
+    for command in ("check", "solve"):
+        assert main([command, str(f), "--out", str(tmp_path / "o")] if command == "solve"
+                    else [command, str(f)]) == 2
+        err = capsys.readouterr().err
+        assert "path: the arc leaves the reachable annulus" in err and part in err, err
 
 
 # ----------------------------------------------------------------------- readers
@@ -257,3 +298,33 @@ def test_near_repeats_a_planner_meant_are_kept():
     """The stress corpus has waypoints 2.4e-7 apart on purpose; they are not repeats."""
     wp = np.vstack([WP[:2], WP[1] + 2.4e-7, WP[2:]])
     assert kr.JointSpline(wp, knots="chord").dropped_waypoints == ()
+
+
+# ------------------------------------------------------------------------- arcs
+def _tip_distance(lengths, center, radius, th):
+    return np.hypot(center[0] + radius * np.cos(th), center[1] + radius * np.sin(th))
+
+
+@settings(max_examples=200, deadline=None)
+@given(l2=st.floats(0.3, 1.0), cx=st.floats(-1.5, 1.5), cy=st.floats(-1.5, 1.5),
+       radius=st.floats(0.05, 1.5), th0=st.floats(-7.0, 7.0), span=st.floats(-9.0, 9.0))
+def test_arc_accepted_iff_dense_samples_stay_inside(l2, cx, cy, radius, th0, span):
+    """Accepted: a dense sampling stays inside the margin. Refused at s*: the tip is on
+    a margin circle at s* and inside before it (to the sampling's resolution)."""
+    lengths, center = (1.0, l2), (cx, cy)
+    lo, hi = abs(1.0 - l2), 1.0 + l2
+    margin = REACH_MARGIN * hi
+    s = np.linspace(0.0, 1.0, 200_001)
+    r = _tip_distance(lengths, center, radius, th0 + span * s)
+    try:
+        kr.PlanarArc(lengths, center, radius, th0, th0 + span)
+    except kr.InvalidInputError as exc:
+        text = str(exc)
+        assert exc.field == "path"
+        s_star = 0.0 if "at s = 0 " in text else float(text.split("at s = ")[1].split(" ")[0])
+        r_star = _tip_distance(lengths, center, radius, th0 + span * s_star)
+        assert min(abs(r_star - lo - margin), abs(r_star - hi + margin)) < 1e-5 or s_star == 0
+        before = r[s < s_star - 1e-5]
+        assert np.all((before > lo + margin - 1e-9) & (before < hi - margin + 1e-9))
+        return
+    assert np.all((r > lo + margin - 1e-12) & (r < hi - margin + 1e-12))
