@@ -149,7 +149,7 @@ def test_refused(case, tmp_path):
 
 
 def test_fifo_without_writer_is_refused_without_blocking(tmp_path):
-    """A FIFO nobody writes to blocked the reader forever."""
+    """A FIFO nobody writes to must not block the reader."""
     fifo = tmp_path / "wp.csv"
     os.mkfifo(fifo)
     caught: list[BaseException] = []
@@ -222,7 +222,7 @@ def test_npy_read_by_from_csv_as_by_from_array(tmp_path):
 
 
 def test_10000_rows_read_fast_and_100k_refused_fast(tmp_path):
-    """Reading was quadratic-ish in Python (100k rows: 3.3 s before the cache)."""
+    """Reading is linear and fast; a file over the bound is refused from its line count."""
     f = _write(tmp_path, _rows(10_000))
     start = time.perf_counter()
     p = kr.JointSpline.from_csv(f)

@@ -31,11 +31,11 @@ FILE_FIELD = "path.waypoints_file"
 
 #: most waypoints of a :class:`~.spline.JointSpline`. The work downstream grows with
 #: the spline's pieces, since every knot is a kink the dynamics cache does not
-#: interpolate across: on a UR5 (2 cores) a 10,000-waypoint spline costs its dynamics
+#: interpolate across: on a UR5 a 10,000-waypoint spline costs its dynamics
 #: cache 2.1 s and 1.2e5 RNEA evaluations and a solve about 5 s, while 100,000
 #: waypoints take 1.5 GB and over 30 s before any set is computed. A planner's path
-#: has tens to a few thousand waypoints; a denser sampled trajectory loses nothing
-#: when thinned to every k-th row (the spline interpolates between them).
+#: has tens to a few thousand waypoints; a densely sampled trajectory can be thinned
+#: to every k-th row (the spline interpolates between the rows kept).
 MAX_WAYPOINTS = 10_000
 
 #: largest waypoint file read, in bytes: 10,000 rows of 50 joints at 25 characters

@@ -38,8 +38,8 @@ class Path(ABC):
 
     The path must be C² between breakpoints and evaluable slightly outside [0, 1]
     (the dynamics cache samples s ∈ [−0.01, 1.01]). Joint values of a continuous joint
-    are angles. (Subclasses written for earlier versions, that implement the three
-    private methods ``_q``, ``_dq`` and ``_ddq`` instead, keep working.)
+    are angles. (A subclass may implement the three private methods ``_q``, ``_dq``
+    and ``_ddq`` instead of :meth:`evaluate`: evaluate is then made from them.)
     """
 
     #: number of joints (columns of q)
@@ -47,7 +47,7 @@ class Path(ABC):
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        # an older subclass implements _q, _dq, _ddq only: evaluate from them
+        # a subclass that implements only _q, _dq, _ddq: evaluate from them
         legacy = all(getattr(cls, n) is not getattr(Path, n) for n in _PART_NAMES)
         if legacy and cls.evaluate is Path.evaluate:
             cls.evaluate = Path._evaluate_parts  # type: ignore[method-assign]

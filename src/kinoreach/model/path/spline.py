@@ -130,7 +130,7 @@ class JointSpline(Path):
         ``"clamped"`` (q' = 0 at both ends, so the path breaks Assumption 1 there
         and :class:`kinoreach.Problem` refuses it; use it only with your own s range).
     s
-        The knots as an array (the older name of ``knots=array``).
+        The knots as an array (the same as ``knots=array``).
     joint_names
         Names of the columns, e.g. from a CSV header (informational).
 
