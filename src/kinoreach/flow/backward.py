@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -320,6 +320,123 @@ def _knots_between(problem: Problem, s_lo: float, s_hi: float) -> list[float]:
     return np.sort(b[(b > s_lo) & (b < s_hi)]).tolist()
 
 
+def _boundary_events(problem: Problem) -> tuple[Callable[[float, Array], float], ...]:
+    """The terminal events of a segment meeting V^u (y rising through C_u²) and V^l
+    (y falling through C_l²), going left."""
+    def hit_upper(s: float, y: Array) -> float:
+        return float(y[0] - problem.xset.boundary_sq_point("upper", s))
+
+    def hit_lower(s: float, y: Array) -> float:
+        return float(y[0] - problem.xset.boundary_sq_point("lower", s))
+
+    hit_upper.terminal = True  # type: ignore[attr-defined]
+    hit_upper.direction = 1.0  # type: ignore[attr-defined]
+    hit_lower.terminal = True  # type: ignore[attr-defined]
+    hit_lower.direction = -1.0  # type: ignore[attr-defined]
+    return hit_upper, hit_lower
+
+
+def _leaving_trajectory(problem: Problem, lam: float, s0: float, sd0: float, y0: float,
+                        leaving: EndReason, options: IntegrationOptions) -> ExtremeTrajectory:
+    """The trajectory of a start on V^u or V^l where the flow points out of X: it ends
+    where it starts, with a dense output 1e-9 (relative) long for its callers."""
+    from scipy.integrate import solve_ivp
+
+    s_cur = float(s0)
+    span = 1e-9 * max(1.0, abs(s_cur))
+    sol = solve_ivp(_segment(problem, lam, None)[0], (s_cur, s_cur - span), [y0],
+                    method=options.method, rtol=options.rtol, atol=options.atol,
+                    dense_output=True)
+    return ExtremeTrajectory(lam=lam, s_start=s0, s_end=s0, sd_start=sd0, sd_end=sd0,
+                             end=leaving, solution=sol.sol, s_steps=np.array([s_cur]))
+
+
+def _adaptive(fun, events, s_cur: float, s_to: float, y_cur: float,
+              options: IntegrationOptions, first_step: float | None):
+    """One segment by the adaptive integrator of ``options``, with dense output."""
+    from scipy.integrate import solve_ivp
+
+    return solve_ivp(fun, (s_cur, s_to), [y_cur], method=options.method, rtol=options.rtol,
+                     atol=options.atol, max_step=options.max_step, events=events,
+                     dense_output=True, first_step=first_step)
+
+
+def _end_at_stop(s_stop: float) -> str:
+    """The end reason of a trajectory that reaches ``s_stop``: ``"start"`` at s = 0."""
+    return "start" if s_stop <= 0.0 else "stop"
+
+
+def _integrator_reason(sol, fast: bool, s_to: float, s_stop: float) -> str:
+    """Why the integrator stopped a segment at ``sol.t[-1]``: a knot at ``s_to``, the
+    end, an event (upper, lower, switch) or, for the exact integrator, a hand-back."""
+    if sol.status == 1:
+        return next(r for r, te in zip(("upper", "lower", "switch"), sol.t_events) if te.size)
+    if fast and float(sol.t[-1]) > s_to:  # handed back before s_to
+        return "handback"
+    return "knot" if s_to > s_stop else _end_at_stop(s_stop)
+
+
+def _switch_on_grid(problem: Problem, lam: float, mode: tuple[int, int], sol,
+                    s_cur: float, on_grid: tuple[NDArray[np.intp], Array], switch,
+                    reason: str, s_seg: float) -> tuple[str, float]:
+    """``(reason, s_seg)``, or a switch of the active joints the events missed: at the
+    grid rows of the segment right of ``s_seg``, else at the end ``s_seg`` itself."""
+    s_v = _frozen_violation(problem, lam, mode, sol.sol, s_cur, on_grid, switch)
+    if s_v is not None and s_v > s_seg:
+        return "switch", s_v
+    g_s = problem.table().sample.s[on_grid[0]]
+    s_v = _frozen_violation_at_end(problem, mode, sol.sol, s_seg,
+                                   float(g_s[g_s > s_seg].min(initial=s_cur)), switch)
+    return ("switch", s_v) if s_v is not None else (reason, s_seg)
+
+
+def _segment_end(problem: Problem, lam: float, mode: tuple[int, int] | None, sol,
+                 fast: bool, s_cur: float, s_to: float, s_stop: float, switch,
+                 tangents: Array | None) -> tuple[str, float]:
+    """Where and why one segment from ``s_cur`` ends: the integrator's end, unless the
+    grid checks find an exit from X, a switch of the frozen joints or a dip at a
+    zero-inertia point before it (a switch at ``s_stop`` is the end)."""
+    s_last = float(sol.sol.ts[-1])
+    on_grid = _on_grid(problem, sol.sol, s_last, s_cur)
+    reason, s_seg = _first_exit_on_grid(problem, sol.sol, s_cur, s_last,
+                                        _integrator_reason(sol, fast, s_to, s_stop), on_grid)
+    if mode is not None:
+        reason, s_seg = _switch_on_grid(problem, lam, mode, sol, s_cur, on_grid, switch,
+                                        reason, s_seg)
+    # a dip of C_u at a zero-inertia point stepped over, or a switch into one
+    exit_ = _singular_exit(problem, sol.sol, s_cur, s_seg,
+                           sol.nodes if fast else np.asarray(sol.t, float),
+                           check_end=reason not in ("upper", "lower"), tangents=tangents)
+    if exit_ is not None:
+        reason, s_seg = exit_
+    if reason == "switch" and s_seg <= s_stop:  # a switch at the end is no switch
+        reason = _end_at_stop(s_stop)
+    return reason, s_seg
+
+
+def _kept(sol, reason: str, s_seg: float) -> tuple[Array, list, Array]:
+    """The segment's interpolant ends, interpolants and steps, cut at ``s_seg`` where
+    it ends at a switch found after the integrator passed it."""
+    seg_ts, seg_interp, seg_t = sol.sol.ts, sol.sol.interpolants, sol.t
+    if reason == "switch":
+        keep = int(np.sum(seg_ts > s_seg))
+        seg_ts, seg_interp = np.append(seg_ts[:keep], s_seg), seg_interp[:keep]
+        seg_t = np.append(seg_t[seg_t > s_seg], s_seg)
+    return seg_ts, seg_interp, seg_t
+
+
+def _segment_target(fast: bool, knots: list[float], s_stop: float, slow: bool,
+                    resume: float) -> float:
+    """Where the next segment is integrated to: a knot of the path ends an adaptive
+    segment (the exact one runs through it: its sub-panels are the cache's, which end
+    at every knot), and adaptive steps after a hand-back stop where the exact
+    integrator may try again."""
+    s_to = s_stop if fast or not knots else knots[-1]
+    if slow and resume > s_to:
+        s_to = resume
+    return s_to
+
+
 def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
                        s_stop: float = 0.0,
                        options: IntegrationOptions = IntegrationOptions(),
@@ -335,32 +452,17 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     crossings, so S of condition (21) changes sign (or C kinks) between them, however
     narrow the excursion (seen: 1.35e-4 of s between check points 4e-4 apart).
     """
-    from scipy.integrate import OdeSolution, solve_ivp
+    from scipy.integrate import OdeSolution
 
     if not s0 > s_stop:
         raise IntegrationError(f"backward trajectory needs s0 > s_stop, got {s0} <= {s_stop}")
     if not (math.isfinite(sd0) and sd0 >= 0.0):
         raise InvalidInputError(f"sd0: expected a finite path velocity >= 0, got {sd0}")
-
-    def hit_upper(s: float, y: Array) -> float:
-        return float(y[0] - problem.xset.boundary_sq_point("upper", s))
-
-    def hit_lower(s: float, y: Array) -> float:
-        return float(y[0] - problem.xset.boundary_sq_point("lower", s))
-
-    hit_upper.terminal = True  # type: ignore[attr-defined]
-    hit_upper.direction = 1.0  # type: ignore[attr-defined]
-    hit_lower.terminal = True  # type: ignore[attr-defined]
-    hit_lower.direction = -1.0  # type: ignore[attr-defined]
     s_cur, y_cur = float(s0), float(sd0) * float(sd0)
     leaving = _leaves_at_start(problem, lam, s_cur, y_cur)
     if leaving is not None:  # on V^u or V^l with the flow pointing out of X
-        span = 1e-9 * max(1.0, abs(s_cur))
-        sol = solve_ivp(_segment(problem, lam, None)[0], (s_cur, s_cur - span), [y_cur],
-                        method=options.method, rtol=options.rtol, atol=options.atol,
-                        dense_output=True)
-        return ExtremeTrajectory(lam=lam, s_start=s0, s_end=s0, sd_start=sd0, sd_end=sd0,
-                          end=leaving, solution=sol.sol, s_steps=np.array([s_cur]))
+        return _leaving_trajectory(problem, lam, s0, sd0, y_cur, leaving, options)
+    hits = _boundary_events(problem)
     ts: list[float] = [float(s0)]
     interpolants: list = []
     steps: list[Array] = [np.array([float(s0)])]
@@ -370,16 +472,13 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     exact = frozen.applies(problem)
     slow = False  # after a hand-back of the exact integrator: adaptive steps to a knot
     resume = math.nan  # ... or to where the exact one may try again
+    sol: Any  # a solve_ivp result or a FrozenSegment, which has the fields used here
     for _ in range(MAX_SEGMENTS):
         while knots and knots[-1] >= s_cur:
             knots.pop()
         fun, switch = _segment(problem, lam, mode)
         fast = exact and mode is not None and not slow
-        # a knot of the path ends an adaptive segment; the exact one runs through it
-        # (its sub-panels are the cache's, which end at every knot)
-        s_to = s_stop if fast or not knots else knots[-1]
-        if slow and resume > s_to:  # back to the exact integrator after the hand-back
-            s_to = resume
+        s_to = _segment_target(fast, knots, s_stop, slow, resume)
         if fast:
             assert mode is not None
             sol = frozen.integrate_frozen(problem, lam, mode, s_cur, s_to, y_cur, options.rtol)
@@ -387,54 +486,20 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
                 slow, resume = True, sol.resume
                 continue
         else:
-            events = (hit_upper, hit_lower) if mode is None else (hit_upper, hit_lower, switch)
-            sol = solve_ivp(fun, (s_cur, s_to), [y_cur], method=options.method,
-                            rtol=options.rtol, atol=options.atol, max_step=options.max_step,
-                            events=events, dense_output=True,
-                            first_step=None if first is None else min(first, s_cur - s_to))
+            sol = _adaptive(fun, hits if mode is None else (*hits, switch), s_cur, s_to, y_cur,
+                            options, None if first is None else min(first, s_cur - s_to))
             slow = False
         first = None
         if sol.status < 0 and mode is not None:  # a frozen joint that is not the active
             mode = None                          # one: retry with max D_i / min A_i
             fun, switch = _segment(problem, lam, mode)
-            sol = solve_ivp(fun, (s_cur, s_to), [y_cur], method=options.method,
-                            rtol=options.rtol, atol=options.atol, max_step=options.max_step,
-                            events=(hit_upper, hit_lower), dense_output=True)
+            sol = _adaptive(fun, hits, s_cur, s_to, y_cur, options, None)
         if sol.status < 0:
             raise IntegrationError(_stall_message(problem, s0, s_cur, float(sol.t[-1]),
                                                   float(sol.y[0, -1])))
-        seg_ts, seg_interp, seg_t = sol.sol.ts, sol.sol.interpolants, sol.t
-        reason = "knot" if s_to > s_stop else "start" if s_stop <= 0.0 else "stop"
-        if sol.status == 1:
-            reason = next(r for r, te in zip(("upper", "lower", "switch"), sol.t_events)
-                          if te.size)
-        elif fast and float(seg_t[-1]) > s_to:  # handed back before s_to
-            reason = "handback"
-        on_grid = _on_grid(problem, sol.sol, float(seg_ts[-1]), s_cur)
-        reason, s_seg = _first_exit_on_grid(problem, sol.sol, s_cur, float(seg_ts[-1]), reason,
-                                            on_grid)
-        if mode is not None:
-            s_v = _frozen_violation(problem, lam, mode, sol.sol, s_cur, on_grid, switch)
-            if s_v is not None and s_v > s_seg:
-                reason, s_seg = "switch", s_v
-            else:  # the end, which the switch event may not have seen
-                g_s = problem.table().sample.s[on_grid[0]]
-                s_v = _frozen_violation_at_end(problem, mode, sol.sol, s_seg, float(
-                    g_s[g_s > s_seg].min(initial=s_cur)), switch)
-                if s_v is not None:
-                    reason, s_seg = "switch", s_v
-        # a dip of C_u at a zero-inertia point stepped over, or a switch into one
-        exit_ = _singular_exit(problem, sol.sol, s_cur, s_seg,
-                               sol.nodes if fast else np.asarray(seg_t, float),
-                               check_end=reason not in ("upper", "lower"), tangents=tangents)
-        if exit_ is not None:
-            reason, s_seg = exit_
-        if reason == "switch" and s_seg <= s_stop:  # a switch at the end is no switch
-            reason = "start" if s_stop <= 0.0 else "stop"
-        if reason == "switch":  # the segment ends at the switch
-            keep = int(np.sum(seg_ts > s_seg))
-            seg_ts, seg_interp = np.append(seg_ts[:keep], s_seg), seg_interp[:keep]
-            seg_t = np.append(seg_t[seg_t > s_seg], s_seg)
+        reason, s_seg = _segment_end(problem, lam, mode, sol, fast, s_cur, s_to, s_stop,
+                                     switch, tangents)
+        seg_ts, seg_interp, seg_t = _kept(sol, reason, s_seg)
         ts += seg_ts[1:].tolist()
         interpolants += seg_interp
         steps.append(np.asarray(seg_t[1:], dtype=float))
@@ -458,8 +523,7 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
                                "switches of the active joint")
     solution = OdeSolution(np.array(ts), interpolants)
     end: EndReason = reason  # type: ignore[assignment]
-    s_end = s_seg
-    y_end = float(solution(s_end)[0])
-    return ExtremeTrajectory(lam=lam, s_start=s0, s_end=s_end, sd_start=sd0,
-                      sd_end=float(np.sqrt(max(y_end, 0.0))), end=end,
-                      solution=solution, s_steps=np.concatenate(steps))
+    y_end = float(solution(s_seg)[0])
+    return ExtremeTrajectory(lam=lam, s_start=s0, s_end=s_seg, sd_start=sd0,
+                             sd_end=float(np.sqrt(max(y_end, 0.0))), end=end,
+                             solution=solution, s_steps=np.concatenate(steps))
