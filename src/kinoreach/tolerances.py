@@ -196,6 +196,14 @@ SAWTOOTH_LENGTH = 1e-6
 #: ... its viability is checked on this many points of the I_out at least (and on the
 #: problem's scan grid), the last sign change refined to ROOT_XTOL by bisection
 OFFSET_SCAN_POINTS = 64
+#: ... where Γ is not viable either, each tooth that follows a tooth (no I_in between)
+#: starts this many times further below V than the one before (δ, 2δ, 4δ, ..., at most
+#: half the slice width): a tooth's length grows with its offset, so an I_out of length L
+#: takes O(log(L / tooth)) teeth instead of L / tooth ∝ 1/ε. Every tooth is still a
+#: trajectory of the backward flow from inside X, only lower: R_ε stays inside R
+SAWTOOTH_GROWTH = 2.0
+#: ... and the growth factor stops here (the half slice width caps δ long before)
+SAWTOOTH_GROWTH_MAX = 2.0 ** 40
 
 #: simulate(method="collocation"): Newton's sweeps on the Gauss collocation equations
 #: stop when the estimated error left in each stage value of ṡ² is below this (relative):

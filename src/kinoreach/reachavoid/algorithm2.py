@@ -18,7 +18,12 @@ y = Q(Z) after each (line 25). Here consecutive intervals are visited in groups:
 * where that trajectory meets V again within SAWTOOTH_LENGTH of s (a sawtooth of
   tiny ones: C steeper than the flow just inside it), the curve C ∓ δ is followed
   while it is viable, and T_b starts from its left end (docs/paper_map.md, departure 17:
-  a fallback that no corpus path needs since Definition 5 is split at path knots).
+  a fallback, as Definition 5 is split at path knots, where most sawtooths came from);
+  where it is not, each following tooth starts SAWTOOTH_GROWTH times further below V
+  than the one before (up to half the slice width), so a run of teeth takes a number of
+  trajectories logarithmic in its length over ε, not proportional to 1/ε; each is a
+  trajectory of the backward flow from inside X, lower than the paper's: R_ε only
+  shrinks there.
 """
 
 from __future__ import annotations
@@ -39,6 +44,8 @@ from ..tolerances import (
     LEFT_LIMIT_STEP,
     OFFSET_SCAN_POINTS,
     ROOT_XTOL,
+    SAWTOOTH_GROWTH,
+    SAWTOOTH_GROWTH_MAX,
     SAWTOOTH_LENGTH,
 )
 from ..xset.candidates import inward
@@ -46,8 +53,6 @@ from ..xset.problem import Problem, Side
 from .condition import BoundaryInterval, _condition, classify_boundary
 
 Array = NDArray[np.float64]
-
-
 
 
 @dataclass(frozen=True)
@@ -130,6 +135,7 @@ def extend(problem: Problem, side: Side, first: ExtremeTrajectory, s_stop: float
     intervals = classify_boundary(problem, side, s_stop, first.s_end, n_scan)  # Def. 5
     tangents = np.unique([e for iv in intervals for e in (iv.s_lo, iv.s_hi)])
     cur = first.s_end  # Alg. 2, l. 5: y = x_start on V
+    grow = 1.0  # δ of the next start in units of ε: > 1 on a run of teeth (SAWTOOTH_GROWTH)
     for _ in range(max_pieces):  # Alg. 2, l. 6
         # Alg. 2, l. 7-9: y on V and I(i) in I_in: Z follows V over the run of I_in
         # intervals down to the next I_out (or to (x_end)_1)
@@ -138,23 +144,23 @@ def extend(problem: Problem, side: Side, first: ExtremeTrajectory, s_stop: float
         q_eff = s_stop if q is None or stop_here else float(q)
         if cur > q_eff:
             pieces.append(BoundaryStretch(side, q_eff, cur))  # Alg. 2, l. 9 (l. 15)
+            grow = 1.0
         if stop_here:  # Alg. 2, l. 6: out of intervals
             return Sweep(side=side, pieces=tuple(pieces), first=first,
                          intervals=tuple(intervals), end="start" if s_stop <= 0 else "stop",
                          s_end=float(s_stop))
         # Alg. 2, l. 19-21: I(i) in I_out with y on V: step off V by δ = ∓ε (l. 1)
-        sd_start, delta = _start_off_boundary(problem, side, q_eff, eps)  # Alg. 2, l. 21
+        sd_start, delta = _start_off_boundary(problem, side, q_eff, grow * eps)  # l. 21
         # Alg. 2, l. 22 (and l. 11, 18 for the I_in it crosses): T_b(y, λ)
         traj = integrate_backward(problem, q_eff, sd_start, lam, s_stop, options, tangents)
+        grow = 1.0
         if traj.end == side and q_eff - traj.s_end < SAWTOOTH_LENGTH:
-            # a tooth of a sawtooth: follow C ∓ δ where it is viable (departure 17)
-            s_off = _offset_extent(problem, side, _out_start(intervals, q_eff), q_eff, delta,
-                                   n_scan)
-            if s_off < traj.s_end:
-                pieces.append(BoundaryStretch(side, s_off, q_eff, delta))
-                c_off = float(np.sqrt(max(float(problem.boundary_sq(side, [s_off])[0]), 0.0)))
-                traj = integrate_backward(problem, s_off, inward(c_off, side, delta), lam,
-                                          s_stop, options, tangents)
+            traj, offset = _tooth(problem, side, intervals, q_eff, delta, traj, lam, s_stop,
+                                  options, tangents, n_scan)
+            if offset is not None:
+                pieces.append(offset)
+            else:  # Γ is not viable: the next tooth starts further below V
+                grow = min(delta / eps * SAWTOOTH_GROWTH, SAWTOOTH_GROWTH_MAX)
         pieces.append(traj)  # Alg. 2, l. 23 (l. 16: T_int, l. 18)
         if traj.end != side:  # left X through the other boundary, or reached s_stop
             return Sweep(side=side, pieces=tuple(pieces), first=first,
@@ -163,6 +169,23 @@ def extend(problem: Problem, side: Side, first: ExtremeTrajectory, s_stop: float
             raise IntegrationError(f"extend on V^{side[0]}: no progress at s = {q_eff:.12g}")
         cur = traj.s_end  # Alg. 2, l. 12-13, 25: y = x_int = Q(T_I ∩ V), back on V
     raise IntegrationError(f"extend on V^{side[0]}: more than {max_pieces} pieces")
+
+
+def _tooth(problem: Problem, side: Side, intervals: Sequence[BoundaryInterval], q: float,
+           delta: float, traj: ExtremeTrajectory, lam: float, s_stop: float,
+           options: IntegrationOptions, tangents: Array, n_scan: int
+           ) -> tuple[ExtremeTrajectory, BoundaryStretch | None]:
+    """A trajectory ``traj`` of line 22 from C(q) ∓ δ that met V again within
+    SAWTOOTH_LENGTH (a tooth of a sawtooth): the offset stretch Γ = C ∓ δ where it is
+    viable left of ``q`` and the trajectory from its left end (docs/paper_map.md,
+    departure 17), or ``traj`` itself and None where Γ is not viable next to q."""
+    s_off = _offset_extent(problem, side, _out_start(intervals, q), q, delta, n_scan)
+    if not s_off < traj.s_end:
+        return traj, None
+    c_off = float(np.sqrt(max(float(problem.boundary_sq(side, [s_off])[0]), 0.0)))
+    return (integrate_backward(problem, s_off, inward(c_off, side, delta), lam, s_stop,
+                               options, tangents),
+            BoundaryStretch(side, s_off, q, delta))
 
 
 def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
