@@ -85,8 +85,8 @@ _EPS = float(np.finfo(float).eps)
 
 #: the rounding-noise allowance is at most this (relative; ~4 eps / distance reaches
 #: it ~1e-9 of s from a pole): closer, the sub-panel is handed back to the adaptive
-#: integrator. A cap of 1e-8 handed back 3614 times on the corpus UR10 spline at
-#: eps 1e-6 (51 s instead of 0.3 s)
+#: integrator. A lower cap hands back many more sub-panels next to poles, each of them
+#: then costing the adaptive integrator's small steps
 NOISE_RTOL_MAX = 1e-6
 
 #: a state is outside X at a Chebyshev point when y > C_u² (1 + EXIT_RTOL) (or below
@@ -112,9 +112,8 @@ SCALAR_POINTS = 16
 #: The first cache panel is cut into pieces growing 8-fold from FIRST_WIDTH
 #: (relative) at the start, and exits are looked for on the resolved run from the
 #: start after each split level: Algorithm 2's trajectories often meet V again at
-#: once (next to a zero-inertia point, thousands of them within 3e-11 of s on an
-#: xArm7 spline) and start next to a pole of C_k / M_k, where a panel is slow to
-#: resolve
+#: once (next to a zero-inertia point, within 1e-10 of s and less) and start next to a
+#: pole of C_k / M_k, where a panel is slow to resolve
 FIRST_CHUNK, MAX_CHUNK, FIRST_WIDTH = 4, 128, 1e-9
 _GRADES = 8.0 ** np.arange(12) - 1.0  # the pieces' ends are s_hi − FIRST_WIDTH · _GRADES / 7
 

@@ -75,9 +75,10 @@ def _mode(problem: Problem, lam: float, s: float, y: float) -> tuple[int, int]:
     leading candidates beyond rounding (:data:`MODE_TIE_RTOL`), not by a fixed step: a
     step can jump over a whole stretch of another joint. Next to a zero-inertia point
     s* of joint i (M_i(s*) = 0; on a near-stop of a planner path q' ≈ 0, so M_i' ≈ C_i
-    and D_i ≈ (τ − C_i y)/(C_i (s − s*)) sweeps decades per 1e-8 of s) a probe 1e-8
-    left of s* found joint i, active only from 0.7e-8 on, and froze D_i = −2.7e13 at s*
-    where the true D was −2.3e5: the first step underflowed (issue #10, item 6).
+    and D_i ≈ (τ − C_i y)/(C_i (s − s*)) sweeps decades per 1e-8 of s) a fixed probe
+    can land where joint i leads only within less than the probe of s*, freeze a D_i
+    decades larger than the true D at s*, and make the first step underflow (issue #10,
+    item 6).
     """
     D, A = problem.xset.accel_candidates_point(s, y)
     u = blend(lam, max(D), min(A))
@@ -450,7 +451,7 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     trajectory (λ = 0 along V^u, λ = 1 along V^l) crosses that boundary and comes
     back, the flow's slope 2u and the boundary's d(C²)/ds swap order between the two
     crossings, so S of condition (21) changes sign (or C kinks) between them, however
-    narrow the excursion (seen: 1.35e-4 of s between check points 4e-4 apart).
+    narrow the excursion (it can be narrower than the spacing of any check grid).
     """
     from scipy.integrate import OdeSolution
 

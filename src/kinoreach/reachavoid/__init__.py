@@ -4,7 +4,7 @@ Modules, in the order they build on each other:
 
 * :mod:`.condition` - condition (21) through S(x), and the I_in / I_out intervals of
   Definition 5 (:func:`condition_s`, :func:`classify_boundary`);
-* :mod:`.extend` - Algorithm 2 (:func:`extend`) and the pieces of a boundary;
+* :mod:`.algorithm2` - Algorithm 2 (:func:`extend`) and the pieces of a boundary;
 * :mod:`.set` - :class:`ReachAvoidSet`, the result (line 22 of Algorithm 1);
 * :mod:`.algorithm1` - Algorithm 1 (:func:`reach_avoid_set`) and the six situations of
   Fig. 2 (:class:`Situation`).

@@ -92,7 +92,7 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
         Density of the scan grid (points per unit of s).
     at_breakpoints
         Split at the path's breakpoints too (the default). False splits at kinks only,
-        as kinoreach did before; the tests of the fallback of docs/paper_map.md,
+        the labels without that split; the tests of the fallback of docs/paper_map.md,
         departure 17, use it.
 
     Returns
