@@ -32,58 +32,6 @@ when the collocation run took longer than 0.5 s or longer than the reference.
 Cases whose set cannot be computed are counted, not failed (stress_planner_paths.py
 tests the sets). Exit status 1 on any failure.
 
-Results 2026-12-18, before the fixes (main at be8a416, starts 1e-6 inside Z_u / Z_l,
-one reference; default subset: 12 cases, 72 runs, 71 s on 2 cores): 49 ok, 23 failed.
-Every collocation run entered an s-phase, none ended "failed", the collocation runs
-took 0.01-0.45 s against 0.01-15 s for the reference, and no sample left X or the
-torque limits before a "left_*" end. The failures:
-
-* Theorem 1 violated, both methods agree (to ~1e-9 in t and s): every start on
-  panda path 6 target 0 and ur10 path 1 target 0, and rest/mid on ur10 path 5, ended
-  "left_upper" where Z_u = C_u runs through an I_out narrower than the scan grid
-  (5e-4): on path 6 candidate 46 is active only on [0.8267284, 0.8268443] (S ≈ +4e4,
-  I_out) between two scan points and the piece was labelled I_in. Fixed in
-  ``kinks.find_kinks`` (cells with a switch are searched on a sub-grid;
-  tests/test_hidden_switch.py).
-* t_final differed by 1.1e-8 - 7.5e-8 on up@ starts: x0 = Z_u (1 - 1e-6) is on the
-  controller's inner boundary Z_u - band (band = 1e-6 Z_u), the run rides λ's clip, and
-  DOP853 itself does not converge there (on path 4 target 1 eps 1e-3 up@0.3 its
-  t_final at rtol 1e-12, 1e-13, 3e-14, 2.2e-14 is 0.1084964014, ...4092, ...4097,
-  ...4109; collocation's 0.1084964095 lies within that spread). The starts are now
-  1e-4 inside, and a second, tighter reference decides a disagreement (at rtol 1e-12
-  DOP853 was 1.3e-7 off in ṡ(c) on ur5 path 4 target 1, where rtol 1e-13 and 3e-14
-  agree with collocation to 3e-11).
-
-After the fixes (main, 2026-12-18, default subset): 72 runs, 72 ok, 0 failed,
-0 flagged, 124 s; collocation median 0.09 s, max 0.43 s per run (total 8 s),
-reference median 0.75 s, max 6.25 s. ``--only 0,2,3,7,8,9,11``: 25 cases (1 set refused:
-position limits), 140 runs, 140 ok, 0 flagged, 385 s; collocation median 0.09 s, max
-0.41 s per run.
-
-Definition 5 split at path knots (2026-12-18, later; docs/paper_map.md, departure 8):
-default subset 72 runs, 72 ok; ``--only 1,10,13,19,22`` (the paths whose sets changed):
-20 cases, 116 runs, 116 ok, 0 failed. Before the split ``--only 19,22`` failed 24 of its
-48 runs ("left_upper", every start on xarm7 path 19 target 0, rest and mid on panda path
-22): Z_u followed V^u over knot pieces where the full deceleration leaves X.
-
-Seed 4242 (2026-12-25; ``--seed 4242 --only 2,3,10,11,19,22``, 24 cases, 138 runs): on
-a390bdf 130 ok, 8 FAILED, all on xarm7 path 3: collocation's t_final 1.7e-8 - 3.2e-8 off
-the tight reference, which agrees with itself to 1e-10 (rtol 1e-12, 1e-13, 3e-14). Next
-to a zero of a row's inertia the active A fell 6200 -> 2500 inside one 2e-5 interval
-(A_i ~ 1/M_i) and the 2-stage rule put ṡ² 1.6e-5 off there. With such intervals split
-(``_collocation.BOUND_VARIATION``): 138 ok, 0 failed, 7 flagged (collocation 0.52-0.57 s
-on panda path 10, which slows below SD_FLOOR and integrates in time between, and two
-runs of 0.01 s, as long as the reference), 258 s.
-
-Seed 777 (2026-12-25, ``--seed 777 --paths 8``, on ef334b9; 32 cases, 188 runs, 2131 s):
-184 ok, 4 FAILED, 3 flagged, both left open. 3 runs on ur5 chord path 4 (eps 1e-3) where
-collocation does not apply (``frozen.applies`` is false on that path): the default
-DOP853 run reaches the target but takes 38-74 s, and the reference at rtol 1e-12 times
-out at 120 s. xarm7 chord path 7 target 1, up@0.7 start: collocation's t_final is
-2.6e-8 off DOP853, which agrees with itself to 1e-9 at rtol 1e-12, 1e-13 and 3e-14;
-with H_MAX = 1e-5 collocation is 1.2e-9 off, so some feature of that run is not split
-finely enough.
-
 Usage::
 
     python benchmarks/stress_closed_loop.py                     # default: paths 4, 5, 6

@@ -16,56 +16,19 @@ Every case ends in one of three ways:
   counted by exception type and message head;
 * failed: any other exception (IntegrationError included) or the time limit.
 
-``failed`` must be 0; the exit status is 1 otherwise. On 2026-12-14 (seed 20261214,
-24 paths, 139 cases) it was not: 133 solved, 1 refused, 5 failed, all at eps = 1e-4
-on chord-knot splines - 4 "extend on V^u: no progress" (reachavoid Algorithm 2
-starts at C_u(q_eff) − δ where C_u jumps down just left of q_eff: two knots 4.7e-7
-apart, C_u changing by 1e-3 within 1e-12 of s; also on the code before the flow fix)
-and 1 timeout (xarm7 path 19). No step-size underflow is left. The "no progress"
-cases are fixed (Algorithm 2 starts below the left limit of C_u; ur10 path 13 and
-panda path 22 at eps 1e-4 solve). xarm7 path 19 at eps 1e-4 is slow, not stuck: the
-scan grid labels a stretch I_out that holds an I_in run of ~2.5e-6 (S ≈ −2e7, near
-s = 0.7741741 and 0.6922782), so Algorithm 2 steps off V there and T_b meets V
-again within ~2e-12 of s, over 5000 times (conservative; 35 s unloaded, past 120 s
-on a loaded machine). 2026-12-14 after these fixes (run in three parts, --paths 6,
-then --only): 139 cases, 138 solved, 1 refused, 0 failed. 2026-12-18: the same, in
-39 s, the slowest case 2.8 s; xarm7 path 4 at eps 1e-4 (3919 pieces, 8-12 s: a sawtooth
-of trajectories of Algorithm 2 meeting V^u within 1e-8 on two steep stretches labelled
-I_out, I_in runs between close path knots in fact) now follows
-C_u - δ there (docs/paper_map.md, departure 17): 47 pieces, 0.3 s. Later that day
-Definition 5 was split at path knots (departure 8): no set of the corpus has an offset
-stretch any more (12 had one: I_in runs between close knots, followed δ below C_u), and
-short knot pieces that the unsplit scan had put inside an I_in turned out to hold I_out
-(ur5 path 4, ur10 path 1, panda paths 10 and 22, xarm7 path 19: Z_u followed V^u
-where the full deceleration leaves X; stress_closed_loop.py --only 19,22 failed 24 of
-48 runs before). 139 cases, 138 solved, 1 refused, 0 failed; Z_l unchanged, Z_u
-unchanged to 4e-10 on the 106 other sets.
+``failed`` must be 0; the exit status is 1 otherwise. Each case's wall time and
+process CPU time are printed with ``--verbose`` (the machine is shared: wall time
+alone measures the load as much as the solve), and their median and maximum at the end.
 
 ``--fastest`` also calls ``fastest((0, 0))`` (with its verify check) on every solved
-case whose set holds (0, 0), and counts its failures as failed. 2026-12-18: 117 such
-cases, 17 failed ("the extreme trajectory leaves R_eps at once"); after the kinks of a
-chain of switches inside one grid cell are found (xset/kinks.py, _missed_switches;
-panda path 22, xarm7 path 19: an I_out where C_u falls by 3.9 within 4.7e-7 was
-labelled I_in) 8 fail, on two other causes: ur10 path 1 at eps 1e-3, 1e-4 (the
-finite-difference slope of C_u, step 1e-6, spans two knots 6e-7 to the right) and
-xarm7 path 11 (S at a kink that is a zero-inertia point is taken inside the
-zero-inertia band, not as the one-sided limit). With the cache converging on every
-path (main at 897ff9c): default seed 111 ok, 6 failed (xarm7 path 11); seed 4242
-(``--seed 4242 --paths 24``) 120 ok, 12 failed, all "leaves R_eps at once" where Z_u
-followed V^u down an I_out labelled I_in: ur10 path 1 (S at a kink taken with the
-neighbour's candidate), xarm7 path 19 (a chain of switches beside a zero of inertia
-not looked for) and panda path 10 (a fall between two knots 6.3e-7 apart within one
-smooth piece). After S at a piece's ends is taken just inside it
-(reachavoid/condition.py, _inside: ur10 path 1, xarm7 path 11) and the zeros of
-inertia are kinks before chains are looked for (xset/kinks.py: xarm7 path 19): default
-117 ok, 0 failed; seed 4242 126 ok, 6 failed, panda path 10 alone, which needs
-Definition 5 split at the path's knots (tests/test_knot_stubs.py). With that split
-(reachavoid/condition.py): default 117 ok, 0 failed; seed 4242 132 ok, 0 failed (144
-of 144 sets solved). Usage::
+case whose set holds (0, 0), and counts its failures as failed. Other corpora than
+the default are drawn with ``--seed``; ``--only`` and ``--eps`` pick cases of one.
+Usage::
 
     python benchmarks/stress_planner_paths.py                 # the default corpus
     python benchmarks/stress_planner_paths.py --paths 8 --timeout 60 --verbose
     python benchmarks/stress_planner_paths.py --only 13,22 --eps 1e-4 --verbose  # two paths
+    python benchmarks/stress_planner_paths.py --seed 777 --verbose   # another corpus
     python benchmarks/stress_planner_paths.py --fastest       # and fastest from rest
 """
 
@@ -243,6 +206,7 @@ def run(cases: list[Case], timeout: float, verbose: bool, fastest: bool = False)
     failed: list[tuple[str, str]] = []
     fast_failed: list[tuple[str, str]] = []
     times: list[float] = []
+    cpu_times: list[float] = []
     signal.signal(signal.SIGALRM, _alarm)
     for case in cases:
         counts["tried"] += 1
@@ -250,7 +214,7 @@ def run(cases: list[Case], timeout: float, verbose: bool, fastest: bool = False)
             counts["refused"] += 1
             refused[case.refused] += 1
             continue
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         signal.setitimer(signal.ITIMER_REAL, timeout)
         try:
             ras = kr.reach_avoid_set(case.problem, case.target, case.eps)
@@ -274,13 +238,14 @@ def run(cases: list[Case], timeout: float, verbose: bool, fastest: bool = False)
             failed.append((case.name, f"{type(exc).__name__}: {exc}"))
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0.0)
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         times.append(dt)
+        cpu_times.append(cpu)
         counts[outcome] += 1
         if verbose:
-            print(f"{outcome:8s} {dt:6.2f} s  {case.name}", flush=True)
+            print(f"{outcome:8s} {dt:6.2f} s  cpu {cpu:6.2f} s  {case.name}", flush=True)
     return {"counts": counts, "refused": refused, "failed": failed, "times": times,
-            "fastest_failed": fast_failed}
+            "cpu_times": cpu_times, "fastest_failed": fast_failed}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -315,7 +280,9 @@ def main(argv: list[str] | None = None) -> int:
           f"failed {c['failed']}")
     if res["times"]:
         tt = np.array(res["times"])
-        print(f"time per case: median {np.median(tt):.2f} s, max {tt.max():.2f} s")
+        ct = np.array(res["cpu_times"])
+        print(f"time per case: median {np.median(tt):.2f} s, max {tt.max():.2f} s "
+              f"(process CPU: median {np.median(ct):.2f} s, max {ct.max():.2f} s)")
     for key, n in res["refused"].most_common():
         print(f"  refused x{n}: {key}")
     for name, msg in res["failed"]:
