@@ -95,7 +95,10 @@ NOISE_RTOL_MAX = 1e-6
 EXIT_RTOL = 1e-10
 
 #: the frozen rows are no longer the active ones where their margin is below
-#: −SWITCH_RTOL (1 + |D_kD|) (here and in the grid checks of :mod:`kinoreach.flow.backward`)
+#: −SWITCH_RTOL |D_kD| (here and in the grid checks of :mod:`kinoreach.flow.backward`):
+#: relative to the accelerations alone, as the problem's scale is arbitrary; an
+#: absolute floor (1 + |D_kD|) hid every switch among accelerations of ~SWITCH_RTOL
+#: (joint acceleration limits of 1e-9 and less), and Z_u rose above the true set
 SWITCH_RTOL = 1e-9
 
 #: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow.backward`)
@@ -476,7 +479,7 @@ def _first_exit(problem: Problem, lam: float, mode: tuple[int, int], y: Array,
 def lost_active(D: Array, A: Array, lam: float, mode: tuple[int, int]) -> NDArray[np.bool_]:
     """Where the frozen rows ``mode`` are no longer the active ones, given the per-row
     candidates ``D``, ``A`` (n, K) of n states: the margin of :func:`switch_margin` below
-    −:data:`SWITCH_RTOL` (1 + |D_kD|)."""
+    −:data:`SWITCH_RTOL` |D_kD|."""
     kD, kA = mode
     g = np.full(D.shape[0], np.inf)
     with np.errstate(invalid="ignore"):
@@ -489,7 +492,7 @@ def lost_active(D: Array, A: Array, lam: float, mode: tuple[int, int]) -> NDArra
             others[:, kA] = np.inf
             g = np.minimum(g, row_min(others) - A[:, kA])
     ref = np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))
-    return ~(g >= -SWITCH_RTOL * (1.0 + ref))
+    return ~(g >= -SWITCH_RTOL * ref)
 
 
 def switch_margin(candidates: tuple[list[float], list[float]], lam: float,

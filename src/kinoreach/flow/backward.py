@@ -207,8 +207,8 @@ def _frozen_violation_at_end(problem: Problem, mode: tuple[int, int], sol: OdeSo
     took over inside that last step is seen only here."""
     y = float(sol(s_end)[0])
     d = problem.xset.accel_candidates_point(s_end, y)[0][mode[0]]
-    if switch(s_end, np.array([y])) >= -frozen.SWITCH_RTOL * (1.0 + (abs(d) if math.isfinite(d)
-                                                                    else 0.0)):
+    if switch(s_end, np.array([y])) >= -frozen.SWITCH_RTOL * (abs(d) if math.isfinite(d)
+                                                              else 0.0):
         return None
     return _refine_first(lambda s: switch(s, sol(s)), np.array([s_end]), np.array([True]),
                          s_right)
