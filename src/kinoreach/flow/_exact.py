@@ -85,8 +85,8 @@ _EPS = float(np.finfo(float).eps)
 
 #: the rounding-noise allowance is at most this (relative; ~4 eps / distance reaches
 #: it ~1e-9 of s from a pole): closer, the sub-panel is handed back to the adaptive
-#: integrator. A cap of 1e-8 handed back 3614 times on the corpus UR10 spline at
-#: eps 1e-6 (51 s instead of 0.3 s)
+#: integrator. A lower cap hands back many more sub-panels next to poles, each of them
+#: then costing the adaptive integrator's small steps
 NOISE_RTOL_MAX = 1e-6
 
 #: a state is outside X at a Chebyshev point when y > C_u² (1 + EXIT_RTOL) (or below
@@ -95,7 +95,10 @@ NOISE_RTOL_MAX = 1e-6
 EXIT_RTOL = 1e-10
 
 #: the frozen rows are no longer the active ones where their margin is below
-#: −SWITCH_RTOL (1 + |D_kD|) (here and in the grid checks of :mod:`kinoreach.flow.backward`)
+#: −SWITCH_RTOL |D_kD| (here and in the grid checks of :mod:`kinoreach.flow.backward`):
+#: relative to the accelerations alone, as the problem's scale is arbitrary; an
+#: absolute floor (1 + |D_kD|) hid every switch among accelerations of ~SWITCH_RTOL
+#: (joint acceleration limits of 1e-9 and less), and Z_u rose above the true set
 SWITCH_RTOL = 1e-9
 
 #: Brent's tolerance on the s of an exit or switch (the one of :mod:`kinoreach.flow.backward`)
@@ -112,9 +115,8 @@ SCALAR_POINTS = 16
 #: The first cache panel is cut into pieces growing 8-fold from FIRST_WIDTH
 #: (relative) at the start, and exits are looked for on the resolved run from the
 #: start after each split level: Algorithm 2's trajectories often meet V again at
-#: once (next to a zero-inertia point, thousands of them within 3e-11 of s on an
-#: xArm7 spline) and start next to a pole of C_k / M_k, where a panel is slow to
-#: resolve
+#: once (next to a zero-inertia point, within 1e-10 of s and less) and start next to a
+#: pole of C_k / M_k, where a panel is slow to resolve
 FIRST_CHUNK, MAX_CHUNK, FIRST_WIDTH = 4, 128, 1e-9
 _GRADES = 8.0 ** np.arange(12) - 1.0  # the pieces' ends are s_hi − FIRST_WIDTH · _GRADES / 7
 
@@ -477,7 +479,7 @@ def _first_exit(problem: Problem, lam: float, mode: tuple[int, int], y: Array,
 def lost_active(D: Array, A: Array, lam: float, mode: tuple[int, int]) -> NDArray[np.bool_]:
     """Where the frozen rows ``mode`` are no longer the active ones, given the per-row
     candidates ``D``, ``A`` (n, K) of n states: the margin of :func:`switch_margin` below
-    −:data:`SWITCH_RTOL` (1 + |D_kD|)."""
+    −:data:`SWITCH_RTOL` |D_kD|."""
     kD, kA = mode
     g = np.full(D.shape[0], np.inf)
     with np.errstate(invalid="ignore"):
@@ -490,7 +492,7 @@ def lost_active(D: Array, A: Array, lam: float, mode: tuple[int, int]) -> NDArra
             others[:, kA] = np.inf
             g = np.minimum(g, row_min(others) - A[:, kA])
     ref = np.abs(np.where(np.isfinite(D[:, kD]), D[:, kD], 0.0))
-    return ~(g >= -SWITCH_RTOL * (1.0 + ref))
+    return ~(g >= -SWITCH_RTOL * ref)
 
 
 def switch_margin(candidates: tuple[list[float], list[float]], lam: float,
