@@ -1,0 +1,7 @@
+<robot name="">
+  <link name="base" /><link name="l1">
+   <inertial><mass value="1.7976931348623157e+308" /><origin xyz="0 0 -0.5" />
+   <inertia ixx="0.01" iyy="0.01" izz="" ixy="0" ixz="0" iyz="0" /></inertial></link>
+  <joint name="base" type="revolute"><parent link="base" /><child link="l1" />
+   <axis xyz="0 1 0" /><limit lower="-3" upper="3" effort="0.5" velocity="2" /></joint>
+</robot>
