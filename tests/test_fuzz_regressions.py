@@ -82,6 +82,16 @@ CASES = [
         marks=_bug("urdfdom keeps a joint name that is not UTF-8; reading model.names in "
                    "robot.py (from_model, Robot.__post_init__) raises UnicodeDecodeError"),
         id="urdf-joint-name-not-utf8"),
+    pytest.param(
+        "trajectory", "nan_velocity.json", kr.InvalidInputError,
+        marks=_bug("Python's json reads the literal NaN and read_joint_trajectory returns it "
+                   "in 'velocities' unchecked (trajectory.py read_joint_trajectory)"),
+        id="trajectory-nan-velocity"),
+    pytest.param(
+        "trajectory", "huge_integer.json", kr.InvalidInputError,
+        marks=_bug("an integer beyond the float range in 'accelerations': np.array(..., "
+                   "dtype=float) raises OverflowError, which read_joint_trajectory does not catch"),
+        id="trajectory-huge-integer"),
 ]
 
 
