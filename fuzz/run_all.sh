@@ -30,6 +30,8 @@ for t in "${targets[@]}"; do
     # every input is written here first (memory, if any: one small write per input)
     shm=/dev/shm; [ -w "$shm" ] || shm="$out"
     export KINOREACH_FUZZ_LAST="$shm/kinoreach-fuzz-last-$$-$t"
+    KINOREACH_FUZZ_WORKDIR="$(mktemp -d "$shm/kinoreach-fuzz-work-XXXXXX")"
+    export KINOREACH_FUZZ_WORKDIR
     echo "=== fuzz $t for ${duration}s (log: $log)"
     # the seeds first (-runs over the corpus is part of every start), then mutation;
     # a hard wall-clock stop a minute past the budget in case libFuzzer itself hangs
@@ -44,6 +46,7 @@ for t in "${targets[@]}"; do
         echo "exit $rc: the input running then is $KINOREACH_FUZZ_FINDINGS/$t/crash-last-input"
     fi
     rm -f "$KINOREACH_FUZZ_LAST"
+    rm -rf "$KINOREACH_FUZZ_WORKDIR"
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
     rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
     if [ -z "$runs" ]; then  # no final stats (a crash): the last status line's count

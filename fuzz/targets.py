@@ -78,8 +78,11 @@ def workdir() -> Iterator[Path]:
     made once per process (a directory per input would cost more than the reader),
     the named files rewritten per input in case an input's call changed them."""
     if not _WORKDIR:  # in memory where there is one: a disk file per input is the bottleneck
+        # libFuzzer leaves by _exit, so no finalizer removes this directory: run_all.sh
+        # names one in $KINOREACH_FUZZ_WORKDIR and removes it itself
         shm = "/dev/shm" if os.access("/dev/shm", os.W_OK) else None
-        _WORKDIR.append(tempfile.TemporaryDirectory(prefix="kinoreach-fuzz-", dir=shm))
+        base = os.environ.get("KINOREACH_FUZZ_WORKDIR") or shm
+        _WORKDIR.append(tempfile.TemporaryDirectory(prefix="kinoreach-fuzz-", dir=base))
     path = Path(_WORKDIR[0].name)
     (path / "arm.urdf").write_text(ARM_URDF)
     (path / "wp.csv").write_text(WP_CSV)
