@@ -46,6 +46,11 @@ CASES = [
                    "with an unclosed parenthesis raises tokenize.TokenError"),
         id="npy-unclosed-header"),
     pytest.param(
+        "waypoints", "header_indentation.npy", kr.InvalidInputError,
+        marks=_bug("the same np.load header parsing, another exception: a header spread over "
+                   "indented lines raises IndentationError (a SyntaxError) in from_array"),
+        id="npy-header-indentation"),
+    pytest.param(
         "waypoints", "nan_spline_1.8e307.csv", kr.InvalidInputError,
         marks=_bug("one column up to 1.8e307 is accepted (finite) by from_csv and JointSpline, "
                    "but the spline's q, q', q'' at s in [0, 1] hold NaN: a silent wrong path"),
