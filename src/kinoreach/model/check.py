@@ -39,7 +39,12 @@ Rules
    consistent inertias add up to consistent ones, while exporters write links
    (e.g. a 1 g antenna) that break it by amounts the body never sees.
 
-Rules 5 and 6 apply to a payload too (:func:`check_rigid_body`). urdfdom's
+7. Every mass is at most :data:`MAX_MASS`, every centre of mass and joint placement
+   within :data:`MAX_LENGTH` of its frame, every rotational inertia at most
+   :data:`MAX_INERTIA`: far beyond any manipulator, and far below where the
+   dynamics overflow (a mass of 1.8e308 kg gave NaN gravity torques).
+
+Rules 5, 6 and 7 apply to a payload too (:func:`check_rigid_body`). urdfdom's
 messages on a load go into the same error (``parser_text``); a load during which
 urdfdom reported an ``Error`` is refused by :func:`check_parser_text`.
 """
@@ -85,6 +90,7 @@ def check_model(model: pin.Model, *, source: str = "model", field: str = "robot.
         What the URDF parser printed while loading it; appended to the message.
     """
     try:
+        _check_names(model, source, field)
         _check_joints(model, source, field)
         _check_links(model, source, field)
     except InvalidInputError as exc:
@@ -92,6 +98,19 @@ def check_model(model: pin.Model, *, source: str = "model", field: str = "robot.
         if not detail:
             raise
         raise InvalidInputError(f"{exc} (parser: {detail})", field=exc.field) from exc
+
+
+def _check_names(model: pin.Model, source: str, field: str) -> None:
+    """Every joint and frame name must be text: urdfdom keeps bytes that are not UTF-8,
+    which Python cannot read back."""
+    for what, names in (("joint", lambda: list(model.names)),
+                        ("frame", lambda: [f.name for f in model.frames])):
+        try:
+            names()
+        except UnicodeDecodeError as exc:
+            raise InvalidInputError(f"{field}: {source} has a {what} name that is not UTF-8 "
+                                    f"text ({exc.reason} at byte {exc.start})",
+                                    field=field) from exc
 
 
 def check_parser_text(text: str, source: str, field: str = "urdf") -> None:
@@ -102,6 +121,21 @@ def check_parser_text(text: str, source: str, field: str = "urdf") -> None:
         raise InvalidInputError(
             f"{field}: {source} has errors the parser skipped (parser: "
             f"{' '.join(text.split())})", field=field)
+
+
+#: the bounds of rule 7 (kg, m, kg·m²)
+MAX_MASS, MAX_LENGTH, MAX_INERTIA = 1e6, 1e3, 1e8
+
+
+def _check_size(mass: float, com: ArrayLike, rot: np.ndarray, what: str, field: str) -> None:
+    """Rule 7 for one body."""
+    far = float(np.abs(np.asarray(com, dtype=float)).max(initial=0.0))
+    big = float(np.abs(rot).max(initial=0.0))
+    for value, bound, name in ((mass, MAX_MASS, "mass"), (far, MAX_LENGTH, "centre of mass"),
+                               (big, MAX_INERTIA, "rotational inertia")):
+        if value > bound:
+            raise InvalidInputError(f"{field}: {what} has a {name} of {value:g}, beyond "
+                                    f"{bound:g} (no manipulator's)", field=field)
 
 
 def check_rigid_body(mass: float, com: ArrayLike, rotational: ArrayLike, *, what: str,
@@ -120,6 +154,7 @@ def check_rigid_body(mass: float, com: ArrayLike, rotational: ArrayLike, *, what
             f"{np.asarray(com, dtype=float).tolist()}, inertia = {rot.tolist()}", field=field)
     if mass < 0:
         raise InvalidInputError(f"{field}: {what} has mass = {mass:g} < 0", field=field)
+    _check_size(mass, com, rot, what, field)
     tol = INERTIA_RTOL * abs(float(np.trace(rot)))
     if mass == 0:
         if np.abs(rot).max() > tol:
@@ -179,6 +214,11 @@ def _check_joints(model: pin.Model, source: str, field: str) -> None:
             raise InvalidInputError(
                 f"{field}: {source}, joint {model.names[k]!r} has a non-finite placement "
                 f"(origin xyz = {placement.translation.tolist()})", field=field)
+        if np.abs(placement.translation).max() > MAX_LENGTH:  # rule 7
+            raise InvalidInputError(
+                f"{field}: {source}, joint {model.names[k]!r} is placed "
+                f"{np.abs(placement.translation).max():g} m from its parent, beyond "
+                f"{MAX_LENGTH:g}", field=field)
     data = model.createData()
     pin.computeJointJacobians(model, data, pin.neutral(model))
     for k, j in joints:

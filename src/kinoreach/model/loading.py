@@ -25,6 +25,7 @@ def urdf_model(path: str | os.PathLike[str]) -> tuple[pin.Model, str]:
     path = FsPath(path)
     if not path.is_file():
         raise InvalidInputError(f"urdf: no such file {str(path)!r}", field="urdf")
+    check_urdf_tree(path)
     captured = CapturedStderr()  # urdfdom prints its parse errors on fd 2
     with captured:
         try:
@@ -88,3 +89,44 @@ def _model_velocity_limits(model: pin.Model, source: str) -> NDArray[np.float64]
             "[...] or \"none\")", field="robot.velocity_limits")
     vel[vel == 0] = np.inf
     return vel
+
+
+#: largest URDF file read (bytes): robot descriptions are at most a few MB
+MAX_URDF_BYTES = 64 << 20
+
+
+def check_urdf_tree(path: FsPath) -> None:
+    """Refuse a URDF whose joints do not make a tree of links before Pinocchio parses
+    it: a joint from a link to itself, a link with two parent joints, or a loop crashes
+    ``pinocchio.buildModelFromUrdf`` (urdfdom lets such trees through)."""
+    import xml.etree.ElementTree as ET
+
+    if path.stat().st_size > MAX_URDF_BYTES:
+        raise InvalidInputError(f"urdf: {str(path)!r} is larger than {MAX_URDF_BYTES} bytes",
+                                field="urdf")
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, ValueError) as exc:
+        raise InvalidInputError(f"urdf: {str(path)!r} is not XML: {exc}", field="urdf") from exc
+    parent_of: dict[str, str] = {}
+    for joint in root.iter("joint"):
+        name = joint.get("name", "?")
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is None or child is None:
+            continue  # urdfdom reports a joint without its links
+        a, b = parent.get("link"), child.get("link")
+        if a == b:
+            raise InvalidInputError(f"urdf: {str(path)!r}: joint {name!r} connects link {a!r} "
+                                    "to itself", field="urdf")
+        if b in parent_of:
+            raise InvalidInputError(f"urdf: {str(path)!r}: link {b!r} is the child of two "
+                                    f"joints (its links are not a tree)", field="urdf")
+        parent_of[str(b)] = str(a)
+    for link in parent_of:  # following parents from any link must end at the root
+        seen = {link}
+        while link in parent_of:
+            link = parent_of[link]
+            if link in seen:
+                raise InvalidInputError(f"urdf: {str(path)!r}: its joints make a loop through "
+                                        f"link {link!r} (the links must be a tree)", field="urdf")
+            seen.add(link)

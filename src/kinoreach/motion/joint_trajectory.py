@@ -106,9 +106,16 @@ def read_joint_trajectory(path: str | FsPath) -> dict[str, Any]:
             dtype=float)}
         for key in ("positions", "velocities", "accelerations", "effort"):
             out[key] = np.array([p[key] for p in pts], dtype=float).reshape(len(pts), len(names))
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        # OverflowError: an integer past the float range
         raise InvalidInputError(f"path: {str(path)!r} is not a JointTrajectory document "
                                 f"({type(exc).__name__}: {exc})", field="path") from exc
+    for key in ("t", "positions", "velocities", "accelerations", "effort"):
+        bad = ~np.isfinite(out[key])
+        if bad.any():  # JSON's NaN / Infinity literals: a trajectory no robot can follow
+            k = int(np.argwhere(bad)[0][0])
+            raise InvalidInputError(f"path: {str(path)!r}: point {k} has a non-finite {key} "
+                                    f"value", field="path")
     return out
 
 

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..._util.validation import MAX_MAGNITUDE
 from ...errors import InvalidInputError
 from .base import Array
 
@@ -73,10 +74,21 @@ def check_waypoints(wp: Array, robot: Robot | None, field: str) -> None:
         k, j = bad[0]
         raise InvalidInputError(f"{field}: row {k}, column {j} is not finite ({wp[k, j]})",
                                 field=field)
+    check_magnitude(wp, field)
     if robot is not None and wp.shape[1] != robot.nv:
         raise InvalidInputError(
             f"{field}: {wp.shape[1]} columns but robot {robot.name!r} has {robot.nv} joints",
             field=field)
+
+
+def check_magnitude(wp: Array, field: str) -> None:
+    """Raise :class:`InvalidInputError` for a waypoint beyond :data:`MAX_MAGNITUDE`: far
+    beyond any joint's range, and the spline's coefficients would overflow."""
+    huge = np.argwhere(np.abs(wp) > MAX_MAGNITUDE)
+    if huge.size:
+        k, j = huge[0]
+        raise InvalidInputError(f"{field}: row {k}, column {j} is {wp[k, j]:g}, beyond "
+                                f"{MAX_MAGNITUDE:g}", field=field)
 
 
 def array_waypoints(data: ArrayLike | str | os.PathLike[str], robot: Robot | None) -> Array:
@@ -85,7 +97,8 @@ def array_waypoints(data: ArrayLike | str | os.PathLike[str], robot: Robot | Non
         data = _npy_array(read_bytes(data, os.fspath(data)), os.fspath(data))
     try:
         wp = np.asarray(data, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError, SystemError) as exc:
+        # SystemError: NumPy's own, for strings of code points past U+10FFFF
         raise InvalidInputError("path.waypoints: expected a 2-D array of numbers",
                                 field="path.waypoints") from exc
     check_waypoints(wp, robot, "path.waypoints")
@@ -141,7 +154,7 @@ def _npy_array(data: bytes, label: str) -> Array:
     """The array of the ``.npy`` bytes ``data`` (no pickles)."""
     try:
         return np.asarray(np.load(io.BytesIO(data), allow_pickle=False))
-    except (OSError, ValueError, EOFError) as exc:
+    except Exception as exc:  # a malformed header raises TokenError, SyntaxError, ...
         raise InvalidInputError(
             f"{FILE_FIELD}: cannot read {label!r} as a .npy array: {exc}",
             field=FILE_FIELD) from exc
@@ -166,6 +179,7 @@ def read_file(file: Source, robot: Robot | None,
         header, wp = _json_waypoints(text, label)
     else:
         header, wp = _csv_waypoints(text, delimiter, label)
+    check_magnitude(wp, FILE_FIELD)
     return _order_columns(wp, header, robot, label)
 
 

@@ -101,7 +101,16 @@ def _knots(wp: Array, keep: NDArray[np.intp], knots: str | ArrayLike, field: str
     if s[0] != 0.0 or s[-1] != 1.0 or np.any(np.diff(s) <= 0):
         raise InvalidInputError(f"{field}: must increase strictly from 0 to 1, got {s.tolist()}",
                                 field=field)
+    gap = float(np.diff(s).min())
+    if gap < KNOT_GAP_MIN:
+        raise InvalidInputError(
+            f"{field}: knots {gap:.3g} apart; at least {KNOT_GAP_MIN:g} (a piece that short "
+            "makes the spline's derivatives overflow)", field=field)
     return "array", s[keep]
+
+
+#: the closest two knots given as an array may be: a piece of length h has q'' ~ 1/h²
+KNOT_GAP_MIN = 1e-12
 
 
 #: the knot rules of :class:`JointSpline`
