@@ -118,3 +118,33 @@ def test_checker_catches_a_back_import(tmp_path):
                  "    from ..reachavoid import ReachAvoidSet\n")
     assert "reachavoid" in _imports("motion.control", f)
     assert _rank("reachavoid") > _rank("motion.control")
+
+
+# ------------------------------------------------------------------ sizes (issue #22)
+#: the sizes a module and a class stay under, and the package root's and its
+#: subpackages' counts: a module past 700 lines or a class past 250 holds two concepts
+MAX_MODULE_LINES, MAX_CLASS_LINES, MAX_ROOT_MODULES, MIN_SUBPACKAGES = 700, 250, 8, 6
+
+
+def test_no_module_is_too_long():
+    long = {m: n for m, f in MODULES.items()
+            if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert long == {}
+
+
+def test_no_class_is_too_long():
+    long = {}
+    for m, f in MODULES.items():
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ClassDef):
+                n = node.end_lineno - node.lineno + 1
+                if n > MAX_CLASS_LINES:
+                    long[f"{m}.{node.name}"] = n
+    assert long == {}
+
+
+def test_the_root_holds_few_modules_and_the_roles_are_subpackages():
+    root = [f for f in ROOT.glob("*.py")]
+    packages = [d for d in ROOT.iterdir() if (d / "__init__.py").is_file()]
+    assert len(root) <= MAX_ROOT_MODULES, sorted(f.name for f in root)
+    assert len(packages) >= MIN_SUBPACKAGES, sorted(d.name for d in packages)
