@@ -29,7 +29,8 @@ UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3
 def case(name: str):
     """(make a fresh problem, target, eps) of a case."""
     if name == "ur5":
-        return (lambda: kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6))),
+        return (lambda: kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)),
+                                   joint_velocity_limits=None),
                 kr.Target(0.9, 2.0, 4.0), 1e-4)
     built = corpus.build(corpus.case_by_name(name))
     return built.problem, built.target, 1e-3

@@ -43,10 +43,11 @@ def cases():
     spline = kr.JointSpline(wp, s=chord / chord[-1])
     xarm = kr.robots.load("xarm7")
     return {
-        "ur5 paper line": lambda: kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6))),
+        "ur5 paper line": lambda: kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)),
+                                             joint_velocity_limits=None),
         "ur10 50 waypoints, vel. limits": lambda: kr.Problem(ur10, spline,
                                                              joint_velocity_limits="robot"),
-        "ur10 50 waypoints, torque only": lambda: kr.Problem(ur10, spline),
+        "ur10 50 waypoints, torque only": lambda: kr.Problem(ur10, spline, joint_velocity_limits=None),
         "xarm7 spline, vel. limits": lambda: kr.Problem(xarm, kr.JointSpline(XARM_WAYPOINTS),
                                                         joint_velocity_limits="robot"),
     }

@@ -38,7 +38,8 @@ def xarm_accel() -> kr.Problem:
     lo, hi = robot.position_limits
     wp = np.random.default_rng(7).uniform(0.4 * lo, 0.4 * hi, size=(6, robot.nv))
     return kr.Problem(robot, kr.JointSpline(wp),
-                      extra_limits=[JointAccelerationLimit([5.0] * robot.nv, [-4.0] * robot.nv)])
+                      extra_limits=[JointAccelerationLimit([5.0] * robot.nv, [-4.0] * robot.nv)],
+                      joint_velocity_limits=None)
 
 
 def starts(pb: kr.Problem, n: int, seed: int) -> Iterator[tuple[float, float, float]]:
@@ -66,7 +67,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--starts", type=int, default=4)
     args = parser.parse_args()
-    paper = kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)))
+    paper = kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)), joint_velocity_limits=None)
     cases: list[tuple[str, kr.Problem, list[tuple[float, float, float]]]] = [
         ("ur5 paper line", paper, [(0.9, sd, lam) for sd in (2.0, 4.0) for lam in (0.0, 1.0)]),
         ("xarm7 spline + accel", (x := xarm_accel()), list(starts(x, args.starts, 1))),

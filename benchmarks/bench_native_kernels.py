@@ -30,10 +30,12 @@ def problems() -> dict[str, kr.Problem]:
     lo, hi = xarm.position_limits
     wp = np.random.default_rng(7).uniform(0.4 * lo, 0.4 * hi, size=(6, xarm.nv))
     return {
-        "ur5 paper line": kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6))),
+        "ur5 paper line": kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)),
+                                     joint_velocity_limits=None),
         "xarm7 spline + accel": kr.Problem(
             xarm, kr.JointSpline(wp),
-            extra_limits=[JointAccelerationLimit([5.0] * xarm.nv, [-4.0] * xarm.nv)]),
+            extra_limits=[JointAccelerationLimit([5.0] * xarm.nv, [-4.0] * xarm.nv)],
+                                    joint_velocity_limits=None),
     }
 
 

@@ -33,7 +33,7 @@ S_EVAL = 0.89
 
 
 def ur5_problem(robot=None):
-    return kr.Problem(robot or kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)))
+    return kr.Problem(robot or kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
 
 
 def best_of(fn, repeats):
@@ -111,10 +111,11 @@ def scaling_joints(repeats):
              ("xarm7", kr.robots.load("xarm7"),
               (np.full(7, 0.3), np.array([-0.6, 0.5, -0.4, 0.8, -0.5, 0.7, -0.9])))]
     for name, robot, (a, b) in cases:
-        problem = kr.Problem(robot, kr.JointLine(a, b))
+        problem = kr.Problem(robot, kr.JointLine(a, b), joint_velocity_limits=None)
         cu = problem.velocity_limit([0.9])[0]
         target = kr.Target(0.9, 0.3 * cu, 0.6 * cu)
-        t, ras = best_of(lambda: kr.reach_avoid_set(kr.Problem(robot, kr.JointLine(a, b)), target,
+        t, ras = best_of(lambda: kr.reach_avoid_set(kr.Problem(robot, kr.JointLine(a, b),
+                                                               joint_velocity_limits=None), target,
                                                    eps=1e-4), repeats)
         rows.append((name, robot.nv, t, 3 * ras.n_evaluations))
     return rows
@@ -129,10 +130,11 @@ def scaling_pieces(repeats):
         line = np.outer(1 - s, Q0)
         wp = line + 0.15 * rng.standard_normal(line.shape) * np.sin(np.pi * s)[:, None]
         path = kr.JointSpline(wp)
-        problem = kr.Problem(robot, path)
+        problem = kr.Problem(robot, path, joint_velocity_limits=None)
         cu = problem.velocity_limit([0.9])[0]
         target = kr.Target(0.9, 0.3 * cu, 0.6 * cu)
-        t, ras = best_of(lambda: kr.reach_avoid_set(kr.Problem(robot, path), target, eps=1e-4),
+        t, ras = best_of(lambda: kr.reach_avoid_set(kr.Problem(robot, path,
+                                                               joint_velocity_limits=None), target, eps=1e-4),
                          repeats)
         rows.append((pieces, t, 3 * ras.n_evaluations, ras.interval_counts()["upper"]["out"]))
     return rows

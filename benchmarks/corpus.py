@@ -184,8 +184,8 @@ def build(case: Case) -> Built:
         else:
             knots = None if case.knots == "uniform" else chord_knots(wp)
             path = kr.JointSpline(wp, s=knots)
-    if case.joint_velocity_limits:
-        kwargs["joint_velocity_limits"] = "robot"
+    # a case says whether the robot's velocity limits apply (torque-only cases: none)
+    kwargs["joint_velocity_limits"] = "robot" if case.joint_velocity_limits else None
     if case.joint_acceleration_limits is not None:
         kwargs["joint_acceleration_limits"] = np.asarray(case.joint_acceleration_limits)
     if case.kinetic_energy is not None:

@@ -179,7 +179,7 @@ def build_cases(seed: int, n_paths: int, robots: tuple[str, ...]) -> list[Case]:
                 path = kr.JointSpline(wp, s=chord_knots(wp))
             else:
                 path = QuinticSpline(wp)
-            problem = kr.Problem(robot, path)
+            problem = kr.Problem(robot, path, joint_velocity_limits=None)
             tgts = targets(rng, problem)
         except (kr.InvalidInputError, kr.InfeasibleError) as exc:
             cases.append(Case(label, None, None, float("nan"), refused=reason(exc)))

@@ -26,4 +26,4 @@ def ur5():
 
 @pytest.fixture(scope="session")
 def ur5_problem(ur5):
-    return kr.Problem(ur5, kr.JointLine(UR5_Q0, np.zeros(6)))
+    return kr.Problem(ur5, kr.JointLine(UR5_Q0, np.zeros(6)), joint_velocity_limits=None)

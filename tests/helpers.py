@@ -14,7 +14,7 @@ def arm2r(line=((0.3, 0.2), (1.4, -0.9)), torque=(30.0, 12.0), gravity=True, lim
           masses=(1.0, 1.0), lengths=(1.0, 0.8)):
     robot = kr.robots.planar2r(lengths=lengths, masses=masses, gravity=gravity,
                                torque_limits=torque)
-    return kr.Problem(robot, kr.JointLine(*line), extra_limits=list(limits))
+    return kr.Problem(robot, kr.JointLine(*line), extra_limits=list(limits), joint_velocity_limits=None)
 
 
 #: Boundary states are taken this far (relative) inside R_eps. Near zero-inertia
@@ -66,7 +66,7 @@ def max_decel_bound(problem, s_dip, length):
     C_u(s_dip)) over [s_dip − length, s_dip] by DOP853 at rtol 1e-12 on the problem's
     D: no admissible motion above it passes s_dip inside X."""
     def rhs(s, y):
-        return [2.0 * problem.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
+        return [2.0 * problem.xset.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
 
     y0 = float(problem.boundary_sq("upper", [s_dip])[0])
     sol = solve_ivp(rhs, (s_dip, s_dip - length), [y0], method="DOP853", rtol=1e-12,

@@ -21,7 +21,7 @@ UR5_ACCEL = [3.0, 5.0, 8.0, 10.0, 12.0, 15.0]
 @pytest.fixture(scope="module")
 def ur5_accel(ur5):
     return kr.Problem(ur5, kr.JointLine(UR5_Q0, np.zeros(6)),
-                      joint_acceleration_limits=UR5_ACCEL)
+                      joint_acceleration_limits=UR5_ACCEL, joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,8 @@ def xarm_accel():
     lo, hi = robot.position_limits
     wp = rng.uniform(0.4 * lo, 0.4 * hi, size=(5, robot.nv))
     return kr.Problem(robot, kr.JointSpline(wp),
-                      extra_limits=[kr.JointAccelerationLimit([5.0] * 7, [-4.0] * 7)])
+                      extra_limits=[kr.JointAccelerationLimit([5.0] * 7, [-4.0] * 7)],
+                      joint_velocity_limits=None)
 
 
 # ------------------------------------------------------------------ the limit object
@@ -52,7 +53,8 @@ def test_bad_acceleration_limits_are_refused(a_max, a_min, field):
 
 def test_acceleration_limit_size_is_checked(ur5):
     with pytest.raises(kr.InvalidInputError, match="expected 6 values"):
-        kr.Problem(ur5, kr.JointLine(UR5_Q0, np.zeros(6)), joint_acceleration_limits=[1.0] * 5)
+        kr.Problem(ur5, kr.JointLine(UR5_Q0, np.zeros(6)), joint_acceleration_limits=[1.0] * 5,
+                   joint_velocity_limits=None)
 
 
 def test_default_min_and_describe(ur5_accel):
@@ -65,7 +67,7 @@ def test_default_min_and_describe(ur5_accel):
 
 def test_keyword_and_extra_limits_are_the_same_problem(ur5, ur5_accel):
     other = kr.Problem(ur5, kr.JointLine(UR5_Q0, np.zeros(6)),
-                       extra_limits=[kr.JointAccelerationLimit(UR5_ACCEL)])
+                       extra_limits=[kr.JointAccelerationLimit(UR5_ACCEL)], joint_velocity_limits=None)
     s = np.linspace(0, 1, 101)
     np.testing.assert_array_equal(other.velocity_limit(s), ur5_accel.velocity_limit(s))
 
@@ -91,7 +93,7 @@ def test_accel_bounds_are_the_rows_brute_force(ur5_accel):
     np.testing.assert_allclose(D, np.minimum(b1, b2).max(axis=1), rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(A, np.maximum(b1, b2).min(axis=1), rtol=1e-9, atol=1e-9)
     # the acceleration limits bind: D, A are tighter than with torques alone somewhere
-    D0, A0 = kr.Problem(ur5_accel.robot, ur5_accel.path).accel_bounds(s, sd)
+    D0, A0 = kr.Problem(ur5_accel.robot, ur5_accel.path, joint_velocity_limits=None).accel_bounds(s, sd)
     assert np.any(A < A0 - 1e-6) and np.any(D > D0 + 1e-6)
 
 
@@ -106,7 +108,7 @@ def test_point_evaluations_agree_with_the_arrays(name, request):
     D, A = problem.accel_candidates_at(problem.sample(s), sd)
     assert D.shape == (40, 2 * problem.robot.nv)
     for k in range(s.size):
-        Dk, Ak = problem.accel_candidates_point(s[k], sd[k] ** 2)
+        Dk, Ak = problem.xset.accel_candidates_point(s[k], sd[k] ** 2)
         np.testing.assert_allclose(Dk, D[k], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(Ak, A[k], rtol=1e-9, atol=1e-9)
         for row in range(D.shape[1]):
@@ -128,7 +130,7 @@ def test_mvc_equals_toppra_collocated_feasible_sets(name, request):
     # the acceleration limits shape the curve: they are active, and lower it
     active = problem.active_constraint(grid)
     assert sum(a.startswith("accel[") for a in active) > 0.2 * grid.size
-    free = kr.Problem(problem.robot, problem.path).velocity_limit(grid)
+    free = kr.Problem(problem.robot, problem.path, joint_velocity_limits=None).velocity_limit(grid)
     assert np.all(up <= free * (1 + 1e-12)) and np.any(up < 0.9 * free)
     curves = problem.limit_curves(grid)
     np.testing.assert_allclose(curves["torque"], free, rtol=1e-12)
@@ -162,9 +164,10 @@ def test_numeric_strategy_agrees_with_closed_form():
     robot = kr.robots.planar2r(torque_limits=(30.0, 12.0))
     path = kr.JointSpline([[0.3, 0.2], [0.9, -0.5], [1.4, -0.9]])
     acc = [6.0, 9.0]
-    closed = kr.Problem(robot, path, joint_acceleration_limits=acc)
+    closed = kr.Problem(robot, path, joint_acceleration_limits=acc, joint_velocity_limits=None)
     curve = kr.Problem(robot, path, joint_acceleration_limits=acc,
-                       torque_limits=kr.TorqueSpeedCurve([30.0, 12.0], [1e9, 1e9]))
+                       torque_limits=kr.TorqueSpeedCurve([30.0, 12.0], [1e9, 1e9]),
+                       joint_velocity_limits=None)
     assert type(closed.xset).__name__ == "ClosedFormRows"
     assert type(curve.xset).__name__ == "Numeric"
     s = np.linspace(0, 1, 201)
@@ -203,9 +206,10 @@ def test_acceleration_limited_set_is_sound(ur5_accel):
 def _planar_pair():
     path = kr.JointLine([0.6769, -0.6174], [1.4926, -1.5299])
     robot = kr.robots.planar2r(torque_limits=(40, 3.7306))
-    constant = kr.Problem(robot, path)
+    constant = kr.Problem(robot, path, joint_velocity_limits=None)
     curve = kr.Problem(robot, path,
-                       torque_limits=kr.TorqueSpeedCurve([40, 3.7306], [1e6, 1e6]))
+                       torque_limits=kr.TorqueSpeedCurve([40, 3.7306], [1e6, 1e6]),
+                       joint_velocity_limits=None)
     return constant, curve
 
 
@@ -245,7 +249,8 @@ def test_torque_speed_curve_that_cannot_hold_still():
 def test_torque_speed_curve_with_no_feasible_speed_is_empty():
     path = kr.JointLine([0.6769, -0.6174], [1.4926, -1.5299])
     robot = kr.robots.planar2r(torque_limits=(0.5, 0.05))
-    weak = kr.Problem(robot, path, torque_limits=kr.TorqueSpeedCurve([0.5, 0.05], [2.0, 2.0]))
+    weak = kr.Problem(robot, path, torque_limits=kr.TorqueSpeedCurve([0.5, 0.05], [2.0, 2.0]),
+                      joint_velocity_limits=None)
     with pytest.raises(kr.InfeasibleError, match="X is empty at s = .*admit no sd"):
         weak.constraint_bounds(np.linspace(0, 1, 11))
 

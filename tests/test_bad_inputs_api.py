@@ -111,7 +111,8 @@ def test_integration_tolerances_above_the_certified_bound_refused(name, value):
 @pytest.mark.parametrize("alpha0", [math.nan, -1.0, math.inf, "1e-6", True, None])
 def test_problem_alpha0_refused(alpha0):
     robot = kr.robots.planar2r()
-    _refused(lambda: kr.Problem(robot, kr.JointLine([0.3, 0.2], [1.4, -0.9]), alpha0=alpha0),
+    _refused(lambda: kr.Problem(robot, kr.JointLine([0.3, 0.2], [1.4, -0.9]), alpha0=alpha0,
+                                joint_velocity_limits=None),
              "alpha0")
 
 
@@ -120,18 +121,20 @@ def test_problem_alpha0_negative_does_not_switch_the_check_off():
     path = kr.JointSpline([[0.0, 0.0], [1.0, 1.0], [0.0, 0.0]], s=[0.0, 0.5, 1.0])
     robot = kr.robots.planar2r()
     with pytest.raises(kr.AssumptionError):
-        kr.Problem(robot, path)
-    _refused(lambda: kr.Problem(robot, path, alpha0=-1), "alpha0")
+        kr.Problem(robot, path, joint_velocity_limits=None)
+    _refused(lambda: kr.Problem(robot, path, alpha0=-1, joint_velocity_limits=None), "alpha0")
 
 
 def test_problem_single_state_limit_not_in_a_list():
     robot = kr.robots.planar2r()
     line = kr.JointLine([0.3, 0.2], [1.4, -0.9])
     ke = kr.KineticEnergyLimit(5.0)
-    err = _refused(lambda: kr.Problem(robot, line, extra_limits=ke), "extra_limits")
+    err = _refused(lambda: kr.Problem(robot, line, extra_limits=ke,
+                                      joint_velocity_limits=None), "extra_limits")
     assert "KineticEnergyLimit" in str(err)
-    assert kr.Problem(robot, line, extra_limits=[ke]).limits == (ke,)
-    _refused(lambda: kr.Problem(robot, line, extra_limits=[ke, 3]), "extra_limits")
+    assert kr.Problem(robot, line, extra_limits=[ke], joint_velocity_limits=None).limits == (ke,)
+    _refused(lambda: kr.Problem(robot, line, extra_limits=[ke, 3],
+                                joint_velocity_limits=None), "extra_limits")
 
 
 @pytest.mark.parametrize(("kwargs", "field"), [
@@ -155,9 +158,9 @@ def test_problem_robot_and_path_types():
     robot = kr.robots.planar2r()
     line = kr.JointLine([0.3, 0.2], [1.4, -0.9])
     with pytest.raises(kr.InvalidInputError, match=r"^robot: expected a kinoreach.Robot, got str"):
-        kr.Problem("ur5", line)
+        kr.Problem("ur5", line, joint_velocity_limits=None)
     with pytest.raises(kr.InvalidInputError, match=r"^path: expected"):
-        kr.Problem(robot, [[0, 0], [1, 1]])
+        kr.Problem(robot, [[0, 0], [1, 1]], joint_velocity_limits=None)
 
 
 def test_torque_magnitude_bound_in_the_limit_constructors():
@@ -181,7 +184,8 @@ def test_api_torque_limits_1e300_refused_fast():
     line = kr.JointLine(np.zeros(6), np.ones(6) * 0.5)
     t0 = time.perf_counter()
     with pytest.raises(kr.InvalidInputError, match="magnitude must be <= 1e"):
-        kr.Problem(robot, line, torque_limits=(-1e300 * np.ones(6), 1e300 * np.ones(6)))
+        kr.Problem(robot, line, torque_limits=(-1e300 * np.ones(6), 1e300 * np.ones(6)),
+                   joint_velocity_limits=None)
     assert time.perf_counter() - t0 < 1.0
 
 

@@ -20,7 +20,7 @@ def test_assumption1_zero_speed_between_grid_points_is_found():
     wp = [[0.0, 0.0], [1.0, 1.0], [0.0, 0.0]]
     path = kr.JointSpline(wp, s=[0.0, 0.50012345, 1.0])
     with pytest.raises(kr.AssumptionError, match=r"path: .*s = 0\.50004") as info:
-        kr.Problem(kr.robots.planar2r(), path)
+        kr.Problem(kr.robots.planar2r(), path, joint_velocity_limits=None)
     assert info.value.field == "path"
     # the same on the generic check (dense grid + bounded refinement)
     with pytest.raises(kr.AssumptionError, match=r"s = 0\.50004"):
@@ -114,7 +114,7 @@ def test_planar_arc_is_continuous_across_minus_x_axis():
 def test_planar_arc_problem_sample_and_closed_loop_torques():
     robot = kr.robots.planar2r()
     path = kr.PlanarArc(**ARC)
-    problem = kr.Problem(robot, path)
+    problem = kr.Problem(robot, path, joint_velocity_limits=None)
     s = np.linspace(0.0, 1.0, 4001)
     smp = problem.sample(s)
     assert np.abs(np.diff(smp.q, axis=0)).max() < 1e-2
@@ -150,16 +150,16 @@ class _JumpPath(Path):
 def test_dynamics_cache_missing_its_tolerance_is_not_used():
     robot = kr.robots.planar2r()
     path = _JumpPath()
-    problem = kr.Problem(robot, path)
+    problem = kr.Problem(robot, path, joint_velocity_limits=None)
     s = np.linspace(0.0, 1.0, 1001)
     exact = project(robot.model, robot.model.createData(), path, s)
     smp = problem.sample(s)
     for name in ("q", "M", "C", "g"):
         np.testing.assert_allclose(getattr(smp, name), getattr(exact, name), rtol=1e-12,
                                    atol=1e-12, err_msg=name)
-    ref = kr.Problem(robot, path, cache_tol=None)
+    ref = kr.Problem(robot, path, cache_tol=None, joint_velocity_limits=None)
     for sk in (0.2, 0.37 + 1e-4, 0.5):
-        assert problem.accel_point(sk, 0.7) == pytest.approx(ref.accel_point(sk, 0.7),
+        assert problem.xset.accel_point(sk, 0.7) == pytest.approx(ref.xset.accel_point(sk, 0.7),
                                                              rel=1e-12)
     cache = DynamicsCache(robot.model, robot.model.createData(), path, max_panels=256)
     assert not cache.converged and cache.max_error > cache.tol
@@ -179,14 +179,15 @@ def _unbounded_case(kind, tmp_path, ur5):
     if kind == "pendulum":
         urdf = tmp_path / "pendulum.urdf"
         urdf.write_text(PENDULUM_URDF)
-        return kr.Problem(kr.Robot.from_urdf(urdf), kr.JointLine([-1.0], [1.0]))
+        return kr.Problem(kr.Robot.from_urdf(urdf), kr.JointLine([-1.0], [1.0]), joint_velocity_limits=None)
     if kind == "ur5_wrist3":
         q0 = np.array([np.pi / 2, -np.pi / 2, np.pi / 3, -np.pi / 2, -np.pi / 2, 0.0])
         q1 = q0.copy()
         q1[5] = 2.0
-        return kr.Problem(ur5, kr.JointLine(q0, q1))
+        return kr.Problem(ur5, kr.JointLine(q0, q1), joint_velocity_limits=None)
     # a straight 2R arm turning about joint 1 without gravity: C(s) = g(s) = 0
-    return kr.Problem(kr.robots.planar2r(gravity=False), kr.JointLine([0.3, 0.0], [1.4, 0.0]))
+    return kr.Problem(kr.robots.planar2r(gravity=False), kr.JointLine([0.3, 0.0], [1.4, 0.0]),
+                      joint_velocity_limits=None)
 
 
 @pytest.mark.parametrize("kind", ["pendulum", "ur5_wrist3", "planar2r_no_gravity"])
@@ -224,7 +225,7 @@ def test_load_robot_without_effort_limits_needs_torque_limits():
     np.testing.assert_array_equal(robot.velocity_limits, [4.0, 5.0])
     # the URDF's lower = upper = 0 placeholders are no position limits
     assert np.all(np.isinf(robot.position_limits[0])) and np.all(np.isinf(robot.position_limits[1]))
-    problem = kr.Problem(robot, kr.JointLine([0.2, 0.1], [0.9, -0.4]))
+    problem = kr.Problem(robot, kr.JointLine([0.2, 0.1], [0.9, -0.4]), joint_velocity_limits=None)
     target = kr.Target(0.8, 0.2, 0.6)
     ras = kr.reach_avoid_set(problem, target, eps=1e-2)
     traj = kr.simulate(problem, ras.controller(), (0.0, 0.5 * ras.x_d[1]), target)
@@ -291,7 +292,7 @@ def test_torque_callable_with_min_above_max():
 
     with pytest.raises(kr.InvalidInputError,
                        match=r"^torque_limits: .*tau_min > tau_max for joint 1") as info:
-        problem = kr.Problem(robot, path, torque_limits=crossed)
+        problem = kr.Problem(robot, path, torque_limits=crossed, joint_velocity_limits=None)
         kr.reach_avoid_set(problem, kr.Target(0.8, 0.5, 1.0), eps=1e-2)
     assert "nan" not in str(info.value).lower()
     assert info.value.field == "torque_limits"
@@ -305,6 +306,6 @@ def test_torque_callable_with_min_equal_max_message_has_no_nan():
         return np.full(q.shape, 5.0), np.full(q.shape, 5.0)
 
     with pytest.raises(kr.InfeasibleError, match="X is empty at s") as info:
-        kr.reach_avoid_set(kr.Problem(robot, path, torque_limits=pinned),
+        kr.reach_avoid_set(kr.Problem(robot, path, torque_limits=pinned, joint_velocity_limits=None),
                            kr.Target(0.8, 0.5, 1.0), eps=1e-2)
     assert "nan" not in str(info.value).lower()

@@ -28,7 +28,7 @@ def robot():
 
 
 def line(robot, a, b):
-    return kr.Problem(robot, kr.JointLine(a, b))
+    return kr.Problem(robot, kr.JointLine(a, b), joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")

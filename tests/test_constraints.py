@@ -55,7 +55,7 @@ def test_velocity_limit_matches_toppra_spline_xarm7():
     rng = np.random.default_rng(3)
     lo, hi = robot.position_limits
     wp = rng.uniform(0.4 * lo, 0.4 * hi, size=(5, robot.nv))
-    problem = kr.Problem(robot, kr.JointSpline(wp))
+    problem = kr.Problem(robot, kr.JointSpline(wp), joint_velocity_limits=None)
     grid, sd_max = feasible_sd_max(problem, 3000)
     np.testing.assert_allclose(problem.velocity_limit(grid), sd_max, rtol=2e-3)
 
@@ -112,7 +112,7 @@ def test_kinks_and_one_sided_slopes(ur5_problem):
 
 def test_extra_limits_closed_forms(ur5):
     path = kr.JointLine([0.5, -1.0, 1.0, 0.2, 0.3, 0.1], [1.0, -0.5, 0.2, 0.0, 0.8, 0.4])
-    base = kr.Problem(ur5, path)
+    base = kr.Problem(ur5, path, joint_velocity_limits=None)
     e_max, v_ee = 5.0, 0.4
     p = kr.Problem(ur5, path, joint_velocity_limits=[0.5] * 6,
                    extra_limits=[kr.KineticEnergyLimit(e_max),
@@ -143,11 +143,12 @@ def test_extra_limits_closed_forms(ur5):
 
 def test_lower_curve_and_empty_set(ur5):
     path = kr.JointLine([0.5, -1.0, 1.0, 0.2, 0.3, 0.1], [1.0, -0.5, 0.2, 0.0, 0.8, 0.4])
-    p = kr.Problem(ur5, path, extra_limits=[kr.VelocityCurve(lambda s: 0.2 + 0 * s, "lower")])
+    p = kr.Problem(ur5, path, extra_limits=[kr.VelocityCurve(lambda s: 0.2 + 0 * s, "lower")],
+                   joint_velocity_limits=None)
     np.testing.assert_allclose(p.lower_limit([0.1, 0.7]), 0.2)
     p = kr.Problem(ur5, path, extra_limits=[
         kr.VelocityCurve(lambda s: 0.5 + 0 * s, "lower"),
-        kr.VelocityCurve([[0, 1.0], [0.5, 0.1], [1, 1.0]])])
+        kr.VelocityCurve([[0, 1.0], [0.5, 0.1], [1, 1.0]])], joint_velocity_limits=None)
     with pytest.raises(kr.InfeasibleError, match="X is empty at s = "):
         p.velocity_limit(np.linspace(0, 1, 101))
 
@@ -156,8 +157,8 @@ def test_torque_speed_curve_velocity_limit(ur5):
     path = kr.JointLine([0.5, -1.0, 1.0, 0.2, 0.3, 0.1], [1.0, -0.5, 0.2, 0.0, 0.8, 0.4])
     stall = kr.robots.UR5_TORQUE_LIMITS
     w0 = np.full(6, 3.0)
-    p = kr.Problem(ur5, path, torque_limits=kr.TorqueSpeedCurve(stall, w0))
-    const = kr.Problem(ur5, path)
+    p = kr.Problem(ur5, path, torque_limits=kr.TorqueSpeedCurve(stall, w0), joint_velocity_limits=None)
+    const = kr.Problem(ur5, path, joint_velocity_limits=None)
     s = np.linspace(0, 1, 21)
     cu = p.velocity_limit(s)
     assert np.all(cu < const.velocity_limit(s))
@@ -171,7 +172,7 @@ def test_torque_speed_curve_velocity_limit(ur5):
         return (-stall * np.clip(1 - np.abs(dq) / w0, 0, 1),
                 stall * np.clip(1 - np.abs(dq) / w0, 0, 1))
 
-    pc = kr.Problem(ur5, path, torque_limits=fn)
+    pc = kr.Problem(ur5, path, torque_limits=fn, joint_velocity_limits=None)
     np.testing.assert_allclose(pc.velocity_limit(s), cu, rtol=1e-12)
 
 
@@ -197,9 +198,11 @@ def test_point_forms_match_the_array_forms(ur5, s, y, robot):
     """The integrators' plain-Python hot paths equal the vectorised formulas."""
     from kinoreach.xset.candidates import accel_candidates, torque_sq_bounds, torque_sq_bounds_point
     if robot == "ur5":
-        problem = kr.Problem(ur5, kr.JointLine([0.3, -1.2, 1.0, 0.4, 0.8, -0.6], np.zeros(6)))
+        problem = kr.Problem(ur5, kr.JointLine([0.3, -1.2, 1.0, 0.4, 0.8, -0.6], np.zeros(6)),
+                             joint_velocity_limits=None)
     else:
-        problem = kr.Problem(kr.robots.planar2r(), kr.JointLine([0.3, 0.2], [1.4, -0.9]))
+        problem = kr.Problem(kr.robots.planar2r(), kr.JointLine([0.3, 0.2], [1.4, -0.9]),
+                             joint_velocity_limits=None)
     smp = problem.sample(s)
     tmin, tmax = problem.torque.tau_min, problem.torque.tau_max
     up, lo = torque_sq_bounds(smp, tmin, tmax)
@@ -208,7 +211,7 @@ def test_point_forms_match_the_array_forms(ur5, s, y, robot):
         y_lo, y_hi = torque_sq_bounds_point(smp.M[k].tolist(), smp.C[k].tolist(),
                                             smp.g[k].tolist(), tmin.tolist(), tmax.tolist())
         assert y_lo == pytest.approx(lo[k], rel=1e-13) and y_hi == pytest.approx(up[k].min(), rel=1e-13)
-        Dp, Ap = problem.accel_candidates_point(sk, max(y, 0.0))
+        Dp, Ap = problem.xset.accel_candidates_point(sk, max(y, 0.0))
         np.testing.assert_allclose(Dp, D[k], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(Ap, A[k], rtol=1e-9, atol=1e-9)
         for j in range(problem.robot.nv):

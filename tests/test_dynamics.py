@@ -37,7 +37,7 @@ def test_2r_path_dynamics_match_closed_form(m, l, gravity, wp):
     robot = kr.robots.planar2r(lengths=l, masses=m, gravity=gravity)
     path = kr.JointSpline(np.array(wp))
     s = np.linspace(0, 1, 11)
-    problem = kr.Problem(robot, path, check_position_limits=False, alpha0=0.0)
+    problem = kr.Problem(robot, path, check_position_limits=False, alpha0=0.0, joint_velocity_limits=None)
     M, C, g = problem.path_dynamics(s)
     q, dq, ddq = path.q(s), path.dq(s), path.ddq(s)
     for k in range(len(s)):
@@ -71,7 +71,7 @@ def test_cache_converges_on_a_chord_spline_with_near_duplicate_waypoints():
                     / "ur10_chord_stubs_31_waypoints.csv", delimiter=",", skiprows=1)
     robot = kr.robots.load("ur10")
     path = kr.JointSpline(wp, knots="chord")
-    problem = kr.Problem(robot, path)
+    problem = kr.Problem(robot, path, joint_velocity_limits=None)
     cache = problem.dynamics_cache
     assert cache is not None and cache.converged
     assert cache.starts.size < 200 and problem.n_evaluations < 2000
@@ -92,7 +92,7 @@ def test_cache_halves_only_where_needed_and_keeps_its_tolerance():
     robot = kr.robots.planar2r()
     wp = np.array([[0.0, 0.5], [0.6, 0.9], [0.6 + 1e-5, 0.9 + 2e-5], [1.4, 0.2], [2.0, 1.0]])
     path = kr.JointSpline(wp, knots="chord")
-    problem = kr.Problem(robot, path, check_position_limits=False, alpha0=0.0)
+    problem = kr.Problem(robot, path, check_position_limits=False, alpha0=0.0, joint_velocity_limits=None)
     cache = problem.dynamics_cache
     assert cache is not None and cache.converged
     width = 2.0 * cache.half

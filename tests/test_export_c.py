@@ -33,7 +33,7 @@ def _build(header: Path, out: Path, *flags: str) -> Path:
 @pytest.fixture(scope="module", params=["ur5_line", "xarm7_accel"])
 def case(request, tmp_path_factory):
     if request.param == "ur5_line":
-        problem = kr.Problem(kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)))
+        problem = kr.Problem(kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
         target = kr.Target(0.9, 2.0, 4.0)
     else:  # a spline with joint acceleration rows beside the torque rows
         robot = kr.robots.load("xarm7")
@@ -142,7 +142,7 @@ def test_the_header_is_clean_under_address_and_ub_sanitizers(case, tmp_path):
 
 
 def test_a_prefix_must_be_a_c_identifier(tmp_path):
-    problem = kr.Problem(kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)))
+    problem = kr.Problem(kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
     ras = kr.reach_avoid_set(problem, kr.Target(0.9, 2.0, 4.0), eps=0.01)
     with pytest.raises(kr.InvalidInputError) as err:
         export_c(ras, tmp_path / "x.h", prefix="1bad-name")

@@ -14,7 +14,7 @@ from kinoreach.xset.candidates import accel_candidates
 def reference(problem, s0, y0, s1, lam):
     """dy/ds = 2 u with max D_i / min A_i at every evaluation, DOP853 at 1e-12."""
     def fun(s, y):
-        D, A = problem.accel_point(s, np.sqrt(max(y[0], 0.0)))
+        D, A = problem.xset.accel_point(s, np.sqrt(max(y[0], 0.0)))
         return [2.0 * (D + lam * (A - D))]
     return solve_ivp(fun, (s0, s1), [y0], method="DOP853", rtol=1e-12, atol=1e-12,
                      dense_output=True).sol
@@ -57,7 +57,7 @@ def test_round_off_velocity_limits_are_unbounded():
     robot = kr.robots.planar2r(lengths=(0.4, 0.3), masses=(0.5, 1.0), gravity=False,
                                torque_limits=(15.0, 5.0))
     problem = kr.Problem(robot, kr.JointSpline([(0.0, 1.0), (1.0, 1.0), (0.0, 0.0)]),
-                         alpha0=0.2)
+                         alpha0=0.2, joint_velocity_limits=None)
     cu = problem.velocity_limit([0.99, 1.0])
     assert np.isfinite(cu[0]) and cu[0] < 1e3 and np.isinf(cu[1])
     with pytest.raises(kr.InvalidInputError, match="sd0"):
@@ -70,7 +70,7 @@ def ur5_spline(ur5):
     rng = np.random.default_rng(3)
     q0 = np.array([np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3])
     wp = np.cumsum(rng.normal(0, 0.3, (9, 6)), axis=0) * 0.5 + q0
-    return kr.Problem(ur5, kr.JointSpline(wp), check_position_limits=False)
+    return kr.Problem(ur5, kr.JointSpline(wp), check_position_limits=False, joint_velocity_limits=None)
 
 
 def test_plain_float_cache_points_match_the_vector_evaluation(ur5_spline):

@@ -29,7 +29,7 @@ Q_START, Q_END, ELBOW = 0.3, 1.5, 0.8
 @pytest.fixture(scope="module")
 def shoulder_line() -> kr.Problem:
     robot = kr.robots.planar2r(torque_limits=(1e4, TAU))
-    return kr.Problem(robot, kr.JointLine([Q_START, ELBOW], [Q_END, ELBOW]))
+    return kr.Problem(robot, kr.JointLine([Q_START, ELBOW], [Q_END, ELBOW]), joint_velocity_limits=None)
 
 
 def closed_form(problem: kr.Problem, lam: float, s0: float, y0: float):
@@ -191,7 +191,7 @@ def test_a_row_whose_b_is_rounding_noise_is_integrated_at_once():
     a = np.array([-0.028, 0.779, 0.868, -0.284, 0.143, -0.356, 0.189, -0.324, -0.217])
     b = np.array([1.807, 0.852, 0.966, -0.194, 0.209, -0.338, 0.128, -0.324, -0.184])
     problem = kr.Problem(kr.robots.load("panda"), kr.JointLine(a, b),
-                         check_position_limits=False)
+                         check_position_limits=False, joint_velocity_limits=None)
     s0 = 0.5
     y0 = 0.2 * float(problem.boundary_sq("upper", [s0])[0])
     assert flow._mode(problem, 0.5, s0, y0) == (0, 0)

@@ -43,7 +43,7 @@ DATA = Path(__file__).resolve().parent / "data"
 
 def _problem(robot, name, knots):
     wp = np.loadtxt(DATA / name, delimiter=",", skiprows=1)
-    return kr.Problem(kr.robots.load(robot), kr.JointSpline(wp, knots=knots))
+    return kr.Problem(kr.robots.load(robot), kr.JointSpline(wp, knots=knots), joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")

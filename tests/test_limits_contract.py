@@ -79,7 +79,8 @@ def test_limits_list_is_the_keywords_problem(ur5, spline):
                              extra_limits=[KineticEnergyLimit(40.0), VelocityCurve(curve)])
     by_list = kr.Problem(ur5, spline, limits=[
         ConstantTorqueLimit(0.8 * tmin, 0.8 * tmax), JointVelocityLimit(ur5.velocity_limits),
-        JointAccelerationLimit(a_max), KineticEnergyLimit(40.0), VelocityCurve(curve)])
+        JointAccelerationLimit(a_max), KineticEnergyLimit(40.0), VelocityCurve(curve)],
+                         joint_velocity_limits=None)
     _same_problem(by_keywords, by_list)
     assert by_list.xset.closed_form and len(by_list.accel_limits) == 1
     assert [lim.name for lim in by_list.limits] == ["joint_velocity", "kinetic_energy",
@@ -88,7 +89,8 @@ def test_limits_list_is_the_keywords_problem(ur5, spline):
     # the order within a kind is the list's: the columns follow it, X does not
     swapped = kr.Problem(ur5, spline, limits=[
         VelocityCurve(curve), KineticEnergyLimit(40.0), JointVelocityLimit(ur5.velocity_limits),
-        JointAccelerationLimit(a_max), ConstantTorqueLimit(0.8 * tmin, 0.8 * tmax)])
+        JointAccelerationLimit(a_max), ConstantTorqueLimit(0.8 * tmin, 0.8 * tmax)],
+                         joint_velocity_limits=None)
     for x, y in zip(swapped.constraint_bounds(S), by_list.constraint_bounds(S)):
         np.testing.assert_array_equal(x, y)
     assert [lim.name for lim in swapped.limits] == ["velocity_curve", "kinetic_energy",
@@ -98,16 +100,18 @@ def test_limits_list_is_the_keywords_problem(ur5, spline):
 def test_state_dependent_torque_limit_in_the_list(ur5, spline):
     curve = TorqueSpeedCurve(ur5.torque_limits[1], np.full(6, 6.0))
     by_keywords = kr.Problem(ur5, spline, torque_limits=curve,
-                             extra_limits=[KineticEnergyLimit(40.0)])
-    by_list = kr.Problem(ur5, spline, limits=(KineticEnergyLimit(40.0), curve))
+                             extra_limits=[KineticEnergyLimit(40.0)], joint_velocity_limits=None)
+    by_list = kr.Problem(ur5, spline, limits=(KineticEnergyLimit(40.0), curve), joint_velocity_limits=None)
     _same_problem(by_keywords, by_list)
     assert by_list.torque is curve and not by_list.xset.closed_form
 
 
 def test_no_torque_limit_means_the_robots_constant_limits(ur5, spline):
-    default = kr.Problem(ur5, spline)
-    for other in (kr.Problem(ur5, spline, limits=[]), kr.Problem(ur5, spline, []),
-                  kr.Problem(ur5, spline, limits=[ConstantTorqueLimit(*ur5.torque_limits)])):
+    default = kr.Problem(ur5, spline, joint_velocity_limits=None)
+    for other in (kr.Problem(ur5, spline, limits=[], joint_velocity_limits=None),
+                  kr.Problem(ur5, spline, [], joint_velocity_limits=None),
+                  kr.Problem(ur5, spline, limits=[ConstantTorqueLimit(*ur5.torque_limits)],
+                             joint_velocity_limits=None)):
         _same_problem(default, other)
     # no speed limit is added by default: C_u is the torque curve alone
     assert default.limits == () and default.accel_limits == ()
@@ -119,7 +123,8 @@ def test_keywords_and_list_together(ur5, spline):
     ke, vc = KineticEnergyLimit(30.0), VelocityCurve([[0.0, 1.5], [1.0, 2.5]])
     mixed = kr.Problem(ur5, spline, limits=[vc], joint_velocity_limits="robot",
                        extra_limits=[ke])
-    listed = kr.Problem(ur5, spline, limits=[JointVelocityLimit(ur5.velocity_limits), ke, vc])
+    listed = kr.Problem(ur5, spline, limits=[JointVelocityLimit(ur5.velocity_limits), ke, vc],
+                        joint_velocity_limits=None)
     _same_problem(mixed, listed)
 
 
@@ -133,8 +138,8 @@ def test_a_speed_limit_of_the_users_own(ur5, spline):
         def upper_sq(self, model, data, sample):
             return np.full((len(sample), 1), 0.25)  # ṡ ≤ 0.5
 
-    plain = kr.Problem(ur5, spline)
-    capped = kr.Problem(ur5, spline, limits=[Cap()])
+    plain = kr.Problem(ur5, spline, joint_velocity_limits=None)
+    capped = kr.Problem(ur5, spline, limits=[Cap()], joint_velocity_limits=None)
     np.testing.assert_array_equal(capped.velocity_limit(S),
                                   np.minimum(plain.velocity_limit(S), 0.5))
     assert "cap" in capped.active_constraint(S) and "cap" in capped.limit_curves(S)
@@ -152,32 +157,42 @@ def _refused(fn, field: str, *words: str):
 def test_wrong_limits_are_refused_naming_the_item(ur5, spline):
     ke = KineticEnergyLimit(40.0)
     tl = ConstantTorqueLimit(*ur5.torque_limits)
-    _refused(lambda: kr.Problem(ur5, spline, limits=ke), "limits", "KineticEnergyLimit")
-    _refused(lambda: kr.Problem(ur5, spline, limits="robot"), "limits", "str")
-    _refused(lambda: kr.Problem(ur5, spline, limits=None), "limits", "NoneType")
-    _refused(lambda: kr.Problem(ur5, spline, limits=[ke, 3]), "limits[1]", "int")
-    _refused(lambda: kr.Problem(ur5, spline, limits=[ur5.torque_limits]), "limits[0]", "tuple")
-    _refused(lambda: kr.Problem(ur5, spline, limits=[ke, "ee_speed"]), "limits[1]", "str")
+    _refused(lambda: kr.Problem(ur5, spline, limits=ke,
+                                joint_velocity_limits=None), "limits", "KineticEnergyLimit")
+    _refused(lambda: kr.Problem(ur5, spline, limits="robot", joint_velocity_limits=None), "limits", "str")
+    _refused(lambda: kr.Problem(ur5, spline, limits=None, joint_velocity_limits=None), "limits", "NoneType")
+    _refused(lambda: kr.Problem(ur5, spline, limits=[ke, 3], joint_velocity_limits=None), "limits[1]", "int")
+    _refused(lambda: kr.Problem(ur5, spline, limits=[ur5.torque_limits],
+                                joint_velocity_limits=None), "limits[0]", "tuple")
+    _refused(lambda: kr.Problem(ur5, spline, limits=[ke, "ee_speed"],
+                                joint_velocity_limits=None), "limits[1]", "str")
     _refused(lambda: kr.Problem(ur5, spline, limits=[tl, ke, TorqueSpeedCurve(np.ones(6),
-                                                                              np.ones(6))]),
+                                                                              np.ones(6))],
+                                joint_velocity_limits=None),
              "limits[2]", "TorqueSpeedCurve", "at most one")
-    _refused(lambda: kr.Problem(ur5, spline, limits=[ke, tl], torque_limits=ur5.torque_limits),
+    _refused(lambda: kr.Problem(ur5, spline, limits=[ke, tl], torque_limits=ur5.torque_limits,
+                                joint_velocity_limits=None),
              "limits[1]", "ConstantTorqueLimit", "torque_limits")
 
     class Odd(RowLimit):
         name = "odd"
 
-    _refused(lambda: kr.Problem(ur5, spline, limits=[Odd()]), "limits[0]", "Odd", "TorqueLimit")
+    _refused(lambda: kr.Problem(ur5, spline, limits=[Odd()],
+                                joint_velocity_limits=None), "limits[0]", "Odd", "TorqueLimit")
 
 
 def test_a_listed_limit_is_checked_against_the_robot(ur5, spline):
     with pytest.raises(kr.InvalidInputError, match="torque_limits: expected 6 joints, got 2"):
-        kr.Problem(ur5, spline, limits=[ConstantTorqueLimit([-1.0, -1.0], [1.0, 1.0])])
-    _refused(lambda: kr.Problem(ur5, spline, limits=[JointVelocityLimit([1.0, 1.0])]),
+        kr.Problem(ur5, spline, limits=[ConstantTorqueLimit([-1.0, -1.0], [1.0, 1.0])],
+                   joint_velocity_limits=None)
+    _refused(lambda: kr.Problem(ur5, spline, limits=[JointVelocityLimit([1.0, 1.0])],
+                                joint_velocity_limits=None),
              "limits.joint_velocity")
-    _refused(lambda: kr.Problem(ur5, spline, limits=[JointAccelerationLimit([1.0])]),
+    _refused(lambda: kr.Problem(ur5, spline, limits=[JointAccelerationLimit([1.0])],
+                                joint_velocity_limits=None),
              "limits.joint_acceleration")
-    _refused(lambda: kr.Problem(ur5, spline, limits=[EndEffectorSpeedLimit("nowhere", 1.0)]),
+    _refused(lambda: kr.Problem(ur5, spline, limits=[EndEffectorSpeedLimit("nowhere", 1.0)],
+                                joint_velocity_limits=None),
              "limits.ee_speed.frame")
 
 
@@ -190,8 +205,8 @@ def test_torque_limit_subclass_in_the_list(ur5, spline):
             return np.broadcast_to(0.5 * lo, q.shape), np.broadcast_to(0.5 * hi, q.shape)
 
     half = Half()
-    problem = kr.Problem(ur5, spline, limits=[half])
-    ref = kr.Problem(ur5, spline, torque_limits=CallableTorqueLimit(half.bounds))
+    problem = kr.Problem(ur5, spline, limits=[half], joint_velocity_limits=None)
+    ref = kr.Problem(ur5, spline, torque_limits=CallableTorqueLimit(half.bounds), joint_velocity_limits=None)
     for x, y in zip(problem.constraint_bounds(S), ref.constraint_bounds(S)):
         np.testing.assert_array_equal(x, y)
     assert problem.torque is half and problem.describe()["torque_limits"] == {"kind": "Half"}

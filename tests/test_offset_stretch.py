@@ -47,7 +47,8 @@ def unsplit():
 @pytest.fixture(scope="module")
 def sawtooth(unsplit):
     wp = np.loadtxt(WAYPOINTS, delimiter=",", skiprows=1)
-    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"))
+    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"),
+                         joint_velocity_limits=None)
     ras = kr.reach_avoid_set(problem, TARGET, EPS)
     offsets = [p for p in ras.upper_sweep.pieces
                if isinstance(p, BoundaryStretch) and p.offset > 0.0]
@@ -126,7 +127,8 @@ def test_left_limit_starts_take_the_offset_stretch_too(unsplit):
     there: an I_in between the knots 0.69227738 and 0.69227916)."""
     wp = np.loadtxt(Path(__file__).resolve().parent / "data" / "xarm7_chord_45_waypoints.csv",
                     delimiter=",", skiprows=1)
-    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"))
+    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"),
+                         joint_velocity_limits=None)
     target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.049110073242475565)
     for eps in (1e-4, 1e-5):
         ras = kr.reach_avoid_set(problem, target, eps)

@@ -56,7 +56,7 @@ def _waypoints(name):
 def ur10():
     """The stress corpus's case ur10/chord/m=40/path1/target0 (seed 4242), eps = 1e-2."""
     path = kr.JointSpline(_waypoints("ur10_chord_40_waypoints.csv"), knots="chord")
-    problem = kr.Problem(kr.robots.load("ur10"), path)
+    problem = kr.Problem(kr.robots.load("ur10"), path, joint_velocity_limits=None)
     target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.02261755746341226)
     return problem, kr.reach_avoid_set(problem, target, 1e-2)
 
@@ -67,7 +67,7 @@ def xarm_quintic():
     a quintic B-spline through 50 waypoints at uniform knots."""
     wp = _waypoints("xarm7_quintic_50_waypoints.csv")
     path = kr.path_from(make_interp_spline(np.linspace(0.0, 1.0, wp.shape[0]), wp, k=5))
-    problem = kr.Problem(kr.robots.load("xarm7"), path)
+    problem = kr.Problem(kr.robots.load("xarm7"), path, joint_velocity_limits=None)
     target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.049235802379788605)
     return problem, kr.reach_avoid_set(problem, target, 1e-2)
 

@@ -54,18 +54,18 @@ def test_arc_outside_workspace_is_refused():
 def test_assumption1_is_checked(ur5):
     q = np.zeros(6)
     with pytest.raises(kr.AssumptionError, match="Assumption 1.*s = 0"):
-        kr.Problem(ur5, kr.JointLine(q, q))
+        kr.Problem(ur5, kr.JointLine(q, q), joint_velocity_limits=None)
     # a spline that stops in joint space half way
     wp = np.array([[0.0], [1.0], [1.0], [2.0]])
     p = kr.JointSpline(np.c_[wp, wp], s=[0, 0.4, 0.6, 1.0])
     robot = kr.robots.planar2r()
     with pytest.raises(kr.AssumptionError):
-        kr.Problem(robot, p, alpha0=0.5)
+        kr.Problem(robot, p, alpha0=0.5, joint_velocity_limits=None)
 
 
 def test_position_limits_are_checked(ur5):
     with pytest.raises(kr.InvalidInputError, match="position limits of elbow_joint"):
-        kr.Problem(ur5, kr.JointLine(np.zeros(6), [0, 0, 4.0, 0, 0, 0]))
+        kr.Problem(ur5, kr.JointLine(np.zeros(6), [0, 0, 4.0, 0, 0, 0]), joint_velocity_limits=None)
 
 
 @pytest.mark.parametrize("args, field", [
@@ -84,4 +84,4 @@ def test_bad_path_inputs_name_field(args, field):
 
 def test_wrong_joint_count(ur5):
     with pytest.raises(kr.InvalidInputError, match="path: has 2 joints"):
-        kr.Problem(ur5, kr.JointLine([0, 0], [1, 1]))
+        kr.Problem(ur5, kr.JointLine([0, 0], [1, 1]), joint_velocity_limits=None)

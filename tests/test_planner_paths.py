@@ -69,7 +69,7 @@ def load(csv: FsPath) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def ur10_problem():
-    return kr.Problem(kr.robots.load("ur10"), kr.JointSpline(load(UR10_CSV)))
+    return kr.Problem(kr.robots.load("ur10"), kr.JointSpline(load(UR10_CSV)), joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,7 @@ def assert_trajectories_inside(problem: kr.Problem, ras: kr.ReachAvoidSet,
 def test_mode_probe_does_not_jump_over_the_active_joint(ur10_problem):
     # the start of Algorithm 2's trajectory at eps = 1e-3, on the zero inertia of joint 0
     s, y = 0.8249479274550449, 0.6045720630354317
-    D, _ = ur10_problem.accel_candidates_point(s, y)
+    D, _ = ur10_problem.xset.accel_candidates_point(s, y)
     assert int(np.argmax(D)) == 1 and D[1] - sorted(D)[-2] > 1e5  # no tie: joint 1 leads
     kD, _ = flow._mode(ur10_problem, 0.0, s, y)
     assert kD == 1  # the old fixed 1e-8 probe found joint 0 (D_0 = -2.7e13 here)
@@ -172,7 +172,7 @@ def test_ur10_csv_no_boundary_stretch_where_s_is_positive(ur10_problem, ur10_set
 @needs_csv
 @pytest.mark.parametrize("eps", [1e-6])
 def test_ur10_quintic_bspline_solves(eps):
-    problem = kr.Problem(kr.robots.load("ur10"), QuinticSpline(load(UR10_CSV)))
+    problem = kr.Problem(kr.robots.load("ur10"), QuinticSpline(load(UR10_CSV)), joint_velocity_limits=None)
     ras = kr.reach_avoid_set(problem, TARGET, eps)
     assert ras.s_min == 0.0
     assert_trajectories_inside(problem, ras, zero_inertia_points(problem))
@@ -183,7 +183,7 @@ def test_xarm7_stub_path_does_not_step_over_a_dip():
     with near-duplicate waypoints: the backward trajectory from s = 1 passed over the
     C_u dip at the zero inertia of joint 0 near s = 0.2457 between steps; the switch to
     joint 0 then found D_0 = +1e9 > A and the integrator stalled."""
-    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(load(XARM7_CSV)))
+    problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(load(XARM7_CSV)), joint_velocity_limits=None)
     ras = kr.reach_avoid_set(problem, TARGET, 1e-2)
     zeros = zero_inertia_points(problem)
     near = zeros[np.abs(zeros - 0.2457) < 1e-3]
@@ -252,7 +252,7 @@ def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
     wp = np.loadtxt(FsPath(__file__).parent / "data" / "panda_chord_31_waypoints.csv",
                     delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
-    problem = kr.Problem(kr.robots.load("panda"), kr.JointSpline(wp, s=d / d[-1]))
+    problem = kr.Problem(kr.robots.load("panda"), kr.JointSpline(wp, s=d / d[-1]), joint_velocity_limits=None)
     knot = 0.16764680717663505
     left, at = np.sqrt(problem.boundary_sq("upper", [knot - 1e-12, knot + 1e-13]))
     assert at - left > 2e-4  # the step is larger than eps

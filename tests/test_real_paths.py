@@ -109,7 +109,8 @@ def test_csv_columns_are_matched_to_the_robot_joint_order(tmp_path, ur10, ur10_w
     np.testing.assert_allclose(a.knots, np.r_[0, np.cumsum(step)] / step.sum(), atol=1e-15)
     # the same reach-avoid set, and its controller drives the robot within its limits
     target = kr.Target(1.0, 0.0, 0.01)
-    sets = [kr.reach_avoid_set(kr.Problem(ur10, p), target, eps=0.01) for p in (a, b)]
+    sets = [kr.reach_avoid_set(kr.Problem(ur10, p,
+                                          joint_velocity_limits=None), target, eps=0.01) for p in (a, b)]
     np.testing.assert_array_equal(sets[0].upper(s), sets[1].upper(s))
     np.testing.assert_array_equal(sets[0].lower(s), sets[1].lower(s))
     ras = sets[0]
@@ -190,11 +191,12 @@ def test_scipy_cubic_spline_on_a_user_domain_is_the_same_path():
     # the same set on the same robot
     robot = kr.robots.planar2r()
     target = kr.Target(0.8, 0.2, 0.6)
-    sets = [kr.reach_avoid_set(kr.Problem(robot, p), target, eps=0.01) for p in (path, ref)]
+    sets = [kr.reach_avoid_set(kr.Problem(robot, p,
+                                          joint_velocity_limits=None), target, eps=0.01) for p in (path, ref)]
     ss = np.linspace(0, 0.8, 41)
     np.testing.assert_allclose(sets[0].upper(ss), sets[1].upper(ss), rtol=1e-8)
     # user units: x = a + scale s, xdot = scale sdot; then dq/dt = cs'(x) xdot
-    problem = kr.Problem(robot, path)
+    problem = kr.Problem(robot, path, joint_velocity_limits=None)
     run = kr.simulate(problem, sets[0].controller(), (0.0, 0.3), target, rtol=1e-8, atol=1e-10)
     assert run.reached
     xs, xd = path.to_user(run.s, run.sd)
@@ -315,8 +317,9 @@ def test_user_path_through_evaluate_gives_the_joint_line_set():
     robot = kr.robots.planar2r()
     a, b = (0.3, 0.2), (1.4, -0.9)
     target = kr.Target(0.9, 0.3, 0.9)
-    mine = kr.reach_avoid_set(kr.Problem(robot, UserLine(a, b)), target, eps=0.01)
-    ref = kr.reach_avoid_set(kr.Problem(robot, kr.JointLine(a, b)), target, eps=0.01)
+    mine = kr.reach_avoid_set(kr.Problem(robot, UserLine(a, b), joint_velocity_limits=None), target, eps=0.01)
+    ref = kr.reach_avoid_set(kr.Problem(robot, kr.JointLine(a, b),
+                                        joint_velocity_limits=None), target, eps=0.01)
     s = np.linspace(0, 0.9, 31)
     np.testing.assert_allclose(mine.upper(s), ref.upper(s), rtol=1e-9)
     np.testing.assert_allclose(UserLine(a, b).q([0.5]), [[0.85, -0.35]])

@@ -34,7 +34,7 @@ def _console(proc: subprocess.CompletedProcess[str]) -> list[str]:
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
     robot = kr.robots.planar2r()
-    problem = kr.Problem(robot, kr.JointLine([0.3, 0.2], [1.4, -0.9]))
+    problem = kr.Problem(robot, kr.JointLine([0.3, 0.2], [1.4, -0.9]), joint_velocity_limits=None)
     ras = kr.reach_avoid_set(problem, kr.Target(1.0, 0.0, 0.0), eps=0.01)
     fast = ras.fastest([0.0, 0.0])
     run = kr.simulate(problem, ras.controller(), [0.1, 0.5 * float(ras.upper(0.1)[0])],

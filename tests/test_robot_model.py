@@ -102,9 +102,10 @@ def test_payload_gravity_torques_match_the_potential_energy(ur5):
 def test_heavier_payloads_shrink_the_reach_avoid_set(ur5):
     path = kr.JointLine(UR5_Q0, np.zeros(6))
     s = np.array([0.0, 0.2, 0.4, 0.6, 0.8, 0.88])
-    uppers = [kr.reach_avoid_set(kr.Problem(ur5.with_payload("tool0", m), path), UR5_TARGET,
+    uppers = [kr.reach_avoid_set(kr.Problem(ur5.with_payload("tool0", m), path,
+                                            joint_velocity_limits=None), UR5_TARGET,
                                  eps=0.01).upper(s) for m in (0.0, 2.0, 4.0)]
-    ref = kr.reach_avoid_set(kr.Problem(ur5, path), UR5_TARGET, eps=0.01).upper(s)
+    ref = kr.reach_avoid_set(kr.Problem(ur5, path, joint_velocity_limits=None), UR5_TARGET, eps=0.01).upper(s)
     np.testing.assert_allclose(uppers[0], ref, rtol=1e-12)  # 0 kg changes nothing
     assert np.all(uppers[1] < uppers[0]) and np.all(uppers[2] < uppers[1])
 
@@ -170,7 +171,7 @@ def test_kinova_spline_solves_and_closed_loop_torques_match_rnea(kinova):
     wp = [[0, 2.9, 1.3, 0, 2.0, 0], [0.8, 3.3, 1.8, 1.0, 2.5, 1.5],
           [1.6, 3.0, 2.4, 2.5, 3.0, 3.5], [2.5, 2.6, 2.0, 3.5, 3.6, 7.0]]
     problem = kr.Problem(kinova, kr.JointSpline(wp), extra_limits=[
-        kr.EndEffectorSpeedLimit("j2s6s200_end_effector", 2.0)])
+        kr.EndEffectorSpeedLimit("j2s6s200_end_effector", 2.0)], joint_velocity_limits=None)
     target = kr.Target(0.9, 0.5, 1.5)
     ras = kr.reach_avoid_set(problem, target, eps=0.01)
     x0 = (0.0, 0.5 * (ras.lower([0.0])[0] + ras.upper([0.0])[0]))  # inside R_eps (and X)
@@ -231,7 +232,7 @@ def test_wall_mount_gravity_equals_a_rotated_base(ur5):
     assert np.abs(a.g - project(ur5.model, ur5.model.createData(), path, s).g).max() > 1.0
     target = kr.Target(0.9, 0.5, 1.0)
     ss = np.linspace(0, 0.85, 18)
-    up = [kr.reach_avoid_set(kr.Problem(r, path), target, eps=0.01).upper(ss)
+    up = [kr.reach_avoid_set(kr.Problem(r, path, joint_velocity_limits=None), target, eps=0.01).upper(ss)
           for r in (wall, rotated)]
     np.testing.assert_allclose(up[0], up[1], rtol=1e-8)
     with pytest.raises(kr.InvalidInputError, match="robot.gravity: expected 3 values"):

@@ -123,7 +123,7 @@ def test_teeth_start_where_full_deceleration_stays_in_x(grown):
     runs.append(run)
 
     def rhs(s, y):
-        return [2.0 * problem.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
+        return [2.0 * problem.xset.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
 
     def stops(s, y):  # full deceleration may stop the motion (ṡ = 0) on the way
         return y[0]
@@ -155,7 +155,7 @@ def test_each_tooth_is_a_trajectory_of_full_deceleration(grown):
             continue
 
         def rhs(s, y):
-            return [2.0 * problem.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
+            return [2.0 * problem.xset.accel_point(s, np.sqrt(max(y[0], 0.0)))[0]]
 
         sol = solve_ivp(rhs, (p.s_start, p.s_end), [p.sd_start ** 2], method="DOP853",
                         rtol=1e-12, atol=1e-16, dense_output=True)

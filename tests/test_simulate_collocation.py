@@ -109,7 +109,8 @@ def test_a_controller_of_a_stronger_robot_leaves_x_upward(ur5_problem, s0):
     0.99 C_u: the real robot goes above its C_u. left_upper, as in time, where the
     events of the time integration put it (ṡ = C_u (1 + leave_tol))."""
     lo, hi = ur5_problem.torque.tau_min, ur5_problem.torque.tau_max
-    strong = kr.Problem(kr.robots.ur5(torque_limits=(1.5 * lo, 1.5 * hi)), ur5_problem.path)
+    strong = kr.Problem(kr.robots.ur5(torque_limits=(1.5 * lo, 1.5 * hi)), ur5_problem.path,
+                        joint_velocity_limits=None)
     ctrl = kr.reach_avoid_set(strong, README, eps=0.01).controller()
     x0 = [s0, 0.99 * float(ur5_problem.velocity_limit([s0])[0])]
     run = kr.simulate(ur5_problem, ctrl, x0, README, method="collocation")

@@ -41,7 +41,8 @@ def bounded(seconds: int = WALL):
 def rest_cases(ur5_problem):
     """(problem, controller) of the README's UR5 path with the rest target, gravity on
     and off."""
-    flat = kr.Problem(kr.robots.ur5(gravity=False), kr.JointLine(UR5_Q0, np.zeros(6)))
+    flat = kr.Problem(kr.robots.ur5(gravity=False), kr.JointLine(UR5_Q0, np.zeros(6)),
+                      joint_velocity_limits=None)
     return {g: (p, kr.reach_avoid_set(p, REST, eps=0.01).controller())
             for g, p in ((True, ur5_problem), (False, flat))}
 

@@ -29,7 +29,8 @@ def _path(robot: kr.Robot) -> kr.JointSpline:
 def _scaled_set(robot: kr.Robot, path: kr.JointSpline, a: float) -> tuple[np.ndarray, ...]:
     """Z_u / √a, Z_l / √a on 2001 points and the set's situation, with the target and ε
     scaled by √a as well."""
-    problem = kr.Problem(robot, path, extra_limits=[kr.JointAccelerationLimit([a] * robot.nv)])
+    problem = kr.Problem(robot, path, extra_limits=[kr.JointAccelerationLimit([a] * robot.nv)],
+                         joint_velocity_limits=None)
     c = float(problem.velocity_limit([1.0])[0])
     ras = kr.reach_avoid_set(problem, kr.Target(1.0, 0.0, 0.5 * c), 1e-2 * c)
     s = np.linspace(ras.s_min, 1.0, 2001)

@@ -29,7 +29,7 @@ def build(case):
                                gravity=case["gravity"], torque_limits=case["torque"])
     wp = case["waypoints"]
     path = kr.JointLine(*wp) if len(wp) == 2 else kr.JointSpline(wp)
-    problem = kr.Problem(robot, path, alpha0=0.2)
+    problem = kr.Problem(robot, path, alpha0=0.2, joint_velocity_limits=None)
     c_l, c_u = (v[0] for v in problem.constraint_bounds([case["c"]]))
     if not (np.isfinite(c_u) and c_u - c_l > 0.1):
         raise kr.InfeasibleError("target slice too thin for this test")

@@ -57,7 +57,7 @@ def ur10_problem():
 
 @pytest.fixture(scope="module")
 def cases():
-    ur5 = kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)))
+    ur5 = kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)), joint_velocity_limits=None)
     xarm = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(XARM_WAYPOINTS),
                       joint_velocity_limits="robot")
     out = {}
@@ -118,7 +118,7 @@ def test_fastest_time_matches_integration_in_time(cases):
     problem, _, fast, _ = cases["ur5"]
 
     def rhs(t, x):
-        return [x[1], problem.accel_point(x[0], max(x[1], 0.0))[1]]
+        return [x[1], problem.xset.accel_point(x[0], max(x[1], 0.0))[1]]
 
     t1 = 0.02  # well before the first switch (λ = 1 from rest)
     sol = solve_ivp(rhs, (0.0, t1), [0.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-14,
@@ -268,7 +268,7 @@ def test_slowest_from_a_state_on_an_unstable_piece_of_z_u():
     zero-inertia point, the forward λ = 0 flow is unstable (integrated again it runs
     off to ṡ² ~ 1e29); the slowest profile follows the piece itself."""
     problem = ur10_problem()
-    problem = kr.Problem(problem.robot, problem.path)  # without velocity limits
+    problem = kr.Problem(problem.robot, problem.path, joint_velocity_limits=None)  # without velocity limits
     ras = kr.reach_avoid_set(problem, kr.Target(1.0, 0.0, 0.01), eps=0.01)
     s0 = 0.2880350878270627
     x0 = [s0, float(ras.upper(s0)[0])]

@@ -17,7 +17,8 @@ UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3
 def pair(ur5):
     """The UR5 line with the cache (closed form) and without (numeric strategy)."""
     path = kr.JointLine(UR5_Q0, np.zeros(6))
-    return kr.Problem(ur5, path), kr.Problem(ur5, path, cache_tol=None)
+    return (kr.Problem(ur5, path, joint_velocity_limits=None),
+            kr.Problem(ur5, path, cache_tol=None, joint_velocity_limits=None))
 
 
 def test_strategy_is_chosen_once_by_the_torque_limits_and_the_cache(ur5, pair):
@@ -25,7 +26,7 @@ def test_strategy_is_chosen_once_by_the_torque_limits_and_the_cache(ur5, pair):
     assert type(fast.xset) is ClosedForm and type(slow.xset) is Numeric
     curve = kr.Problem(ur5, kr.JointLine(UR5_Q0, np.zeros(6)),
                        torque_limits=lambda q, dq: (-np.full((len(q), 6), 20.0),
-                                                    np.full((len(q), 6), 20.0)))
+                                                    np.full((len(q), 6), 20.0)), joint_velocity_limits=None)
     assert type(curve.xset) is Numeric
 
 

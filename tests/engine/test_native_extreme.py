@@ -52,7 +52,7 @@ UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3
 @pytest.fixture(scope="module")
 def paper():
     """The paper's UR5 JointLine, torque limits only (Section VI)."""
-    return kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)))
+    return kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)), joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,8 @@ def xarm_accel():
     lo, hi = robot.position_limits
     wp = rng.uniform(0.4 * lo, 0.4 * hi, size=(6, robot.nv))
     return kr.Problem(robot, kr.JointSpline(wp),
-                      extra_limits=[JointAccelerationLimit([5.0] * robot.nv, [-4.0] * robot.nv)])
+                      extra_limits=[JointAccelerationLimit([5.0] * robot.nv, [-4.0] * robot.nv)],
+                      joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")

@@ -59,7 +59,7 @@ def test_2r_spline_set_inside_toppra(gravity):
     robot = kr.robots.planar2r(lengths=(0.9, 0.7), masses=(1.5, 0.8), gravity=gravity,
                                torque_limits=(18.0, 7.0))
     path = kr.JointSpline([[0.2, 0.3], [0.9, -0.4], [1.6, 0.2], [2.2, -0.6]])
-    problem = kr.Problem(robot, path)
+    problem = kr.Problem(robot, path, joint_velocity_limits=None)
     table = check(problem, kr.Target(0.85, 1.0, 2.0), 8000, (1e-2, 1e-3))
     for eps, gap_u, _gap_l in table:
         assert gap_u <= 1.05 * eps + 2e-6

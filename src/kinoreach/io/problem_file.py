@@ -283,7 +283,8 @@ def build(spec: ProblemSpec) -> BuiltProblem:
     jv = _joint_velocity_limits(lim.joint_velocity, robot)
     problem = _library(ck, "path", lambda: Problem(
         robot, path, torque_limits=torque, joint_velocity_limits=jv,
-        joint_acceleration_limits=lim.joint_acceleration, extra_limits=extra))
+        joint_acceleration_limits="robot" if lim.joint_acceleration is None
+        else lim.joint_acceleration, extra_limits=extra))
     tg = spec.target
     target = _library(ck, "target", lambda: Target(tg.s, tg.sd_min, tg.sd_max))
     sv, sm = spec.solver, spec.simulate

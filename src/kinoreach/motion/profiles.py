@@ -240,7 +240,7 @@ def _sweep(ras: SetView, side: Side, x0: Array,
     arcs: list[_Arc] = []
 
     def accel(x: float, y: float) -> float:
-        D, A = problem.accel_candidates_point(x, float(y))
+        D, A = problem.xset.accel_candidates_point(x, float(y))
         u = blend(lam, max(D), min(A))  # (10): u = D (λ = 0) or A (λ = 1) exactly
         if not math.isfinite(u):
             raise IntegrationError(f"non-finite acceleration at s = {x:.9g}, sd^2 = {y:.6g}")

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._util.validation import N_SCAN_MAX, N_SCAN_MIN, as_choice, as_int, as_states, as_unit_s
 from ..errors import InfeasibleError, InvalidInputError
+from ..model.derived import joint_count_hint
 from ..model.dynamics import DynamicsCache, PathDynamics, PathSample
 from ..model.limits import (
     ConstantTorqueLimit,
@@ -92,10 +93,15 @@ class Problem:
         Conveniences for the same problem; their limits come before ``limits``', each
         kind in order. ``torque_limits``: a ``(tau_min, tau_max)`` pair, a
         :class:`~kinoreach.model.limits.TorqueLimit` or a callable ``f(q, dq) ->
-        (tau_min, tau_max)`` (vectorised, Lipschitz); ``joint_velocity_limits``:
-        ``"robot"`` (the robot's) or ``v_i > 0``; ``joint_acceleration_limits``: a
-        :class:`~kinoreach.model.limits.JointAccelerationLimit` or ``a_max,i > 0``
-        (a_min = −a_max); ``extra_limits``: speed and joint acceleration limits.
+        (tau_min, tau_max)`` (vectorised, Lipschitz); ``extra_limits``: speed and
+        joint acceleration limits.
+    joint_velocity_limits, joint_acceleration_limits
+        Safe by default: ``"robot"`` applies the robot's own limits (its URDF's
+        velocities; accelerations where it knows them,
+        :attr:`~kinoreach.Robot.acceleration_limits`); ``None`` applies none (the
+        paper's torque-only experiment says so explicitly); or ``v_i > 0`` /
+        ``a_max,i > 0`` (a_min = −a_max, or a
+        :class:`~kinoreach.model.limits.JointAccelerationLimit`) replace them.
     alpha0
         The constant of Assumption 1: ‖q'(s)‖ ≥ α0 is checked on a dense grid.
     check_position_limits
@@ -132,15 +138,15 @@ class Problem:
         limits: Sequence[Limit] = (),
         *,
         torque_limits: object = None,
-        joint_velocity_limits: ArrayLike | str | None = None,
+        joint_velocity_limits: ArrayLike | str | None = "robot",
         extra_limits: Sequence[SpeedLimit | JointAccelerationLimit] = (),
-        joint_acceleration_limits: ArrayLike | JointAccelerationLimit | None = None,
+        joint_acceleration_limits: ArrayLike | JointAccelerationLimit | str | None = "robot",
         alpha0: float = 1e-6,
         check_position_limits: bool = True,
         cache_tol: float | None = 1e-10,
     ) -> None:
-        _check_problem_args(robot, path, joint_velocity_limits, extra_limits,
-                            check_position_limits, cache_tol)
+        _check_problem_args(robot, path, joint_velocity_limits, joint_acceleration_limits,
+                            extra_limits, check_position_limits, cache_tol)
         self.robot = robot
         self.path = path
         self.model: pin.Model = robot.model
@@ -215,17 +221,6 @@ class Problem:
     def torques(self, smp: PathSample, sd: Array, sdd: Array) -> Array:
         """τ = M s̈ + C ṡ² + g at the sampled states (:meth:`PathSample.torques`)."""
         return smp.torques(sd, sdd)
-
-    # one state at a time: the evaluator's (problem.xset), forwarded for callers of old
-    def accel_candidates_point(self, s: float, y: float) -> tuple[list[float], list[float]]:
-        """Per-row ``(D_i, A_i)`` at (s, ṡ² = y): :meth:`Evaluator.accel_candidates_point
-        <kinoreach.xset.evaluator.Evaluator.accel_candidates_point>`."""
-        return self.xset.accel_candidates_point(s, y)
-
-    def accel_point(self, s: float, sd: float) -> tuple[float, float]:
-        """``(D, A)`` at one state: :meth:`Evaluator.accel_point
-        <kinoreach.xset.evaluator.Evaluator.accel_point>`."""
-        return self.xset.accel_point(s, sd)
 
     # ------------------------------------------------------------- boundary of X
     @property
@@ -327,8 +322,8 @@ class Problem:
 
 
 def _check_problem_args(robot: object, path: object, joint_velocity_limits: object,
-                        extra_limits: object, check_position_limits: object,
-                        cache_tol: object) -> None:
+                        joint_acceleration_limits: object, extra_limits: object,
+                        check_position_limits: object, cache_tol: object) -> None:
     """Raise :class:`InvalidInputError` for arguments of :class:`Problem` of the wrong
     type (the limits check themselves)."""
     from .._util.validation import as_bool, as_scalar
@@ -339,11 +334,16 @@ def _check_problem_args(robot: object, path: object, joint_velocity_limits: obje
         raise InvalidInputError(f"path: expected a kinoreach Path, got {type(path).__name__}")
     if path.nv != robot.nv:
         raise InvalidInputError(
-            f"path: has {path.nv} joints but robot {robot.name!r} has {robot.nv}")
+            f"path: has {path.nv} joints but robot {robot.name!r} has {robot.nv}"
+            + joint_count_hint(robot, path.nv), field="path")
     if isinstance(joint_velocity_limits, str) and joint_velocity_limits != "robot":
         raise InvalidInputError(
             f"joint_velocity_limits: expected None, 'robot' or positive values, got "
             f"{joint_velocity_limits!r}", field="joint_velocity_limits")
+    if isinstance(joint_acceleration_limits, str) and joint_acceleration_limits != "robot":
+        raise InvalidInputError(
+            f"joint_acceleration_limits: expected None, 'robot' or positive values, got "
+            f"{joint_acceleration_limits!r}", field="joint_acceleration_limits")
     if isinstance(extra_limits, (Limit, str, bytes, dict)) \
             or not isinstance(extra_limits, (list, tuple)):
         raise InvalidInputError(
@@ -357,6 +357,11 @@ def _check_problem_args(robot: object, path: object, joint_velocity_limits: obje
     as_bool(check_position_limits, "check_position_limits")
     if cache_tol is not None:
         as_scalar(cache_tol, "cache_tol", positive=True, hi=1e-2)  # type: ignore[arg-type]
+
+
+#: the bound of eq. (1)'s acceleration row of a joint the robot gives no acceleration
+#: limit, beside joints that have one (rad/s²): far above any arm's, it binds nothing
+UNLIMITED_ACCELERATION = 1e6
 
 
 def _gather_limits(robot: Robot, limits: Sequence[Limit], torque_limits: object,
@@ -377,12 +382,18 @@ def _gather_limits(robot: Robot, limits: Sequence[Limit], torque_limits: object,
               else ConstantTorqueLimit(*robot.torque_limits) if torque_limits is None
               else as_torque_limit(torque_limits, robot.nv))
     kw_speed: list[SpeedLimit] = []
-    if joint_velocity_limits is not None:
-        v = robot.velocity_limits if isinstance(joint_velocity_limits, str) \
-            and joint_velocity_limits == "robot" else joint_velocity_limits
-        kw_speed.append(JointVelocityLimit(v))  # type: ignore[arg-type]
+    if isinstance(joint_velocity_limits, str):  # "robot": the robot's own, where it has any
+        if np.isfinite(robot.velocity_limits).any():
+            kw_speed.append(JointVelocityLimit(robot.velocity_limits))
+    elif joint_velocity_limits is not None:
+        kw_speed.append(JointVelocityLimit(joint_velocity_limits))  # type: ignore[arg-type]
     kw_accel: list[JointAccelerationLimit] = []
-    if joint_acceleration_limits is not None:
+    own = robot.acceleration_limits
+    if isinstance(joint_acceleration_limits, str):  # "robot", as for the velocities
+        if own is not None and np.isfinite(own).any():
+            kw_accel.append(JointAccelerationLimit(np.where(np.isfinite(own), own,
+                                                            UNLIMITED_ACCELERATION)))
+    elif joint_acceleration_limits is not None:
         kw_accel.append(joint_acceleration_limits
                         if isinstance(joint_acceleration_limits, JointAccelerationLimit)
                         else JointAccelerationLimit(joint_acceleration_limits))  # type: ignore[arg-type]
