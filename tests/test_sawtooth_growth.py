@@ -2,7 +2,9 @@
 (tolerances.SAWTOOTH_GROWTH).
 
 On the stress corpus's UR5 chord-knot path 4 of seed 777, two stretches between path
-knots 1e-6 apart are labelled I_out, and every trajectory of line 22 from C_u − δ meets
+knots 1e-6 apart were labelled I_out by a boundary slope whose difference crossed a knot
+(fixed: tests/test_slope_at_knots.py); the case keeps that labelling, the slopes taken
+as before, so that the teeth it made test the growth here. Every trajectory of line 22 from C_u − δ meets
 V^u again within 1e-8 of s while Γ = C_u − δ is not viable there either: with the
 paper's δ = ε at every start that is one trajectory per 1e-8 of s, their number growing
 as 1/ε. Each tooth that follows a tooth starts twice as far below V^u as the one before.
@@ -31,6 +33,7 @@ CASE = ("ur5/chord/m=39/path4/target0", 1e-4)
 @pytest.fixture(scope="module")
 def case():
     c = stress_case(777, 5, *CASE)
+    c.problem.xset.breakpoints = np.empty(0)  # differences across knots, as they were
     return c.problem, c.target, c.eps
 
 

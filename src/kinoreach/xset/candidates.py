@@ -327,7 +327,7 @@ def torque_sq_bounds_point(M: list[float], C: list[float], g: list[float],
 
 
 # ------------------------------------------------------------ candidate columns of X
-def one_sided_difference(f0: Array, f1: Array, f2: Array, h: float) -> Array:
+def one_sided_difference(f0: Array, f1: Array, f2: Array, h: float | Array) -> Array:
     """Second-order one-sided difference (−3 f(s) + 4 f(s + h) − f(s + 2h)) / (2h)
     (a left difference for h < 0)."""
     return (-3.0 * f0 + 4.0 * f1 - f2) / (2.0 * h)

@@ -49,6 +49,23 @@ def _step(direction: str) -> float:
     return SLOPE_STEP if direction == "right" else -SLOPE_STEP
 
 
+def _steps(s: Array, direction: str, breakpoints: Array) -> Array:
+    """Per point, the signed step of a one-sided difference: :data:`SLOPE_STEP`, or a quarter
+    the distance to the next path breakpoint on that side if nearer (a difference
+    across a knot mixes two pieces: a slope of -6.3e5 where the piece's is +7.6e3)."""
+    h = np.full(s.shape, SLOPE_STEP)
+    if breakpoints.size:
+        if direction == "right":
+            k = np.searchsorted(breakpoints, s, side="right")
+            gap = np.where(k < breakpoints.size, breakpoints[np.minimum(k, breakpoints.size - 1)]
+                           - s, np.inf)
+        else:
+            k = np.searchsorted(breakpoints, s, side="left") - 1
+            gap = np.where(k >= 0, s - breakpoints[np.maximum(k, 0)], np.inf)
+        h = np.where(gap > 0, np.minimum(h, 0.25 * gap), h)  # s + 2h stays short of it
+    return h if direction == "right" else -h
+
+
 class Numeric:
     """X for any torque limits, from candidate columns at path samples.
 
@@ -58,15 +75,20 @@ class Numeric:
         The problem's :class:`~kinoreach.xset.candidates.Candidates`.
     sample
         ``sample(s)``: the path sample at an array of s (cache or RNEA).
+    breakpoints
+        The path's breakpoints: a one-sided difference stays on one side of them.
     """
 
     #: X(s) is not known in closed form: no exact segments, no screens by the rows
     closed_form: bool = False
 
-    def __init__(self, candidates: Candidates, sample: Sampler) -> None:
+    def __init__(self, candidates: Candidates, sample: Sampler,
+                 breakpoints: Array | None = None) -> None:
         self.candidates = candidates
         self.layout = candidates.layout
         self.sample = sample
+        self.breakpoints = np.sort(np.asarray(breakpoints if breakpoints is not None else [],
+                                              dtype=float))
         self._last_point: PathSample | None = None
         self._last_bounds: tuple[float, float, float] | None = None
 
@@ -136,13 +158,13 @@ class Numeric:
         taken, so the result is the correct one-sided slope at a kink too, and at a
         path breakpoint whose neighbouring pieces are longer than 2 SLOPE_STEP.
         """
-        h = _step(direction)
+        h = _steps(s, direction, self.breakpoints)
         n = s.shape[0]
         smp_all = self.sample(np.concatenate([s, s + h, s + 2 * h]))
         cols = self.candidates.side(side, smp_all)
         c0, c1, c2 = (np.sqrt(np.maximum(cols[k * n:(k + 1) * n], 0)) for k in range(3))
         with np.errstate(invalid="ignore"):
-            slopes = one_sided_difference(c0, c1, c2, h)
+            slopes = one_sided_difference(c0, c1, c2, h[:, None])
         env, tied_ = tied(c0, side)
         _, out = envelope_slope(tied_, slopes, side, direction)
         # no tied candidate continues (candidates are relabelled where some M_i
@@ -167,7 +189,7 @@ class Numeric:
         """``(sample, C_k(s), one-sided dC_k/ds)`` of the candidate columns ``k`` (one
         per point): the boundary on a smooth piece whose active candidate is known;
         the slope from the right (``direction="right"``) or the left."""
-        h = _step(direction)
+        h = _steps(s, direction, self.breakpoints)
         n = s.shape[0]
         smp_all = self.sample(np.concatenate([s, s + h, s + 2 * h]))
         cols = self.candidates.side(side, smp_all)

@@ -416,7 +416,7 @@ def _evaluator(candidates: Candidates, dynamics: PathDynamics,
     (built now for that reason; an unconverged one is never used)."""
     cache = dynamics.cache if isinstance(candidates.torque, ConstantTorqueLimit) else None
     if cache is None:
-        return Numeric(candidates, dynamics.sample)
+        return Numeric(candidates, dynamics.sample, dynamics.path.breakpoints())
     closed = ClosedFormRows if candidates.rows.accel else ClosedForm
     return closed(candidates, dynamics.sample, lambda: cache, beta_floor)
 
