@@ -51,3 +51,16 @@ def test_a_misspelt_choice_is_refused(kw):
     with pytest.raises(kr.InvalidInputError) as err:
         kr.Problem(robot, kr.JointLine(Q0, np.zeros(6)), **{kw: "robots"})
     assert err.value.field == kw
+
+
+def test_a_limit_switched_off_is_said_when_the_result_exceeds_it():
+    robot = kr.robots.ur5()
+    off = kr.Problem(robot, kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
+    with pytest.warns(kr.LimitWarning, match=r"wrist_1_joint: 8\.5 against 3\.2"):
+        traj = kr.time_optimal(off)
+    over = traj.exceeded_robot_limits()
+    assert set(over) == set(robot.joint_names)
+    sampled = np.abs(traj.sample(traj.duration / 20000)["qd"]).max(axis=0)
+    assert np.allclose([over[n][0] for n in robot.joint_names], sampled, rtol=1e-5)
+    on = kr.time_optimal(kr.Problem(robot, kr.JointLine(Q0, np.zeros(6))))
+    assert on.exceeded_robot_limits() == {}

@@ -21,6 +21,7 @@ from .errors import (
     IntegrationError,
     InvalidInputError,
     KinoreachError,
+    LimitWarning,
     UnknownRobotError,
 )
 
@@ -105,7 +106,7 @@ __all__ = [
     "EndEffectorSpeedLimit", "InfeasibleError", "IntegrationError", "IntegrationOptions",
     "InvalidInputError", "JointAccelerationLimit", "JointLine", "JointSpline",
     "JointVelocityLimit",
-    "KineticEnergyLimit", "KinoreachError", "MappedPath", "Path", "PathTrajectory",
+    "KineticEnergyLimit", "KinoreachError", "LimitWarning", "MappedPath", "Path", "PathTrajectory",
     "PlanarArc", "Problem", "ReachAvoidSet", "Robot", "Target", "TorqueSpeedCurve",
     "UnknownRobotError", "VelocityCurve", "__version__", "batch", "fastest", "limits",
     "path_from", "reach_avoid_set", "read_joint_trajectory", "retime", "robots", "simulate",

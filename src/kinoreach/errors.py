@@ -47,3 +47,8 @@ class InfeasibleError(KinoreachError):
 
 class IntegrationError(KinoreachError):
     """The ODE integrator failed (step size underflow, non-finite dynamics)."""
+
+
+class LimitWarning(UserWarning):
+    """A trajectory exceeds a limit of the robot that its problem was told to leave off
+    (``joint_velocity_limits=None``, as in the paper's torque-only experiment)."""

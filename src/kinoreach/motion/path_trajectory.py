@@ -193,6 +193,21 @@ class PathTrajectory:
         s, sd, sdd = self._phase(t)
         return self.problem.torques(self.problem.sample(s), sd, sdd)
 
+    def peak_joint_speeds(self) -> Array:
+        """max |q̇_j| = |q'_j(s)| ṡ over the motion, per joint, at the profile's nodes
+        (where s(t) is exact): work that depends on the path, not on the duration."""
+        smp = self.problem.sample(self.s_nodes)
+        return np.abs(smp.dq * self.sd_nodes[:, None]).max(axis=0)
+
+    def exceeded_robot_limits(self) -> dict[str, tuple[float, float]]:
+        """The robot's own joint velocity limits (its URDF's) that this motion's
+        problem does not enforce and the motion exceeds: ``{joint: (peak, limit)}``
+        (empty when every such limit holds or the problem enforces them)."""
+        limit = self.problem.unenforced_velocity_limits()
+        peak = self.peak_joint_speeds()
+        return {name: (float(p), float(v)) for name, p, v
+                in zip(self.problem.robot.joint_names, peak, limit) if p > v * (1 + 1e-9)}
+
     def sample(self, dt: float) -> dict[str, Array]:
         """Uniform samples every ``dt`` seconds plus the final time: ``t``, ``s``,
         ``sd``, ``sdd``, ``lam`` (n,), ``q``, ``qd``, ``qdd``, ``tau`` (n, nv).

@@ -14,6 +14,7 @@ import os
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import LimitWarning
 from ..flow.options import IntegrationOptions
 from ..model.moveit import JointLimits
 from ..model.path import JointSpline
@@ -41,7 +42,24 @@ def time_optimal(problem: Problem, x0: ArrayLike = (0.0, 0.0),
     time-optimal one of the path.
     """
     ras = reach_avoid_set(problem, target, eps=eps, options=options)
-    return fastest(ras, x0, options=options)
+    return _said(fastest(ras, x0, options=options))
+
+
+def _said(traj: PathTrajectory) -> PathTrajectory:
+    """``traj``, with a :class:`LimitWarning` where it exceeds the robot's own limits
+    that its problem does not enforce (:meth:`PathTrajectory.exceeded_robot_limits`)."""
+    import warnings
+
+    over = traj.exceeded_robot_limits()
+    if over:
+        worst = max(over.items(), key=lambda kv: kv[1][0] / kv[1][1])
+        warnings.warn(
+            f"the trajectory exceeds {len(over)} of the robot's joint velocity limits that "
+            f"the problem does not enforce (worst {worst[0]}: {worst[1][0]:.4g} against "
+            f"{worst[1][1]:.4g}, +{100 * (worst[1][0] / worst[1][1] - 1):.0f} %); pass "
+            "joint_velocity_limits='robot' (the default) to hold them", LimitWarning,
+            stacklevel=3)
+    return traj
 
 
 def retime(waypoints: ArrayLike | str | os.PathLike[str], robot: Robot | str | None = None,

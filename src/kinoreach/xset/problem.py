@@ -313,6 +313,16 @@ class Problem:
         labels = self.layout.labels(side)
         return [labels[k] for k in active(cols, side)]
 
+    def unenforced_velocity_limits(self) -> Array:
+        """The robot's own joint velocity limits this problem does not enforce (its
+        URDF's where the problem's are looser or absent), ``inf`` elsewhere."""
+        enforced = np.full(self.robot.nv, np.inf)
+        for lim in self.limits:
+            if isinstance(lim, JointVelocityLimit):
+                enforced = np.minimum(enforced, lim.v_max)
+        own = np.asarray(self.robot.velocity_limits, dtype=float)
+        return np.where(own < enforced, own, np.inf)
+
     def describe(self) -> dict[str, object]:
         """A JSON-ready description of the problem's limits."""
         return {"robot": self.robot.name, "nv": self.robot.nv,
