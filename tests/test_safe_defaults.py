@@ -64,3 +64,14 @@ def test_a_limit_switched_off_is_said_when_the_result_exceeds_it():
     assert np.allclose([over[n][0] for n in robot.joint_names], sampled, rtol=1e-5)
     on = kr.time_optimal(kr.Problem(robot, kr.JointLine(Q0, np.zeros(6))))
     assert on.exceeded_robot_limits() == {}
+
+
+def test_long_work_reports_its_phases_on_logging(caplog):
+    import logging
+
+    robot = kr.robots.ur5()
+    problem = kr.Problem(robot, kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
+    with caplog.at_level(logging.INFO, logger="kinoreach"):
+        kr.reach_avoid_set(problem, kr.Target(0.9, 2.0, 4.0), eps=0.01)
+    phases = [r.getMessage() for r in caplog.records if r.name.startswith("kinoreach")]
+    assert any("situation 6" in m for m in phases) and any("Algorithm 2" in m for m in phases)

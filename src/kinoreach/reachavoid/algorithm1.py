@@ -22,6 +22,7 @@ e = neither, f = both (docs/paper_map.md, "Situations of Fig. 2" and departure 1
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -36,6 +37,10 @@ from ..xset.target import Target
 from .algorithm2 import Sweep, extend, unextended
 from .set import ReachAvoidSet
 from .situations import Situation, boundary_label
+
+#: progress of long solves, on the "kinoreach" loggers (logging.basicConfig(level=INFO)
+#: shows it; the command line's --verbose does)
+_log = logging.getLogger(__name__)
 
 
 def extend_boundaries(problem: Problem, case: Situation | None, t_u: ExtremeTrajectory,
@@ -145,10 +150,16 @@ def reach_avoid_set(problem: Problem, target: Target, eps: float = 0.01, *,
     grid, lo_sq, up_sq = problem.table().envelopes()  # X must be non-empty on [0, c]
     on = grid <= c
     problem.check_nonempty(grid[on], lo_sq[on], up_sq[on])
+    _log.info("X on [0, %.6g]: %d table points, %.3f s", c, int(on.sum()),
+              time.perf_counter() - t0)
     t_u = integrate_backward(problem, c, target.sd_max, 0.0, 0.0, options)  # l. 3-4: T_u*, x_d
     t_l = integrate_backward(problem, c, target.sd_min, 1.0, 0.0, options)  # l. 5-6: T_l*, x_a
     case = Situation.of(boundary_label(t_l.end), boundary_label(t_u.end))
+    _log.info("T_u*, T_l* (lines 3-6): situation %s, %.3f s",
+              case.number if case else None, time.perf_counter() - t0)
     upper, lower = extend_boundaries(problem, case, t_u, t_l, eps, options, n_scan)
+    _log.info("Algorithm 2: %d + %d boundary pieces, %.3f s", len(upper.pieces),
+              len(lower.pieces), time.perf_counter() - t0)
     # l. 22: R_ε = R_l(Z_u) ∩ R_u(Z_l), the states between Z_l and Z_u (paper_map.md,
     # typo 3); it is empty left of where Z_u meets V^l or Z_l meets V^u
     s_min = max(upper.s_end if upper.end == "lower" else 0.0,
