@@ -200,42 +200,52 @@ def in_window(target: kr.Target, sd: float, atol: float) -> bool:
             or abs(y_off) <= atol)
 
 
+def _own_failures(name: str, r: Result, target: kr.Target, atol: float) -> list[str]:
+    """What is wrong with one run on its own (its status, X, the torques, its end)."""
+    if r.error:
+        return [f"{name} raised: {r.error}"]
+    fail = []
+    if r.status != "reached":
+        fail.append(f"{name} status {r.status}")
+    if r.x_excess > X_RTOL + X_SLACK:
+        fail.append(f"{name} sample outside X by {r.x_excess:.2e} (rel)")
+    if r.torque > TORQUE_RTOL:
+        fail.append(f"{name} torque outside limits by {r.torque:.2e} (rel)")
+    if r.status == "reached" and (r.s_end != target.s or not in_window(target, r.sd_end, atol)):
+        fail.append(f"{name} reached but ends at s = {r.s_end!r}, sd = {r.sd_end!r}")
+    if any(p.startswith("S:failed") for p in r.phases):
+        fail.append(f"{name} s-phase failed (fell back to time)")
+    return fail
+
+
+def _disagreements(col: Result, ref: Result, target: kr.Target, tag: str) -> list[str]:
+    """Where the collocation run and the reference differ (status, t_final, sd(c))."""
+    out = []
+    if col.status != ref.status:
+        out.append(f"status {col.status} vs {ref.status}")
+    dt = abs(col.t_final - ref.t_final)
+    if not dt <= T_RTOL * abs(ref.t_final):
+        out.append(f"t_final {col.t_final!r} vs {ref.t_final!r} "
+                   f"(rel {dt / max(abs(ref.t_final), 1e-300):.1e}){tag}")
+    at_c = col.s_end == target.s and ref.s_end == target.s
+    dsd = abs(col.sd_end - ref.sd_end)
+    if at_c and not dsd <= SD_RTOL * max(1.0, ref.sd_end):
+        out.append(f"sd(c) {col.sd_end!r} vs {ref.sd_end!r} (abs {dsd:.1e}){tag}")
+    return out
+
+
 def check(col: Result, ref: Result, target: kr.Target, applies: bool
           ) -> tuple[list[str], list[str]]:
     """(failures, flags) of one start; ``applies``: collocation is used for the pair
     (else the default run is DOP853 at its default tolerances, and is not timed)."""
-    fail: list[str] = []
+    fail = _own_failures("col", col, target, 1e-12) + _own_failures(
+        "ref", ref, target, REFERENCE["atol"])
     flag: list[str] = []
-    for name, r, atol in (("col", col, 1e-12), ("ref", ref, REFERENCE["atol"])):
-        if r.error:
-            fail.append(f"{name} raised: {r.error}")
-            continue
-        if r.status != "reached":
-            fail.append(f"{name} status {r.status}")
-        if r.x_excess > X_RTOL + X_SLACK:
-            fail.append(f"{name} sample outside X by {r.x_excess:.2e} (rel)")
-        if r.torque > TORQUE_RTOL:
-            fail.append(f"{name} torque outside limits by {r.torque:.2e} (rel)")
-        if r.status == "reached" and (r.s_end != target.s
-                                      or not in_window(target, r.sd_end, atol)):
-            fail.append(f"{name} reached but ends at s = {r.s_end!r}, sd = {r.sd_end!r}")
-        if any(p.startswith("S:failed") for p in r.phases):
-            fail.append(f"{name} s-phase failed (fell back to time)")
     if not (col.error or ref.error):
-        if col.status != ref.status:
-            fail.append(f"status {col.status} vs {ref.status}")
         # without collocation the default run is DOP853 at rtol 1e-10: its precision
         # is not what is tested here, so a difference is only flagged
-        off = fail if applies else flag
         tag = "" if applies else " (collocation n/a: default DOP853)"
-        dt = abs(col.t_final - ref.t_final)
-        if not dt <= T_RTOL * abs(ref.t_final):
-            off.append(f"t_final {col.t_final!r} vs {ref.t_final!r} "
-                       f"(rel {dt / max(abs(ref.t_final), 1e-300):.1e}){tag}")
-        at_c = col.s_end == target.s and ref.s_end == target.s
-        dsd = abs(col.sd_end - ref.sd_end)
-        if at_c and not dsd <= SD_RTOL * max(1.0, ref.sd_end):
-            off.append(f"sd(c) {col.sd_end!r} vs {ref.sd_end!r} (abs {dsd:.1e}){tag}")
+        (fail if applies else flag).extend(_disagreements(col, ref, target, tag))
     if applies and not col.error:
         if not any(p.startswith("S:") for p in col.phases):
             flag.append("col never entered an s-phase")
