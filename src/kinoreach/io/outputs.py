@@ -175,7 +175,8 @@ def check_output_folder(path: str | FsPath) -> None:
 #: write again (the fastest* files: ``kinoreach demo``)
 OUTPUT_FILES = ["result.json", "trajectory.csv", "joint_trajectory.json",
                 "joint_trajectory.yaml", "fastest.csv", "fastest_joint_trajectory.json",
-                "phase_plane.png", "triptych.png", "time_histories.png"]
+                "phase_plane.png", "triptych.png", "time_histories.png", "joints.png",
+                "report.html", "controller.h"]
 
 
 def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
@@ -185,9 +186,12 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
                   info: dict[str, Any] | None = None,
                   fastest: PathTrajectory | None = None,
                   figure_processes: int = 1,
-                  figure_process: FigureProcess | None = None) -> list[FsPath]:
-    """Write result.json, trajectory.csv, the JointTrajectory files and the figures
-    into ``out``.
+                  figure_process: FigureProcess | None = None,
+                  extra: dict[str, bytes | str] | None = None,
+                  figure_title: str | None = None,
+                  fastest_label: str = "fastest") -> list[FsPath]:
+    """Write result.json, trajectory.csv, the JointTrajectory files, the figures and
+    the report into ``out``.
 
     ``trajectory`` is a closed-loop run (result.json's ``closed_loop``); ``chosen``
     the trajectory to export, sampled every ``dt`` seconds: joint_trajectory.json and
@@ -198,6 +202,11 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
     ``figure_processes``: see :func:`render_figures`. ``figure_process``: a
     :class:`FigureProcess` started by the caller, which draws the figures while the
     other files are written (the caller stops it); the files are the same without.
+    With ``figures`` the folder also gets joints.png (each joint's q, q̇, q̈ and jerk
+    against its limits, for the trajectory shown) and report.html (the interactive
+    page of :func:`kinoreach.io.report.report_html`, ``figure_title`` its heading;
+    ``fastest_label`` the legend name of ``fastest`` in the figures and the report).
+    ``extra``: more files by name (e.g. ``controller.h``), written with the others.
 
     The files are written beside their places first and renamed into place together
     at the end (Ctrl-C held back meanwhile), so an error or an interrupt leaves the
@@ -209,21 +218,29 @@ def write_outputs(out: str | FsPath, ras: ReachAvoidSet,
         ["joint_trajectory.json", "joint_trajectory.yaml"] * (chosen is not None) + \
         ["fastest.csv", "fastest_joint_trajectory.json"] * (fastest is not None) + \
         (["phase_plane.png", "triptych.png"] + ["time_histories.png"] * (shown is not None)
-         if figures else [])
+         + ["joints.png"] * _has_joints(shown) + ["report.html"] if figures else []) + \
+        sorted(extra or {})
     folder.check(names)  # before writing anything
     folder.claim(names)
     poly = ras.polylines()  # result.json's and the phase plane's
     specs: list[FigureSpec] | None = None
     if figures and figure_process is not None:
         try:
-            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly)
+            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly, fastest_label)
         except Exception:  # raised again below, after the other files, as without the child
             specs = None
         if specs is not None:
             figure_process.send(specs)
     try:
         paths = _stage_outputs(folder, ras, trajectory, inputs, timings, figures, chosen, dt,
-                               info, fastest, figure_processes, figure_process, poly, specs)
+                               info, fastest, figure_processes, figure_process, poly, specs,
+                               fastest_label)
+        if figures:
+            paths.append(folder.stage("report.html", _report(
+                ras, trajectory, chosen, {fastest_label: fastest} if fastest else None,
+                figure_title)))
+        for name, data in sorted((extra or {}).items()):
+            paths.append(folder.stage(name, data))
         folder.commit(OUTPUT_FILES)
     finally:  # a run that failed or was stopped leaves the earlier files as they were
         folder.discard()
@@ -235,7 +252,8 @@ def _stage_outputs(folder: OutputDir, ras: ReachAvoidSet,
                    timings: dict[str, float], figures: bool, chosen: PathTrajectory | None,
                    dt: float, info: dict[str, Any] | None, fastest: PathTrajectory | None,
                    figure_processes: int, figure_process: FigureProcess | None,
-                   poly: dict[str, Any], specs: list[FigureSpec] | None) -> list[FsPath]:
+                   poly: dict[str, Any], specs: list[FigureSpec] | None,
+                   fastest_label: str = "fastest") -> list[FsPath]:
     """Stage every file of :func:`write_outputs` in ``folder`` (not yet in place)."""
     shown = trajectory if trajectory is not None else chosen
     paths = [folder.stage("result.json", json_text(
@@ -253,7 +271,7 @@ def _stage_outputs(folder: OutputDir, ras: ReachAvoidSet,
     if figures:
         pngs = figure_process.collect() if specs is not None and figure_process else None
         if specs is None:
-            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly)
+            specs = _figure_specs(ras, trajectory, chosen, fastest, info, poly, fastest_label)
         if pngs is None:  # no child, or it failed: drawn here, the same files
             pngs = render_figures(figure_jobs(specs), figure_processes)
         for name, _, _, _ in specs:
@@ -261,9 +279,26 @@ def _stage_outputs(folder: OutputDir, ras: ReachAvoidSet,
     return paths
 
 
+def _has_joints(shown: object) -> bool:
+    """Whether the joint-space figure can be drawn for ``shown`` (it knows its problem)."""
+    return shown is not None and getattr(shown, "problem", None) is not None
+
+
+def _report(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
+            chosen: PathTrajectory | None, others: dict[str, PathTrajectory] | None,
+            title: str | None) -> str:
+    """report.html: the set, the trajectory shown (the closed loop, else ``chosen``)
+    and ``others`` (by legend name), dashed."""
+    from .report import report_html
+
+    shown = trajectory if trajectory is not None else chosen
+    return report_html(ras, shown, others=others, title=title)
+
+
 def _figure_specs(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
                   chosen: PathTrajectory | None, fastest: PathTrajectory | None,
-                  info: dict[str, Any] | None, polylines: dict[str, Any]) -> list[FigureSpec]:
+                  info: dict[str, Any] | None, polylines: dict[str, Any],
+                  fastest_label: str = "fastest") -> list[FigureSpec]:
     """The figures of :func:`write_outputs` as data: the phase plane, the triptych
     and, with a trajectory to show, its time histories."""
     from . import plot  # no matplotlib: that is imported by the drawing
@@ -271,7 +306,7 @@ def _figure_specs(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
     shown = trajectory if trajectory is not None else chosen
     label = None if info is None or trajectory is not None else str(info.get("kind"))
     others: dict[str, PathTrajectory | ClosedLoopTrajectory] | None = (
-        None if fastest is None else {"fastest": fastest})
+        None if fastest is None else {fastest_label: fastest})
     phase = plot.phase_plane_data(ras, shown, label=label, others=others, polylines=polylines)
     specs: list[FigureSpec] = [
         ("phase_plane.png", "phase_plane", phase, 130),
@@ -281,4 +316,8 @@ def _figure_specs(ras: ReachAvoidSet, trajectory: ClosedLoopTrajectory | None,
             f"{label} trajectory: {shown.duration:.3f} s"  # type: ignore[union-attr]
         specs.append(("time_histories.png", "time_histories",
                       plot.time_histories_data(shown, title), 100))
+    if _has_joints(shown):
+        from .plot_joints import joint_histories_data
+
+        specs.append(("joints.png", "joints", joint_histories_data(shown), 100))
     return specs
