@@ -237,7 +237,9 @@ def test_check_json_is_valid_json_with_null_for_inf(problem, capsys):
 
 @pytest.mark.parametrize("edit, code, error, field", [
     (lambda t: t.replace("s = 0.6", "s = 1.5"), 2, "ProblemFileError", "target.s"),
-    (lambda t: t.replace("sd_max = 4.0", "sd_max = 400.0"), 3, "InfeasibleError", None),
+    # the field its message names (every --json error carries one)
+    (lambda t: t.replace("sd_max = 4.0", "sd_max = 400.0"), 3, "InfeasibleError",
+     "target.sd_max"),
 ])
 def test_json_errors_on_stdout(problem, capsys, edit, code, error, field):
     f = problem(edit(GOOD))

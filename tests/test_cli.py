@@ -284,10 +284,13 @@ def test_batch_is_dispatched_to_kinoreach_batch(capsys):
 
 def test_demo_reports_the_urdf_velocity_limits_it_leaves_off(tmp_path, capsys):
     """The demo keeps the paper's torque-only setting; its summary says by how much
-    the exported trajectory exceeds the UR5's URDF joint velocity limits."""
+    the paper's closed loop exceeds the UR5's URDF joint velocity limits (its
+    exported files come from a second set that holds them: the test below)."""
     assert main(["demo", "--out", str(tmp_path), "--json", "--no-figures"]) == 0
     sm = json.loads(capsys.readouterr().out)
-    rows = {r["joint"]: r for r in sm["trajectory"]["unenforced_velocity_limits"]["trajectory"]}
+    excess = sm["trajectory"]["unenforced_velocity_limits"]
+    assert set(excess) == {"closed loop"}  # the exported trajectories exceed nothing
+    rows = {r["joint"]: r for r in excess["closed loop"]}
     w1 = rows["wrist_1_joint"]
     assert w1["limit"] == pytest.approx(3.2)
     assert w1["peak"] == pytest.approx(4.705, abs=2e-3)
