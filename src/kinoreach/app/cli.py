@@ -1,4 +1,5 @@
-"""The ``kinoreach`` command: ``demo``, ``solve``, ``check``, ``robots`` and ``batch``.
+"""The ``kinoreach`` command: ``demo``, ``solve``, ``retime``, ``check``, ``robots``
+and ``batch``.
 
 Exit codes: 0 success, 2 bad input (file, field, value or output folder, also a
 full disk or a folder that cannot be written), 3
@@ -69,6 +70,9 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--export-c", nargs="?", const="", default=None, metavar="FILE",
                        help="also write the controller as a C99 header: controller.h among "
                             "the outputs, or at FILE")
+    from .retime import add_retime_parser
+
+    add_retime_parser(sub, [common, timed])
     check = sub.add_parser("check", parents=[common], help="validate a problem file",
                            description="Validate a problem file and print what was understood.")
     check.add_argument("problem", help="PROBLEM.toml")
@@ -132,6 +136,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "robots":
         return _robots(args)
     check_out_argument(getattr(args, "out", None))
+    if args.command == "retime":
+        from .retime import retime_command
+
+        return retime_command(args)
     from ..io.problem_file import load_problem_file
     from .solve import solve_command
 
