@@ -19,6 +19,7 @@ from ...flow.options import IntegrationOptions
 from ...io.problem_file import build, parse_problem
 from ...reachavoid import reach_avoid_set
 from ...xset.target import Target
+from .store import TRAJECTORY_TEXT
 
 if TYPE_CHECKING:
     from ...reachavoid import ReachAvoidSet
@@ -87,6 +88,7 @@ def solve_table(table: Mapping[str, Any], *, source: str = "<job>",
     t0 = time.perf_counter()
     timings = {"build": 0.0, "reach_avoid_set": 0.0}
     cached = False
+    text: str | None = None
     try:
         kw: dict[str, Any] = {} if base_dir is None else {"base_dir": FsPath(base_dir)}
         spec = parse_problem(dict(table), source, **kw)
@@ -102,14 +104,53 @@ def solve_table(table: Mapping[str, Any], *, source: str = "<job>",
         t1 = time.perf_counter()
         timings["build"] = t1 - t0
         ras = reach_avoid_set(problem, target, eps, options=options, n_scan=n_scan)
-        timings["reach_avoid_set"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        timings["reach_avoid_set"] = t2 - t1
         result = set_document(ras, echo["simulate"].get("x0"))
+        if spec.trajectory.kind is not None:  # [trajectory]: retime the path too
+            result["trajectory"], text = _trajectory(spec, ras)
+            timings["trajectory"] = time.perf_counter() - t2
         status, error = "ok", None
     except Exception as exc:
         status, error, result = _status_of(exc), _error_record(exc), None
+        text = None
     timings["total"] = time.perf_counter() - t0
-    return {"status": status, "error": error, "result": result, "timings_s": timings,
-            "cached": cached}
+    record = {"status": status, "error": error, "result": result, "timings_s": timings,
+              "cached": cached}
+    if text is not None:  # written by the client as OUT/trajectories/<job-id>.yaml
+        record[TRAJECTORY_TEXT] = text
+    return record
+
+
+def _trajectory(spec: Any, ras: ReachAvoidSet) -> tuple[dict[str, Any], str | None]:
+    """The ``[trajectory]`` a job asks for on its set: its entry in the job's result
+    (kind, x0, duration, peak joint jerk) and the JointTrajectory YAML text (None for
+    a closed loop that did not reach the target: nothing to send to a robot)."""
+    from ...io.export import path_joint_trajectory_texts
+    from ...io.problem_file import trajectory_plan
+    from ..solve import _check_samples, _check_start, _path_trajectory, joint_jerk
+
+    plan = trajectory_plan(spec)
+    assert plan is not None
+    _check_start(ras, plan)
+    if plan.kind == "theorem1":
+        from ...motion.closed_loop import simulate
+
+        sm = spec.simulate
+        run = simulate(ras.problem, ras.controller(), plan.x0, ras.target, dt=1.0 / sm.rate,
+                       t_max=sm.t_max, method="collocation")
+        chosen = run.path_trajectory() if run.reached else None
+        duration = run.t_final
+    else:
+        chosen = _path_trajectory(ras, plan)
+        duration = chosen.duration
+    _check_samples(duration, plan.dt, plan.dt_field)
+    entry: dict[str, Any] = {"kind": plan.kind, "x0": plan.x0, "duration_s": duration,
+                             "dt_s": plan.dt, "exported": chosen is not None}
+    if chosen is None:
+        return entry, None
+    entry["peak_jerk"] = joint_jerk(chosen, plan.dt)
+    return _jsonable(entry), path_joint_trajectory_texts(chosen, plan.dt)[1]
 
 
 def _status_of(exc: BaseException) -> str:
@@ -121,7 +162,9 @@ def _status_of(exc: BaseException) -> str:
 
 
 def _error_record(exc: BaseException) -> dict[str, Any]:
-    return {"type": type(exc).__name__, "field": getattr(exc, "field", None),
+    from .._fields import error_field
+
+    return {"type": type(exc).__name__, "field": error_field(exc),
             "message": str(exc) or repr(exc)}
 
 

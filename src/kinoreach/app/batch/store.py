@@ -32,6 +32,10 @@ MANIFEST_INTERVAL = 2.0
 RESULT_FORMAT = 1
 MANIFEST = "manifest.json"
 JOBS_DIR = "jobs"
+#: the folder of the jobs' JointTrajectory files (``[trajectory]``): ``<job-id>.yaml``
+TRAJECTORIES_DIR = "trajectories"
+#: the key of a record's JointTrajectory text (:func:`.solve.solve_table`)
+TRAJECTORY_TEXT = "joint_trajectory_yaml"
 
 _JOB_ID = re.compile(r"^[0-9a-f]{16}$")
 
@@ -63,6 +67,13 @@ class JobResult:
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def trajectory(self) -> dict[str, Any] | None:
+        """The ``[trajectory]`` entry of an ``ok`` job that asked for one: kind, x0,
+        duration, peak jerk and ``file`` (its JointTrajectory YAML, relative to the
+        batch folder); None otherwise."""
+        return None if self.summary is None else self.summary.get("trajectory")
 
     @property
     def situation(self) -> str | None:
@@ -166,14 +177,25 @@ class _Store:
             return None  # missing, or half-written by another tool: computed again
 
     def write(self, job: Job, record: Mapping[str, Any]) -> JobResult:
+        """Store a job's record: its JointTrajectory file first (``[trajectory]``:
+        ``trajectories/<id>.yaml``, named in the result as ``trajectory.file``), then
+        its result file, each atomically, so a result never names a missing file."""
+        files: list[tuple[FsPath, str]] = []
+        trajectory = record.get(TRAJECTORY_TEXT)
+        if trajectory is not None and record.get("result") is not None:
+            name = f"{TRAJECTORIES_DIR}/{job.id}.yaml"
+            stored = dict(record["result"])
+            stored["trajectory"] = {**stored.get("trajectory", {}), "file": name}
+            record = {**record, "result": stored}
+            files.append((self.path / name, trajectory))
         doc = _document(job, record)
-        path = self.jobs / f"{job.id}.json"
-        text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
+        files.append((self.jobs / f"{job.id}.json",
+                      json.dumps(doc, separators=(",", ":"), allow_nan=False)))
         if self._pool is None:
-            _write_file(path, text)
+            _write_files(files)
         else:  # keep only the writes still running or failed
             self._pending = [f for f in self._pending if not f.done() or f.exception()]
-            self._pending.append(self._pool.submit(_write_file, path, text))
+            self._pending.append(self._pool.submit(_write_files, files))
         result = JobResult.from_document(doc)
         self.note(job, result)
         return result
@@ -196,6 +218,15 @@ class _Store:
                "counts": counts, "jobs": list(self.entries.values())}
         _write_file(self.path / MANIFEST, json.dumps(doc, indent=0))
         self._written = now
+
+
+def _write_files(files: list[tuple[FsPath, str]]) -> None:
+    """Write the files in order (:func:`_write_file`), creating their folders."""
+    for path, text in files:
+        if not path.parent.is_dir():
+            with out_errors(path.parent):
+                path.parent.mkdir(parents=True, exist_ok=True)
+        _write_file(path, text)
 
 
 def _write_file(path: FsPath, text: str) -> None:
