@@ -1,9 +1,10 @@
 """Issue #24 in batch: ``[trajectory]`` jobs each write their JointTrajectory file
-under --out."""
+under --out, and a batch without Dask's ``distributed`` names ``kinoreach[dask]``."""
 
 from __future__ import annotations
 
 import json
+import sys
 import tomllib
 
 import pytest
@@ -59,3 +60,20 @@ def test_batch_trajectory_outside_the_set_is_infeasible_with_its_field():
     assert record["status"] == "infeasible"
     assert record["error"]["field"] == "trajectory.duration"
     assert "joint_trajectory_yaml" not in record
+
+
+def test_batch_without_distributed_names_the_extra(tmp_path, monkeypatch, capsys):
+    problem = tmp_path / "p.toml"
+    problem.write_text(PLANAR)
+    for name in [m for m in sys.modules if m == "distributed" or m.startswith("distributed.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    from kinoreach.app import batch
+
+    with pytest.raises(kr.InvalidInputError, match=r'pip install "kinoreach\[dask\]"') as info:
+        batch.run([str(problem)], tmp_path / "out")
+    assert info.value.field == "batch"
+    assert main(["batch", str(problem), "--out", str(tmp_path / "out"), "--json"]) == 2
+    captured = capsys.readouterr()
+    assert 'pip install "kinoreach[dask]"' in captured.err
+    assert json.loads(captured.out)["field"] == "batch"

@@ -41,6 +41,17 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _json_error(as_json: bool, exc: BaseException, code: int) -> int:
+    """With ``--json``, the error as the other commands print it on stdout; the code."""
+    if as_json:
+        from .._fields import error_field
+
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        print(json.dumps({"error": type(exc).__name__, "field": error_field(exc),
+                          "message": message, "exit_code": code}, indent=1))
+    return code
+
+
 def batch_main(argv: Sequence[str] | None = None) -> int:
     """``kinoreach batch``: returns the exit code (0: every job has a result, whatever
     its status; 2: bad command line, jobs or --out, a full disk, or --out in use by
@@ -58,14 +69,14 @@ def batch_main(argv: Sequence[str] | None = None) -> int:
                      workers=args.workers, vary=vary, progress=not args.quiet)
     except InvalidInputError as exc:
         print(f"kinoreach: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
+        return _json_error(args.json, exc, EXIT_INPUT)
     except (KinoreachError, ConnectionError) as exc:
         print(f"kinoreach: failed: {exc}", file=sys.stderr)
-        return EXIT_ERROR
-    except KeyboardInterrupt:
+        return _json_error(args.json, exc, EXIT_ERROR)
+    except KeyboardInterrupt as exc:
         print("kinoreach: interrupted (finished jobs are kept; rerun to resume)",
               file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _json_error(args.json, exc, EXIT_INTERRUPTED)
     if args.json:
         print(json.dumps(report.to_dict(), indent=1))
     elif not args.quiet:

@@ -54,6 +54,27 @@ class _Progress:
             self.stream.flush()
 
 
+#: what to install for ``kinoreach batch`` (Dask is an extra of the package)
+INSTALL_DASK = 'pip install "kinoreach[dask]"'
+
+
+def require_distributed() -> None:
+    """Import Dask's ``distributed``, or say how to install it.
+
+    Raises
+    ------
+    InvalidInputError
+        ``distributed`` is not installed (field ``batch``): the message names
+        :data:`INSTALL_DASK`.
+    """
+    try:
+        import distributed  # noqa: F401
+    except ImportError as exc:
+        raise InvalidInputError(
+            f"batch: runs on Dask, which is an extra of kinoreach and is not installed "
+            f"({exc}); install it with: {INSTALL_DASK}", field="batch") from exc
+
+
 def _cpu_count() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -134,10 +155,13 @@ def run(jobs: Any, out: str | os.PathLike[str], *, client: Client | None = None,
     InvalidInputError
         No jobs, a missing path, a malformed ``vary``, a bad ``timeout`` or
         ``workers``, or ``out`` is a file.
+        Also when Dask's ``distributed`` is not installed (the message names
+        ``pip install "kinoreach[dask]"``).
     ConnectionError
         The scheduler cannot be reached.
     """
     t0 = time.perf_counter()
+    require_distributed()
     if timeout is not None and (isinstance(timeout, bool) or not isinstance(timeout, (int, float))
                                 or not timeout > 0 or not math.isfinite(timeout)):
         raise InvalidInputError(f"timeout: must be a number of seconds > 0 or None, got "
