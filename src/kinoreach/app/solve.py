@@ -367,7 +367,9 @@ def _print_summary(sm: dict[str, Any]) -> None:
               f"{limited['closed_loop_duration_s']:.4f} s); the figures and trajectory.csv "
               "show the paper's torque-only set")
     if "fastest_duration_s" in tr:
-        print(f"  fastest         {tr['fastest_duration_s']:.4f} s from the same x0 "
+        start = "the same x0" if limited is None else \
+            "(" + ", ".join(f"{v:.6g}" for v in limited["x0"]) + ") with the URDF velocity limits"
+        print(f"  fastest         {tr['fastest_duration_s']:.4f} s from {start} "
               "(fastest.csv, fastest_joint_trajectory.json)")
     if "peak_jerk" in tr:
         print("  peak jerk       " + ", ".join(f"{j} {v:.4g}" for j, v in tr["peak_jerk"].items())
