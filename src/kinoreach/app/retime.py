@@ -142,8 +142,9 @@ def retime_command(args: argparse.Namespace) -> int:
 
 def _write(out: FsPath, trajectory: Any, dt: float, formats: list[str]) -> list[FsPath]:
     """The files of ``formats`` into ``out``, renamed into place together."""
-    from ..io.export import path_joint_trajectory_texts, trajectory_csv
+    from ..io.export import trajectory_csv
     from ..io.outputs import OutputDir
+    from ..motion.joint_trajectory import path_joint_trajectory_texts
 
     folder = OutputDir(out)
     names = [FORMATS[f] for f in formats]

@@ -27,8 +27,10 @@ def unenforced_velocity(problem: Any, trajectory: Any) -> list[dict[str, Any]]:
     if any(isinstance(lim, JointVelocityLimit) for lim in problem.limits) \
             or not np.isfinite(v).any():
         return []
-    t = np.linspace(0.0, trajectory.duration, max(int(trajectory.duration * 2000), 2001))
-    peak = np.abs(trajectory(t, order=1)).max(axis=0)
+    # the peak from the path's nodes (PathTrajectory.peak_joint_speeds), or a run's own
+    # samples: never a time grid, whose size grows with the duration (1/sqrt(limit))
+    peak = (trajectory.peak_joint_speeds() if hasattr(trajectory, "peak_joint_speeds")
+            else np.abs(trajectory.dq).max(axis=0))
     return [{"joint": name, "limit": float(vi), "peak": float(pi),
              "excess_percent": 100.0 * (pi / vi - 1.0)}
             for name, vi, pi in zip(problem.robot.joint_names, v, peak) if pi > vi]

@@ -126,8 +126,8 @@ def _trajectory(spec: Any, ras: ReachAvoidSet) -> tuple[dict[str, Any], str | No
     """The ``[trajectory]`` a job asks for on its set: its entry in the job's result
     (kind, x0, duration, peak joint jerk) and the JointTrajectory YAML text (None for
     a closed loop that did not reach the target: nothing to send to a robot)."""
-    from ...io.export import path_joint_trajectory_texts
     from ...io.problem_file import trajectory_plan
+    from ...motion.joint_trajectory import path_joint_trajectory_texts
     from ..solve import _check_samples, _check_start, _path_trajectory, joint_jerk
 
     plan = trajectory_plan(spec)
