@@ -161,6 +161,8 @@ class Robot:
             3×3 rotational inertia about the centre of mass, in the frame's axes
             (kg·m²; symmetric positive semi-definite); a point mass if omitted.
 
+        Notes
+        -----
         The spatial inertia is moved into the parent joint's frame with the frame's
         placement (``placement.act``) and added to that joint's inertia; this robot and
         the model it was built from are not changed.

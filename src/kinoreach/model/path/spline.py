@@ -143,6 +143,8 @@ class JointSpline(Path):
     joint_names
         Names of the columns, e.g. from a CSV header (informational).
 
+    Notes
+    -----
     With a knot rule, a waypoint that repeats the one before it (to within
     :data:`DUPLICATE_RTOL` of the path's extent) is dropped, as time-optimal path
     followers do (a repeat would make the spline loop back on itself);
