@@ -316,12 +316,7 @@ class Problem:
     def unenforced_velocity_limits(self) -> Array:
         """The robot's own joint velocity limits this problem does not enforce (its
         URDF's where the problem's are looser or absent), ``inf`` elsewhere."""
-        enforced = np.full(self.robot.nv, np.inf)
-        for lim in self.limits:
-            if isinstance(lim, JointVelocityLimit):
-                enforced = np.minimum(enforced, lim.v_max)
-        own = np.asarray(self.robot.velocity_limits, dtype=float)
-        return np.where(own < enforced, own, np.inf)
+        return _unenforced(np.asarray(self.robot.velocity_limits, dtype=float), self.limits)
 
     def describe(self) -> dict[str, object]:
         """A JSON-ready description of the problem's limits."""
@@ -329,6 +324,15 @@ class Problem:
                 "torque_limits": self.torque.describe(),
                 "limits": [*(lim.describe() for lim in self.limits),
                            *(acc.describe() for acc in self.accel_limits)]}
+
+
+def _unenforced(own: Array, limits: Sequence[SpeedLimit]) -> Array:
+    """``own`` where the joint velocity limits among ``limits`` are looser, else inf."""
+    enforced = np.full(own.shape, np.inf)
+    for lim in limits:
+        if isinstance(lim, JointVelocityLimit):
+            enforced = np.minimum(enforced, lim.v_max)
+    return np.where(own < enforced, own, np.inf)
 
 
 def _check_problem_args(robot: object, path: object, joint_velocity_limits: object,
