@@ -1,4 +1,11 @@
-"""Shared fixtures: the paper's UR5 problem and hypothesis profiles."""
+"""Shared fixtures: the paper's UR5 problem and hypothesis profiles.
+
+The folders under tests/ mirror src/kinoreach's subpackages. Each holds an empty
+``__init__.py``, so pytest imports its files as ``<folder>.test_x`` with tests/ on
+``sys.path`` (``from helpers import ...`` works, and equal file names in two folders do
+not clash), except tests/io/: a package named ``io`` would be the standard library's,
+so its files are imported by their own names, which must be unique under tests/.
+"""
 
 from __future__ import annotations
 

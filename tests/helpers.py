@@ -75,7 +75,7 @@ def max_decel_bound(problem, s_dip, length):
     return lambda s: np.sqrt(np.maximum(sol.sol(s)[0], 0.0))
 
 
-#: torques recomputed by RNEA may exceed the limits by this fraction (tests/test_trajectory.py)
+#: torques recomputed by RNEA may exceed the limits by this fraction (tests/motion/test_trajectory.py)
 RNEA_RTOL = 1e-6
 
 

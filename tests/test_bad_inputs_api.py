@@ -463,7 +463,7 @@ def test_entry_point_list_covers_all(entries):
     # result containers (built by kinoreach, not by users), the abstract Path, modules
     elsewhere = {"ClosedLoopTrajectory", "PathTrajectory", "ReachAvoidSet", "BoundaryInterval",
                  "ChainSet", "Path", "batch", "limits", "robots", "__version__",
-                 # tested on junk in tests/test_chain.py and below
+                 # tested on junk in tests/plan/test_chain.py and below
                  "chain", "simulate_chain", "Roadmap"}
     public = {n for n in kr.__all__ if not (isinstance(getattr(kr, n), type)
                                             and issubclass(getattr(kr, n), Exception))}

@@ -226,7 +226,7 @@ def test_the_rows_settle_inside_x_only_inside(name):
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
     import corpus
 
     sim = importlib.import_module("kinoreach.motion.closed_loop")

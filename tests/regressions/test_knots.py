@@ -20,7 +20,7 @@ from kinoreach.model.dynamics import project
 from kinoreach.reachavoid import BoundaryStretch
 from kinoreach.xset.candidates import accel_bound
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 TARGET = kr.Target(s=1.0, sd_min=0.0, sd_max=0.042347471959082554)
 EPS = 1e-4
 #: the stretches that Algorithm 2 followed as C_u − δ (offset stretches, departure 17)

@@ -17,7 +17,7 @@ import kinoreach as kr
 from kinoreach.io.export_c import export_c
 
 CC = shutil.which("cc") or shutil.which("gcc")
-HARNESS = Path(__file__).parent / "data" / "c" / "harness.c"
+HARNESS = Path(__file__).parents[1] / "data" / "c" / "harness.c"
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
 Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
 

@@ -17,7 +17,7 @@ import kinoreach.motion.trajectory as trj
 from oracle.toppra_oracle import instance
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
-UR10_CSV = Path(__file__).resolve().parents[1] / "examples" / "ur10_50_waypoints.csv"
+UR10_CSV = Path(__file__).resolve().parents[2] / "examples" / "ur10_50_waypoints.csv"
 XARM_WAYPOINTS = np.array([[0.0, 0.2, 0.0, 1.0, 0.0, 0.8, 0.0],
                            [0.8, 0.5, -0.4, 1.4, 0.5, 1.0, 0.3],
                            [1.5, 0.1, -0.8, 1.9, 1.0, 0.6, 0.9],

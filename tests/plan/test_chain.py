@@ -104,7 +104,7 @@ def test_chained_controller_is_each_segments_theorem1_law(three):
 def test_readme_example_runs():
     from pathlib import Path
 
-    text = (Path(__file__).parents[1] / "README.md").read_text()
+    text = (Path(__file__).parents[2] / "README.md").read_text()
     sec = text[text.index("## Chains and roadmaps"):]
     code = sec[sec.index("```python") + 9:]
     code = code[:code.index("```")]

@@ -156,7 +156,7 @@ def test_planner_splines_match_a_tight_time_integration(name):
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
     import corpus
 
     built = corpus.build(corpus.case_by_name(name))
@@ -177,7 +177,7 @@ def _corpus_controller(name):
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
     import corpus
 
     built = corpus.build(corpus.case_by_name(name))

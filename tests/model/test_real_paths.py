@@ -14,7 +14,7 @@ from scipy.interpolate import Akima1DInterpolator, CubicSpline, PchipInterpolato
 import kinoreach as kr
 
 #: the 50 UR10 waypoints of shared/paths (a copy next to the example)
-UR10_CSV = Path(__file__).parents[1] / "examples" / "ur10_50_waypoints.csv"
+UR10_CSV = Path(__file__).parents[2] / "examples" / "ur10_50_waypoints.csv"
 RNG = np.random.default_rng(11)
 
 
@@ -64,7 +64,7 @@ def test_bad_knots_name_their_field(kwargs, field):
 
 def test_chord_knots_drop_repeated_waypoints():
     """A repeated waypoint (a zero chord) is dropped, not a refusal: the spline is the
-    one without it (issue #25; tests/test_path_inputs.py has the other knot rules)."""
+    one without it (issue #25; tests/model/test_path_inputs.py has the other knot rules)."""
     wp = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [2.0, 0.0]])
     p = kr.JointSpline(wp, knots="chord")
     q = kr.JointSpline(wp[[0, 1, 3]], knots="chord")

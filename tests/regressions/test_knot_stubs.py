@@ -25,7 +25,7 @@ import pytest
 import kinoreach as kr
 from helpers import check_fastest_from_rest, labels_agree_with_s, max_decel_bound
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 #: the knot where C_u's fall between the two knots of the stub ends
 PANDA10_DIP = 0.5575430518212934

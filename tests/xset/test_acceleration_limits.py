@@ -265,7 +265,7 @@ def test_corpus_panda_with_acceleration_limits_is_inside_toppras_set():
     import sys
     from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
     import bench_corpus
     import corpus
 

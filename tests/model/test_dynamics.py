@@ -67,7 +67,7 @@ def test_cache_converges_on_a_chord_spline_with_near_duplicate_waypoints():
     near-duplicate waypoints: a cache that halves every panel never splits it (it
     reaches its panel limit above its tolerance, and every evaluation falls back to
     RNEA); halving only the panels above tol converges with a few dozen."""
-    wp = np.loadtxt(Path(__file__).resolve().parent / "data"
+    wp = np.loadtxt(Path(__file__).resolve().parents[1] / "data"
                     / "ur10_chord_stubs_31_waypoints.csv", delimiter=",", skiprows=1)
     robot = kr.robots.load("ur10")
     path = kr.JointSpline(wp, knots="chord")

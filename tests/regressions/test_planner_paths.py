@@ -32,8 +32,8 @@ from kinoreach.flow.extreme import ExtremeTrajectory
 from kinoreach.reachavoid.algorithm2 import _start_off_boundary
 from kinoreach.tolerances import LEFT_LIMIT_STEP
 
-UR10_CSV = FsPath(__file__).resolve().parents[1] / "examples" / "ur10_50_waypoints.csv"
-XARM7_CSV = FsPath(__file__).parent / "data" / "xarm7_stub_23_waypoints.csv"
+UR10_CSV = FsPath(__file__).resolve().parents[2] / "examples" / "ur10_50_waypoints.csv"
+XARM7_CSV = FsPath(__file__).parents[1] / "data" / "xarm7_stub_23_waypoints.csv"
 TARGET = kr.Target(1.0, 0.0, 0.01)
 
 needs_csv = pytest.mark.skipif(not UR10_CSV.exists(), reason="the UR10 path copy is missing")
@@ -249,7 +249,7 @@ def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
     inside that rise takes the left limit of C_u; at the knot itself C_u's value from
     the left. (That this knot piece is an I_out, and what the set does there, is in
     tests/test_knots.py.)"""
-    wp = np.loadtxt(FsPath(__file__).parent / "data" / "panda_chord_31_waypoints.csv",
+    wp = np.loadtxt(FsPath(__file__).parents[1] / "data" / "panda_chord_31_waypoints.csv",
                     delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
     problem = kr.Problem(kr.robots.load("panda"), kr.JointSpline(wp, s=d / d[-1]), joint_velocity_limits=None)

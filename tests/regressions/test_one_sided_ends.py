@@ -40,7 +40,7 @@ from helpers import check_fastest_from_rest, labels_agree_with_s, max_decel_boun
 from kinoreach.reachavoid.condition import _inside, classify_boundary, condition_s
 from kinoreach.tolerances import END_PROBE, ZERO_INERTIA_RTOL
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 #: UR10 chord path 1 (seed 4242): the kink where C_u peaks and the knot where its fall ends
 UR10_PEAK, UR10_DIP = 0.8972711411992624, 0.8972718884809637

@@ -30,7 +30,7 @@ from kinoreach.reachavoid import BoundaryStretch
 from kinoreach.reachavoid.algorithm2 import _offset_viable
 from kinoreach.reachavoid.condition import classify_boundary
 
-WAYPOINTS = Path(__file__).resolve().parent / "data" / "xarm7_sawtooth_30_waypoints.csv"
+WAYPOINTS = Path(__file__).resolve().parents[1] / "data" / "xarm7_sawtooth_30_waypoints.csv"
 TARGET = kr.Target(s=1.0, sd_min=0.0, sd_max=0.042347471959082554)
 EPS = 1e-4
 
@@ -125,7 +125,7 @@ def test_left_limit_starts_take_the_offset_stretch_too(unsplit):
     1e-12 of s), and Algorithm 2 built more than 10000 teeth and raised; at 1e-4 it took
     12-35 s. Both follow C_u − δ (with Definition 5 split at knots there is no I_out
     there: an I_in between the knots 0.69227738 and 0.69227916)."""
-    wp = np.loadtxt(Path(__file__).resolve().parent / "data" / "xarm7_chord_45_waypoints.csv",
+    wp = np.loadtxt(Path(__file__).resolve().parents[1] / "data" / "xarm7_chord_45_waypoints.csv",
                     delimiter=",", skiprows=1)
     problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"),
                          joint_velocity_limits=None)

@@ -38,7 +38,7 @@ import kinoreach as kr
 from helpers import check_fastest_from_rest, labels_agree_with_s, max_decel_bound
 from kinoreach.reachavoid.condition import classify_boundary, condition_s
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def _problem(robot, name, knots):
