@@ -1,31 +1,10 @@
-"""Switches of the active candidate of C_u hidden inside one cell of the scan grid.
-
-Three shapes, each from the stress corpus (waypoints in tests/data):
-
-- A third candidate active inside one cell: on the Panda path of 9 waypoints (uniform
-  knots) C_u goes 41 → 46 → 13 within one 5e-4 cell near s = 0.8267, the piece of 46
-  an I_out 1.2e-4 wide (S ≈ +4e4). Labelled I_in, it lets closed loops from R_ε leave
-  X there; cells where the active candidate changes are searched on a sub-grid
-  (``kinks._CELL_FRACTIONS``). The corpus's UR10 chord-knot path 1, where C_u doubles
-  within 1e-9 of s between planner stubs, has the same shape; its closed loop is slow
-  and is run by ``benchmarks/stress_closed_loop.py``.
-- A chain of switches narrower than the sub-grid: on the Panda chord-knot path of 31
-  waypoints C_u goes 41 → 46 → 13 → 10 within 1.3e-11 of s near s = 0.1676468 (rising
-  to 3.9, then falling to 0.011 at a knot 4.7e-7 further), and the xArm7 path of 45
-  waypoints has the same near s = 0.3513773 and 0.7741728. With the first switch alone
-  the fall after the peak is labelled I_in and Z_u follows V^u down it, which no
-  admissible trajectory can (u = C_u C_u' ≈ −1e10 against D ≈ −30), so ``fastest``
-  from rest fails; each switch after one found is looked for
-  (``kinks._missed_switches``).
-- A chain beside a kink at a zero of inertia: on the xArm7 chord-knot path of 43
-  waypoints the cell [0.145, 0.1455] has the torque pair 3|4 active at both ends, and
-  inside it C_u goes 3|4 → 2|4 → 2|3 at s = 0.14506578126 and 0.14506579823 (rising
-  from 1.32 at a knot to 2.25 and falling to 0.211 at the next, 8.9e-7 further), then
-  back to 3|4 at 0.14548470, a zero of M_3 that ``kinks.hidden_zero_inertia`` finds.
-  The chain is found only if that kink is known when chains are looked for, so the
-  zeros of inertia are found first; otherwise the fall is labelled I_in and Z_u lies
-  up to 2 above what full deceleration can pass.
-"""
+"""Switches of the active candidate of C_u hidden inside one cell of the scan grid: a
+third candidate inside one cell (cells where the active candidate changes are searched
+on a sub-grid, ``kinks._CELL_FRACTIONS``), a chain of switches narrower than the
+sub-grid (each switch after one found is looked for, ``kinks._missed_switches``), and a
+chain beside a zero of inertia (``kinks.hidden_zero_inertia`` runs first). Cases
+panda-switch-inside-one-cell, panda-chain-of-switches, xarm7-chains-of-switches and
+xarm7-chain-beside-zero-inertia in cases.py."""
 
 from __future__ import annotations
 
@@ -140,8 +119,8 @@ def test_every_switch_of_the_chain_is_a_kink(panda22):
     ("panda22", (0.16764, 0.16766)), ("xarm19", (0.351370, 0.351385)),
     ("xarm19", (0.774165, 0.774180)), ("xarm19_43", (0.1450650, 0.1450672))])
 def test_labels_follow_s_across_the_chain(request, case, window):
-    """Classified on a stretch of the scan grid's scale (a narrow one is searched on
-    a finer sub-grid and found the chain before), checked on the chain's 1e-5."""
+    """Classified on a stretch of the scan grid's scale (a narrower one is searched on
+    a finer sub-grid, which finds the chain without the fix), checked on the chain's 1e-5."""
     problem, _ = request.getfixturevalue(case)
     mid = 0.5 * sum(window)
     labels_agree_with_s(problem, mid - 0.01, mid + 0.01, window=window)
@@ -173,8 +152,7 @@ def test_fastest_from_rest_passes_the_dip(request, case, dips):
 def test_fastest_from_rest_to_rest_matches_toppra_on_a_grid_through_the_stubs():
     """Rest to rest on panda path 22 at eps = 1e-4 against toppra (tests/oracle) on a
     uniform grid of 4000 intervals refined 20-fold within 1e-4, 1e-5 and 1e-6 of every
-    knot, so that it resolves the dip (on the uniform grid alone toppra misses it and
-    takes 1.1215 s, 5 % less); the two agree to 1.3e-4."""
+    knot, so that it resolves the dip (on the uniform grid alone toppra misses it)."""
     import toppra as ta
 
     from oracle.toppra_oracle import ToppraPath, torque_constraint

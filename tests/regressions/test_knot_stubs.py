@@ -1,19 +1,6 @@
 """An I_out between two close knots of a chord-knot spline, inside one smooth piece of
-the active candidate (stress corpus, seed 4242).
-
-A stub of planner output puts two spline knots close together; between them q‴ is
-large, and C_u may fall steeply with the same torque pair active throughout, so that no
-kink of the active candidate marks the fall. On the Panda path 10 (42 waypoints) C_u
-falls from 0.4022 to 0.2049 between the knots 0.5575424262 and 0.5575430518 (6.3e-7
-apart), the pair 2|1 active throughout; S is 2.5e4 to 3.7e5 there and < 0 on either
-side. Definition 5 split at kinks only samples S on the scan grid (5e-4) there and
-labels the stretch I_in; Z_u follows V^u down the fall, up to 0.197 above what full
-deceleration can pass, and ``fastest((0, 0))`` raises "the extreme trajectory leaves
-R_eps at once" at s = 0.5575425848 (targets at s = 1 and at s = 0.727, every eps).
-
-The fix is Definition 5 split at the path's breakpoints too (S jumps at every knot):
-``classify_boundary`` takes S with one-sided slopes on each side of a knot.
-"""
+the active candidate: Definition 5 is split at the path's knots too (case
+panda-fall-between-stub-knots in cases.py)."""
 
 from __future__ import annotations
 
@@ -36,7 +23,7 @@ LENGTH = 0.0018
 
 @pytest.fixture(scope="module")
 def panda10():
-    """The stress corpus's case panda/chord/m=42/path10/target0 (seed 4242), eps = 1e-2."""
+    """The stress corpus's case panda/chord/m=42/path10/target0, eps = 1e-2."""
     wp = np.loadtxt(DATA / "panda_chord_42_waypoints.csv", delimiter=",", skiprows=1)
     problem = kr.Problem(kr.robots.load("panda"), kr.JointSpline(wp, knots="chord"),
                          joint_velocity_limits=None)

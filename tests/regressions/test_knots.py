@@ -1,10 +1,11 @@
 """Definition 5 split at the path's knots (docs/paper_map.md, Definition 5 and departure 17).
 
 A cubic spline's knots are kinks of C_u: q''' jumps there, so the slopes of M, C, g and
-of C_u do (on the stress corpus's xArm7 chord-knot path 4, −36 to +3066 at one knot),
-and S of condition (21) jumps. Definition 5 is split at the knots, S taken with the
-one-sided slopes on each side. Checked here against values computed independently:
-RNEA (no dynamics cache) and one-sided differences of C_u inside each spline piece.
+of C_u do, and S of condition (21) jumps. Definition 5 is split at the knots, S taken
+with the one-sided slopes on each side. Checked against values computed independently:
+RNEA (no dynamics cache) and one-sided differences of C_u inside each spline piece
+(cases xarm7-one-sided-slopes-at-knots, labels-at-knots, xarm7-i_in-between-close-knots,
+panda-i_out-on-a-short-spline-piece in cases.py).
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ from kinoreach.xset.candidates import accel_bound
 DATA = Path(__file__).resolve().parents[1] / "data"
 TARGET = kr.Target(s=1.0, sd_min=0.0, sd_max=0.042347471959082554)
 EPS = 1e-4
-#: the stretches that Algorithm 2 followed as C_u − δ (offset stretches, departure 17)
-#: before Definition 5 was split at knots: I_in runs between two close knots
+#: two I_in runs between close knots, which Definition 5 decided across the knots labels
+#: I_out (Algorithm 2 then follows them as offset stretches C_u − δ, departure 17)
 FORMER_OFFSETS = ((0.38737245242751644, 0.3874283420921902),
                   (0.5714325404852880, 0.571432662362664))
 
@@ -52,7 +53,7 @@ def _s_independent(problem: kr.Problem, s: float, h: float) -> float:
 
 @pytest.fixture(scope="module")
 def sawtooth():
-    """The stress corpus's xArm7 chord-knot path 4 (tests/test_offset_stretch.py)."""
+    """The stress corpus's xArm7 chord-knot path 4 (tests/regressions/test_offset_stretch.py)."""
     wp = np.loadtxt(DATA / "xarm7_sawtooth_30_waypoints.csv", delimiter=",", skiprows=1)
     path = kr.JointSpline(wp, knots="chord")
     problem = kr.Problem(kr.robots.load("xarm7"), path, joint_velocity_limits=None)
@@ -61,7 +62,7 @@ def sawtooth():
 
 @pytest.fixture(scope="module")
 def panda22():
-    """The stress corpus's panda chord-knot path 22 (tests/test_planner_paths.py)."""
+    """The stress corpus's panda chord-knot path 22 (tests/regressions/test_planner_paths.py)."""
     wp = np.loadtxt(DATA / "panda_chord_31_waypoints.csv", delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
     path = kr.JointSpline(wp, s=d / d[-1])
@@ -71,8 +72,8 @@ def panda22():
 
 
 def test_one_sided_slopes_at_knots_are_those_of_each_spline_piece(sawtooth):
-    """boundary_slope(…, "left") at a knot is the slope of the piece left of it (it was
-    the right one: the dynamics cache's panel right of the knot)."""
+    """boundary_slope(…, "left") at a knot is the slope of the piece left of it, not of
+    the dynamics cache's panel right of the knot."""
     problem, knots, _ = sawtooth
     kinked = 0
     for i in range(1, knots.size - 1):
@@ -124,8 +125,8 @@ def test_labels_at_knots_follow_the_sign_of_S_on_each_side(sawtooth, panda22):
 
 
 def test_z_u_follows_v_between_close_knots(sawtooth):
-    """The two stretches that were followed δ below V^u (offset stretches) are I_in
-    runs between knots 6.3e-5 and 6.9e-7 apart: Z_u = C_u there, δ higher."""
+    """The two I_in runs between knots 6.3e-5 and 6.9e-7 apart: Z_u = C_u there, not
+    an offset stretch δ below it."""
     problem, _, ras = sawtooth
     assert len(ras.upper_sweep.pieces) < 100
     assert not [p for p in ras.upper_sweep.pieces if isinstance(p, BoundaryStretch) and p.offset]
@@ -163,7 +164,7 @@ def test_closed_loop_from_v_between_close_knots_reaches_the_target(sawtooth):
         c_u = float(np.sqrt(problem.boundary_sq("upper", [s0])[0]))
         lo_ = float(ras.lower([s0])[0])
         for sd0 in (c_u * (1 - 1e-9), c_u - 0.5 * EPS, 0.5 * (c_u + lo_)):
-            assert ras.contains(s0, sd0)  # the first two were above Z_u = C_u − δ
+            assert ras.contains(s0, sd0)  # the first two lie above C_u − δ
             run = kr.simulate(problem, ctrl, [s0, sd0], TARGET)
             assert run.reached, (s0, sd0, run.status)
             c_l, c_up = problem.constraint_bounds(run.s)
@@ -174,10 +175,8 @@ def test_closed_loop_from_v_between_close_knots_reaches_the_target(sawtooth):
 def test_an_i_out_on_a_short_spline_piece_is_found(panda22):
     """Panda path 22: on the spline piece [k1, k2] (4.7e-7 long) C_u rises by 6.6e-3
     within 4.7e-10 of k1 and then dives to 0.011 at k2, with S > 0 (I_out) on all but
-    the first 3.9e-11 of it. Before the split the piece was part of one I_in, Z_u
-    followed V^u through the dive, and the set held states that no input brings past
-    it: the closed loop from ṡ = 1.268 just left of k1 left X at k1. Now Algorithm 2
-    steps off V^u at k2 and Z_u passes below the dive."""
+    the first 3.9e-11 of it: Algorithm 2 steps off V^u at k2, Z_u passes below the
+    dive, and closed loops from left of k1 reach the target."""
     problem, knots, target, ras = panda22
     k1 = 0.16764680717663505
     k2 = float(knots[np.searchsorted(knots, k1) + 1])

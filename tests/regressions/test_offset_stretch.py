@@ -1,19 +1,9 @@
-"""Offset stretches of Algorithm 2 (docs/paper_map.md, departure 17), the fallback
-where its trajectories would saw-tooth.
-
-On the stress corpus's xArm7 chord-knot path 4 (30 planner waypoints, stubs included)
-C_u is so steep on two stretches labelled I_out that every trajectory of Algorithm 2
-from C_u − δ met V^u again within 1e-10 to 3e-8 of s, and the set took 3919 pieces
-(3875 of them such teeth) and 8-12 s at ε = 1e-4. Where the curve Γ = C_u − δ is viable
-(condition (21) with Γ for C) it is a piece of Z_u itself. Those I_out were I_in runs
-between close path knots: Definition 5 is now split at knots (tests/test_knots.py) and
-no stretch of the stress corpus saw-tooths any more, so the fallback is exercised here
-on the labels of Definition 5 not split at knots (``classify_boundary(...,
-at_breakpoints=False)``, the labels of kinoreach before). Checked: the set has few
-pieces; Γ is forward-invariant under full deceleration (an independent DOP853
-integration from states on it); and the closed loop from states on and next to it
-reaches the target.
-"""
+"""Offset stretches of Algorithm 2 (docs/paper_map.md, departure 17), the fallback where
+its trajectories would saw-tooth, exercised on the labels of Definition 5 not split at
+knots (``classify_boundary(..., at_breakpoints=False)``): few pieces, Γ = C_u − δ
+forward-invariant under full deceleration (an independent DOP853 integration), closed
+loops from it reach the target (cases xarm7-sawtooth-offset-stretch,
+xarm7-offset-stretch-left-end, xarm7-left-limit-starts in cases.py)."""
 
 from __future__ import annotations
 
@@ -58,10 +48,9 @@ def sawtooth(unsplit):
 def test_the_sawtooth_is_one_offset_stretch(sawtooth):
     problem, ras, offsets = sawtooth
     assert len(ras.upper_sweep.pieces) < 100
-    # one: the second, on [0.57143254, 0.57143266], lay on an I_in of candidate
-    # torque[joint1|joint3] labelled I_out because the kink to torque[joint1|joint4]
-    # at s = 0.5714327263 was missed (xset/kinks.py, _missed_switches); Z_u follows
-    # V^u there now
+    # one: [0.57143254, 0.57143266] is an I_in of candidate torque[joint1|joint3] up to
+    # its kink to torque[joint1|joint4] at s = 0.5714327263 (xset/kinks.py,
+    # _missed_switches), and Z_u follows V^u there
     assert len(offsets) == 1
     for p in offsets:
         assert p.offset == EPS and p.s_hi - p.s_lo > 1e-7
@@ -109,12 +98,10 @@ def test_closed_loop_from_the_offset_stretch_reaches_the_target(sawtooth):
 
 
 def test_fastest_from_rest_crosses_the_left_end_of_an_offset_stretch(sawtooth):
-    """review6: fastest((0, 0)) fails verify at the left end s_off of the offset stretch
-    [0.38737245, 0.38742834]: _cover widens the stretch's closed end by 1e-13, and Γ is
-    so steep there (dΓ/ds ≈ 3e3) that Z_u just left of s_off is Γ's extrapolation,
-    ~3.5e-12 below the trajectory that starts at Γ(s_off); the profile (on that
-    trajectory) is then outside R_ε by more than contains()'s 1e-12 tolerance.
-    The code before departure 17 (e51b759) passes this (0.750140 s)."""
+    """fastest((0, 0)) verifies across the left end s_off of the offset stretch
+    [0.38737245, 0.38742834]: Γ is so steep there (dΓ/ds ≈ 3e3) that Γ extrapolated over
+    the 1e-13 by which _cover widens the stretch's closed end lies below the trajectory
+    that starts at Γ(s_off) by more than contains()'s 1e-12 tolerance."""
     _, ras, _ = sawtooth
     ras.fastest((0.0, 0.0))
 
@@ -122,9 +109,8 @@ def test_fastest_from_rest_crosses_the_left_end_of_an_offset_stretch(sawtooth):
 def test_left_limit_starts_take_the_offset_stretch_too(unsplit):
     """The stress corpus's xArm7 chord-knot path 19 (45 waypoints): at eps = 1e-5 every
     start of line 21 there uses C_u's left limit (C_u changes by more than 1 % of δ within
-    1e-12 of s), and Algorithm 2 built more than 10000 teeth and raised; at 1e-4 it took
-    12-35 s. Both follow C_u − δ (with Definition 5 split at knots there is no I_out
-    there: an I_in between the knots 0.69227738 and 0.69227916)."""
+    1e-12 of s); both eps follow C_u − δ in few pieces (with Definition 5 split at knots
+    there is no I_out there: an I_in between the knots 0.69227738 and 0.69227916)."""
     wp = np.loadtxt(Path(__file__).resolve().parents[1] / "data" / "xarm7_chord_45_waypoints.csv",
                     delimiter=",", skiprows=1)
     problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(wp, knots="chord"),

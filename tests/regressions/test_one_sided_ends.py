@@ -1,31 +1,8 @@
-"""The one-sided values of S at the ends of a smooth piece of C_u (stress corpus).
-
-Definition 5 is decided piece by piece between the kinks of C_u; the sign of S at each
-end of a piece is its one-sided limit there. It used to be taken at the kink itself,
-which is not that limit in two ways:
-
-* a kink is located to KINK_XTOL, and at the located point the active candidate may be
-  the neighbour's. On the UR10 chord-knot path 1 of seed 4242 C_u peaks at a kink
-  (4.63 at s = 0.8972711411993, a switch between two torque pairs 2e-10 after a knot)
-  and falls to 0.0273 at the next knot, 7.5e-7 further: S > 0 on that fall (4.5e11 at
-  the kink, 441 at the knot). The piece is narrower than the scan grid, its three scan
-  points lie beyond the knot (S < 0), and S at the kink was taken with the rising
-  candidate (−2.8e11): the I_out was labelled I_in, Z_u followed V^u over the peak
-  and down the fall (up to 4.68 above what full deceleration can pass), and
-  ``fastest((0, 0))`` raised "the extreme trajectory leaves R_eps at once" at
-  s = 0.897271141405.
-* a kink where a torque pair is relabelled is a zero of some M_i, and within
-  |M_i| ≤ ZERO_INERTIA_RTOL · max_j |M_j| (here 2.7e-12 either side) D leaves row i
-  out. On the xArm7 quintic path 11 of the default seed (20261214) D jumps from 44.99
-  to −735.7 there, S at the kink 0.0714334789 from +62.9 to −717.8, and the I_out
-  [0.0710098, 0.0714335] before it was labelled I_in ("leaves R_eps at once" at
-  s = 0.0714224605).
-
-Both are now taken just inside the piece, with the piece's own candidate, out of any
-zero-inertia band (reachavoid.condition._inside). Checked independently: the labels
-against the sign of S on a fine grid, Z_u against full deceleration integrated by
-DOP853 into the dip, and fastest((0, 0)).
-"""
+"""The one-sided values of S at the ends of a smooth piece of C_u: taken just inside the
+piece, with the piece's own candidate, out of any zero-inertia band
+(reachavoid.condition._inside). Checked independently: labels against the sign of S on
+a fine grid, Z_u against full deceleration into the dip, and fastest((0, 0)) (cases
+ur10-peak-after-a-knot, xarm7-kink-at-a-zero-of-inertia in cases.py)."""
 
 from __future__ import annotations
 
@@ -42,9 +19,9 @@ from kinoreach.tolerances import END_PROBE, ZERO_INERTIA_RTOL
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
-#: UR10 chord path 1 (seed 4242): the kink where C_u peaks and the knot where its fall ends
+#: UR10 chord path 1: the kink where C_u peaks and the knot where its fall ends
 UR10_PEAK, UR10_DIP = 0.8972711411992624, 0.8972718884809637
-#: xArm7 quintic path 11 (default seed): the kink that is a zero of M_3
+#: xArm7 quintic path 11: the kink that is a zero of M_3
 XARM_KINK = 0.07143347889196422
 
 
@@ -54,7 +31,7 @@ def _waypoints(name):
 
 @pytest.fixture(scope="module")
 def ur10():
-    """The stress corpus's case ur10/chord/m=40/path1/target0 (seed 4242), eps = 1e-2."""
+    """The stress corpus's case ur10/chord/m=40/path1/target0, eps = 1e-2."""
     path = kr.JointSpline(_waypoints("ur10_chord_40_waypoints.csv"), knots="chord")
     problem = kr.Problem(kr.robots.load("ur10"), path, joint_velocity_limits=None)
     target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.02261755746341226)
@@ -63,7 +40,7 @@ def ur10():
 
 @pytest.fixture(scope="module")
 def xarm_quintic():
-    """The stress corpus's case xarm7/quintic/m=50/path11/target0 (default seed), eps = 1e-2:
+    """The stress corpus's case xarm7/quintic/m=50/path11/target0, eps = 1e-2:
     a quintic B-spline through 50 waypoints at uniform knots."""
     wp = _waypoints("xarm7_quintic_50_waypoints.csv")
     path = kr.path_from(make_interp_spline(np.linspace(0.0, 1.0, wp.shape[0]), wp, k=5))
@@ -120,8 +97,8 @@ def test_labels_follow_s_at_the_piece_ends(request, case, window):
 @pytest.mark.parametrize("case, s_dip, length", [
     ("ur10", UR10_DIP, 0.01), ("xarm_quintic", XARM_KINK, 0.0014)])
 def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip, length):
-    """Z_u was above the independent bound by 1.50 at s = 0.89727089 (UR10; 4.68 at
-    the peak) and by 3.2e-3 at s = 0.07115 (xArm7); the xArm7 bound stops short of
+    """Z_u is below the independent bound of full deceleration into the dip (an I_out
+    labelled I_in puts it above, by O(1) on the UR10); the xArm7 bound stops short of
     the kink at 0.0698094, where it leaves X."""
     problem, ras = request.getfixturevalue(case)
     bound = max_decel_bound(problem, s_dip, length)
@@ -132,5 +109,6 @@ def test_z_u_is_below_full_deceleration_into_the_dip(request, case, s_dip, lengt
 @pytest.mark.parametrize("case, s_dip, length", [
     ("ur10", UR10_DIP, 0.01), ("xarm_quintic", XARM_KINK, 0.0014)])
 def test_fastest_from_rest_reaches_the_target(request, case, s_dip, length):
-    """fastest((0, 0)) raised "the extreme trajectory leaves R_eps at once" on both."""
+    """fastest((0, 0)) reaches the target: with an I_out labelled I_in "the extreme
+    trajectory leaves R_eps at once"."""
     check_fastest_from_rest(*request.getfixturevalue(case), (s_dip,), length)

@@ -1,13 +1,5 @@
-"""Z_u of the benchmark case panda_20 is not above the true controllable set.
-
-At eps = 1e-6 the extension of Z_u from the right end s = 0.69234 of an I_out ran
-with joint 3 frozen as the one attaining D = max_i D_i. Joint 2 takes over at
-s ≈ 0.69095, inside the integrator's last step of that segment, and the step was cut
-at s = 0.69071 by the event "meets V^u" before the switch event was looked at: the
-rest of the trajectory decelerated with D_3 ≈ −8 where D = D_2 ≈ 0.3, and Z_u lay up
-to 1.4e-3 above the controllable set (braking as hard as the torque limits allow
-from Z_u(0.6907206) = 0.400954 leaves X at s = 0.69167; the highest state there
-that stays in X is 0.399515, toppra's converged value).
+"""Z_u of the benchmark case panda_20 is not above the true controllable set (case
+panda20-switch-inside-a-step in cases.py).
 
 The check is independent of kinoreach's dynamics: each trajectory piece of Z_u is
 re-integrated from its right end with the maximum deceleration D = max_i D_i taken
@@ -35,7 +27,7 @@ STEP = 2e-6
 #: its first step (the steps grow geometrically to STEP)
 FIRST_STEP = 1e-11
 #: Z_u may be above the independent curve by this much in ṡ (integration errors of
-#: both; the bug put it 1.4e-3 above, eps·C_u is 4e-7 here)
+#: both; a piece integrated with the wrong frozen joint is 1.4e-3 above, eps·C_u is 4e-7 here)
 TOL_SD = 1e-6
 
 
@@ -124,8 +116,9 @@ def test_upper_trajectories_not_above_max_deceleration(panda):
 
 
 def test_braking_from_below_z_u_stays_in_x(panda):
-    """Where the bug was: a state 1e-5 below Z_u, braked as hard as possible forward
-    (the lowest admissible trajectory), stays in X up to the end of the I_out."""
+    """Across the switch of the frozen joint at s ≈ 0.69095: a state 1e-5 below Z_u,
+    braked as hard as possible forward (the lowest admissible trajectory), stays in X up
+    to the end of the I_out."""
     built, _, ras = panda
     brake = PinocchioBrake(built)
     for s0 in (0.69072, 0.69080, 0.69090):

@@ -1,19 +1,9 @@
-"""Planner-like splines with near-stops (issue #10, item 6).
-
-The UR10 path of shared/paths (its copy in examples/) (50 waypoints, uniform knots) has stubs: waypoints
-3e-4 apart, so ‖q'‖ falls to 3.4e-4 at s ≈ 0.8249 and 2.1e-3 at s ≈ 0.9885 while
-‖q''‖ ~ 1e2. There M_i = M(q) q' are all tiny and M_0 crosses zero with slope
-M_0' ≈ C_0 ≈ 544: D_0 and A_0 sweep decades within 1e-8 of s and C_u has dips
-narrower than the boundary table. The extreme trajectories used to stall there
-(IntegrationError "Required step size is less than spacing between numbers"):
-
-* a segment starting on the zero-inertia point froze D_0 = −2.7e13 (the true D was
-  D_1 = −2.3e5), because the mode probe 1e-8 to the left jumped over the 0.7e-8 where
-  joint 1 is active;
-* a trajectory that had stepped into a dip switched to the zero-inertia joint with
-  the state already above C_u (xarm7 stub path below), where D_0 = +1e9.
-
-A slower stress corpus is benchmarks/stress_planner_paths.py.
+"""Planner-like splines with near-stops (issue #10, item 6): where ‖q'‖ nearly vanishes,
+M_i = M(q) q' are all tiny and some M_i crosses zero, so D_i and A_i sweep decades
+within 1e-8 of s and C_u has dips narrower than the boundary table (cases
+ur10-mode-probe-at-a-near-stop, ur10-near-stops, ur10-dips-at-zeros-of-inertia,
+xarm7-stub-dip, panda-start-below-the-left-limit in cases.py). A slower stress corpus
+is benchmarks/stress_planner_paths.py.
 """
 
 from __future__ import annotations
@@ -123,7 +113,7 @@ def test_mode_probe_does_not_jump_over_the_active_joint(ur10_problem):
     D, _ = ur10_problem.xset.accel_candidates_point(s, y)
     assert int(np.argmax(D)) == 1 and D[1] - sorted(D)[-2] > 1e5  # no tie: joint 1 leads
     kD, _ = flow._mode(ur10_problem, 0.0, s, y)
-    assert kD == 1  # the old fixed 1e-8 probe found joint 0 (D_0 = -2.7e13 here)
+    assert kD == 1  # a fixed 1e-8 probe finds joint 0 (D_0 = -2.7e13 here)
 
 
 @needs_csv
@@ -146,7 +136,7 @@ def test_ur10_csv_solves(ur10_problem, ur10_sets, eps):
 @needs_csv
 def test_ur10_csv_closed_loop_through_the_last_near_stop(ur10_problem, ur10_sets):
     """States before the near-stop at s ≈ 0.9885 reach the target in closed loop
-    within the torque limits (the dip there is where eps = 1e-4 stalled)."""
+    within the torque limits (an integrator that steps into the dip there stalls)."""
     ras = ur10_sets(1e-4)
     ctrl = ras.controller()
     for s0, frac in ((0.9882, 0.0), (0.9882, 1.0)):
@@ -179,10 +169,10 @@ def test_ur10_quintic_bspline_solves(eps):
 
 
 def test_xarm7_stub_path_does_not_step_over_a_dip():
-    """A random planner walk (benchmarks/stress_planner_paths.py, seed 20261214, path 3)
-    with near-duplicate waypoints: the backward trajectory from s = 1 passed over the
-    C_u dip at the zero inertia of joint 0 near s = 0.2457 between steps; the switch to
-    joint 0 then found D_0 = +1e9 > A and the integrator stalled."""
+    """A random planner walk (benchmarks/stress_planner_paths.py, path 3) with
+    near-duplicate waypoints: the backward trajectory from s = 1 must not pass over the
+    C_u dip at the zero inertia of joint 0 near s = 0.2457 between steps (switching to
+    joint 0 above C_u there finds D_0 = +1e9 > A, and the integrator stalls)."""
     problem = kr.Problem(kr.robots.load("xarm7"), kr.JointSpline(load(XARM7_CSV)), joint_velocity_limits=None)
     ras = kr.reach_avoid_set(problem, TARGET, 1e-2)
     zeros = zero_inertia_points(problem)
@@ -200,9 +190,7 @@ def test_ur10_csv_set_inside_toppra_controllable_set(ur10_problem, ur10_sets, ur
     within two grid cells of a zero-inertia point: there C_u dips over less than a cell
     and toppra's collocation is off by O(1) (at s = 0.825 its sd_max is 1.03, 1.96, 4.63
     for N = 16000, 32000, 64000; C_u = 4.63). Elsewhere toppra's O(h) error is removed
-    by Richardson extrapolation, with twice the N-to-2N change as its remaining error.
-    Before the zero-inertia kinks Z_u was above it over hundreds of cells (s = 0.4582 to
-    0.4609, 0.8622 to 0.8634, ...)."""
+    by Richardson extrapolation, with twice the N-to-2N change as its remaining error."""
     from oracle.toppra_oracle import controllable_sets
     ras = ur10_sets(1e-3)
     n = 16000
@@ -223,9 +211,8 @@ def test_ur10_csv_set_inside_toppra_controllable_set(ur10_problem, ur10_sets, ur
 @needs_csv
 def test_ur10_csv_closed_loops_cross_the_dip_at_the_zero_inertia_point(ur10_problem):
     """Closed loops from states at rest (on C_l = 0, like (0.573, 0)) and sampled states
-    left of the dip at s* = 0.8633049809 reach a target just right of it. Before the
-    zero-inertia kinks Z_u followed C_u down into the dip and every one of these runs
-    ended left_upper at s ≈ 0.86331."""
+    left of the dip at s* = 0.8633049809 reach a target just right of it (with Z_u on C_u
+    down into the dip they leave X through the top)."""
     target = kr.Target(0.8665, 0.0, 0.01)
     ras = kr.reach_avoid_set(ur10_problem, target, 1e-3)
     ctrl = ras.controller()
@@ -241,14 +228,13 @@ def test_ur10_csv_closed_loops_cross_the_dip_at_the_zero_inertia_point(ur10_prob
 
 
 def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
-    """A chord-knot spline (benchmarks/stress_planner_paths.py, seed 20261214, path 22)
-    with knots 4.7e-7 apart: C_u rises by 1.4e-3 within 1e-13 right of the knot
-    s_k = 0.16764680717663505. Algorithm 2 once started there (the right end of an I_out,
-    before Definition 5 was split at knots) at C_u(s_k + 1e-14) − ε, above C_u just left
-    of s_k at ε = 1e-4, and T_b made no progress (IntegrationError). A start of line 21
+    """A chord-knot spline (benchmarks/stress_planner_paths.py, path 22) with knots
+    4.7e-7 apart: C_u rises by 1.4e-3 within 1e-13 right of the knot
+    s_k = 0.16764680717663505, more than ε = 1e-4, so a start at C_u(s_k + 1e-14) − ε is
+    above C_u just left of s_k and T_b makes no progress from it. A start of line 21
     inside that rise takes the left limit of C_u; at the knot itself C_u's value from
     the left. (That this knot piece is an I_out, and what the set does there, is in
-    tests/test_knots.py.)"""
+    tests/regressions/test_knots.py.)"""
     wp = np.loadtxt(FsPath(__file__).parents[1] / "data" / "panda_chord_31_waypoints.csv",
                     delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])

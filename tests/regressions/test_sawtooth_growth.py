@@ -1,15 +1,10 @@
 """Runs of teeth in Algorithm 2 take a bounded number of trajectories
-(tolerances.SAWTOOTH_GROWTH).
-
-On the stress corpus's UR5 chord-knot path 4 of seed 777, two stretches between path
-knots 1e-6 apart are labelled I_out, and every trajectory of line 22 from C_u − δ meets
-V^u again within 1e-8 of s while Γ = C_u − δ is not viable there either: with the
-paper's δ = ε at every start that is one trajectory per 1e-8 of s, their number growing
-as 1/ε. Each tooth that follows a tooth starts twice as far below V^u as the one before.
-Checked: few pieces; the offsets of a run of teeth double; Z_u is the paper's away from
-the teeth; from every tooth's start the full deceleration stays in X over the teeth to
-its right (the argument of Theorem 1); and each tooth is the backward trajectory of
-full deceleration from its start, integrated independently.
+(tolerances.SAWTOOTH_GROWTH): each tooth that follows a tooth starts twice as far below
+V^u as the one before (case ur5-runs-of-teeth in cases.py). Checked: few pieces; the
+offsets of a run of teeth double; Z_u is the paper's away from the teeth; from every
+tooth's start the full deceleration stays in X over the teeth to its right (the
+argument of Theorem 1); each tooth is the backward trajectory of full deceleration from
+its start, integrated independently.
 """
 
 from __future__ import annotations

@@ -1,12 +1,10 @@
-"""Small limits give the same set in other units (issue #25, "work must scale with the
-problem's geometry, not with 1/limit").
+"""Small limits give the same set in other units (issue #25: work scales with the
+problem's geometry, not with 1/limit; case tiny-acceleration-limits in cases.py).
 
 With joint acceleration limits a far below what the torques allow, only the
 acceleration rows q' s̈ + q'' ṡ² ∈ [−a, a] bind, and they are homogeneous: (s, ṡ) is
 admissible for a exactly when (s, ṡ / √a) is for a = 1. So R_ε scales as √a when ε
-and the target do. The switch test of the frozen rows had an absolute floor
-(1 + |D|): at a = 1e-9 it hid switches of the active joint and Z_u rose up to 7 %
-(UR5), 32 % (xArm7) above the true set.
+and the target do.
 """
 
 from __future__ import annotations
