@@ -1,6 +1,5 @@
-"""The one-sided slope of C_u next to a path knot (issue #25): a difference whose step
-crossed the knot mixed two spline pieces, so a slope of +7.6e3 read as -6.3e5 and an
-I_in stretch became I_out (a sawtooth of needless trajectories)."""
+"""The one-sided slope of C_u next to a path knot (case ur5-slope-next-to-a-knot in
+cases.py)."""
 
 from __future__ import annotations
 
