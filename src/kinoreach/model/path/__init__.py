@@ -11,13 +11,19 @@ take an array ``s`` of shape ``(n,)`` and return shape ``(n, nv)``.
 - :mod:`~kinoreach.model.path.arc`: :class:`PlanarArc` of the planar 2R arm;
 - :mod:`~kinoreach.model.path.adapters`: :func:`path_from` (a SciPy spline, a toppra
   path, or three callables on a domain [a, b], mapped to s ∈ [0, 1]) and
-  :class:`MappedPath`.
+  :class:`MappedPath`;
+- :mod:`~kinoreach.model.path.arclength`: :class:`ArcLengthPath`, a path (or part of
+  one) by its joint-space arc length, regular where the path comes to rest;
+- :mod:`~kinoreach.model.path.stops`: :func:`find_stops` (where ‖q'‖ vanishes, and
+  how) and :func:`rest_pieces` (the paths that retime a path which stops).
 """
 
 from .adapters import MappedPath, path_from
 from .arc import PlanarArc
+from .arclength import ArcLengthPath
 from .base import JointLine, Path
 from .spline import KNOT_RULES, MAX_WAYPOINTS, JointSpline
+from .stops import Stop, find_stops, rest_pieces
 
-__all__ = ["KNOT_RULES", "MAX_WAYPOINTS", "JointLine", "JointSpline", "MappedPath", "Path", "PlanarArc",
-           "path_from"]
+__all__ = ["KNOT_RULES", "MAX_WAYPOINTS", "ArcLengthPath", "JointLine", "JointSpline",
+           "MappedPath", "Path", "PlanarArc", "Stop", "find_stops", "path_from", "rest_pieces"]
