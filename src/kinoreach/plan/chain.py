@@ -27,16 +27,19 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from pathlib import Path as FsPath
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._util.files import atomic_write
 from .._util.validation import as_scalar, as_vector
 from ..errors import InfeasibleError, InvalidInputError
 from ..flow.options import IntegrationOptions
 from ..model.path import Path
 from ..model.robot import Robot
+from ..motion import joint_trajectory as _jt
 from ..motion.closed_loop import ClosedLoopTrajectory, simulate
 from ..motion.path_trajectory import PathTrajectory
 from ..reachavoid import ReachAvoidSet, reach_avoid_set
@@ -157,9 +160,17 @@ class ChainController:
 @dataclass(frozen=True)
 class ChainTrajectory:
     """Per-segment :class:`~kinoreach.PathTrajectory` objects played one after the
-    other: ``segments[k]`` starts at ``offsets[k]`` seconds."""
+    other: ``segments[k]`` starts at ``offsets[k]`` seconds.
+
+    Used as one trajectory: q, q̇, q̈ (``traj(t, order)``) and τ (:meth:`torque`) at
+    any chain time, :meth:`sample`, and the JointTrajectory export
+    (:meth:`to_joint_trajectory`, :meth:`write_json`, :meth:`write_yaml`), as a
+    PathTrajectory. ``chainset`` is the :class:`ChainSet` it came from, if any (the
+    set of every segment).
+    """
 
     segments: tuple[PathTrajectory, ...]
+    chainset: ChainSet | None = field(default=None, repr=False, compare=False)
 
     @property
     def durations(self) -> Array:
@@ -173,18 +184,103 @@ class ChainTrajectory:
     def duration(self) -> float:
         return float(self.durations.sum())
 
+    @property
+    def nv(self) -> int:
+        return self.segments[0].nv
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.segments[0].joint_names
+
+    def _segment_of(self, t: ArrayLike) -> tuple[Array, NDArray[np.intp]]:
+        """Chain times ``t`` (checked in [0, duration]) and each one's segment; at a
+        junction time the later segment."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        tol = 1e-12 * max(1.0, self.duration)
+        if tt.ndim != 1 or not np.all(np.isfinite(tt)) or np.any(tt < -tol) or \
+                np.any(tt > self.duration + tol):
+            raise InvalidInputError(f"t: expected finite times in [0, duration = "
+                                    f"{self.duration:.12g}]", field="t")
+        k = np.clip(np.searchsorted(self.offsets, tt, "right") - 1, 0, len(self.segments) - 1)
+        return tt, k
+
+    def _per_segment(self, t: ArrayLike, fn: Callable[[PathTrajectory, Array], Array]
+                     ) -> Array:
+        tt, k = self._segment_of(t)
+        off = self.offsets
+        out = np.empty((tt.size, self.nv))
+        for j in np.unique(k).tolist():
+            m = k == j
+            seg = self.segments[j]
+            out[m] = fn(seg, np.clip(tt[m] - off[j], 0.0, seg.duration))
+        return out
+
     def __call__(self, t: ArrayLike, order: int = 0) -> Array:
         """q (``order=0``), q̇ or q̈ at chain times ``t`` (``(len(t), nv)``); at a
         junction time the later segment's value."""
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        return self._per_segment(t, lambda seg, tl: seg(tl, order))
+
+    def torque(self, t: ArrayLike) -> Array:
+        """τ at chain times ``t``, ``(len(t), nv)``."""
+        return self._per_segment(t, lambda seg, tl: seg.torque(tl))
+
+    def sample(self, dt: float) -> dict[str, Array]:
+        """Uniform samples every ``dt`` seconds plus the final time, as
+        :meth:`PathTrajectory.sample <kinoreach.PathTrajectory.sample>` gives them
+        (``t``, ``s``, ``sd``, ``sdd``, ``lam``, ``q``, ``qd``, ``qdd``, ``tau``), with
+        ``segment`` (n,): the segment of each sample, whose own s, ṡ, s̈ are given."""
+        dt = as_scalar(dt, "dt", positive=True)
+        t = np.arange(0.0, self.duration, dt)
+        if self.duration - t[-1] > 1e-9:
+            t = np.append(t, self.duration)
+        else:
+            t[-1] = self.duration
+        tt, k = self._segment_of(t)
         off = self.offsets
-        k = np.clip(np.searchsorted(off, tt, "right") - 1, 0, len(self.segments) - 1)
-        out = np.empty((tt.size, self.segments[0].nv))
-        for j in np.unique(k):
-            m = k == j
-            seg = self.segments[int(j)]
-            out[m] = seg(np.clip(tt[m] - off[j], 0.0, seg.duration), order)
+        parts: list[dict[str, Array]] = []
+        for j in np.unique(k).tolist():
+            seg = self.segments[j]
+            tl = np.clip(tt[k == j] - off[j], 0.0, seg.duration)
+            parts.append(_samples_at(seg, tl))
+        out = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+        out["t"] = tt
+        out["segment"] = k
         return out
+
+    def to_joint_trajectory(self, dt: float = 0.01) -> dict[str, Any]:
+        """The ROS 2 ``trajectory_msgs/JointTrajectory`` of the whole chain as a dict,
+        sampled every ``dt`` seconds and at the end."""
+        return _jt.joint_trajectory_document(self, dt)
+
+    def _joint_trajectory_rows(self, dt: float = 0.01) -> tuple[Array, list[tuple[int, int]]]:
+        return _jt.point_rows(self.sample(dt))
+
+    def write_json(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
+        """Write :meth:`to_joint_trajectory` as JSON (atomically)."""
+        path = FsPath(path)
+        atomic_write(path, _jt.to_json_text(self.to_joint_trajectory(dt)))
+        return path
+
+    def write_yaml(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
+        """Write :meth:`to_joint_trajectory` as YAML (atomically)."""
+        path = FsPath(path)
+        atomic_write(path, _jt.to_yaml_text(self.to_joint_trajectory(dt)))
+        return path
+
+
+def _samples_at(seg: PathTrajectory, t: Array) -> dict[str, Array]:
+    """The samples of :meth:`PathTrajectory.sample` at the segment's times ``t``."""
+    s, sd, sdd = seg.s(t), seg.sd(t), seg.sdd(t)
+    problem = seg.problem
+    smp = problem.sample(s)
+    D, A = problem.accel_bounds_at(smp, sd)
+    width = A - D
+    ok = np.isfinite(width) & (width > 0)
+    lam = np.where(ok, (sdd - np.where(ok, D, 0.0)) / np.where(ok, width, 1.0), 0.0)
+    return {"t": t, "s": s, "sd": sd, "sdd": sdd, "lam": np.clip(lam, 0.0, 1.0),
+            "q": smp.q, "qd": smp.dq * sd[:, None],
+            "qdd": smp.dq * sdd[:, None] + smp.ddq * (sd * sd)[:, None],
+            "tau": problem.torques(smp, sd, sdd)}
 
 
 @dataclass(frozen=True)
@@ -258,7 +354,7 @@ class ChainSet:
                 sd = float(tr.sd([tr.duration])[0])
                 x = np.array([0.0, _into_next(self.junctions[k], self.sets[k + 1], sd,
                                               f"junctions[{k}]")])
-        return ChainTrajectory(tuple(out))
+        return ChainTrajectory(tuple(out), self)
 
 
 def _as_problems(problems: object) -> tuple[Problem, ...]:
