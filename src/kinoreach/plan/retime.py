@@ -16,13 +16,15 @@ from numpy.typing import ArrayLike
 
 from ..flow.options import IntegrationOptions
 from ..model.moveit import JointLimits
-from ..model.path import JointSpline
+from ..model.path import JointSpline, Path
+from ..model.path.stops import rest_pieces
 from ..model.robot import Robot
 from ..motion.path_trajectory import PathTrajectory
 from ..motion.profiles import fastest
 from ..reachavoid import reach_avoid_set
 from ..xset.problem import Problem
 from ..xset.target import Target
+from .chain import ChainTrajectory, chain
 
 __all__ = ["REST_TO_REST", "retime", "time_optimal"]
 
@@ -44,21 +46,37 @@ def time_optimal(problem: Problem, x0: ArrayLike = (0.0, 0.0),
     return fastest(ras, x0, options=options)
 
 
-def retime(waypoints: ArrayLike | str | os.PathLike[str], robot: Robot | str | None = None,
+def retime(waypoints: ArrayLike | str | os.PathLike[str] | Path,
+           robot: Robot | str | None = None,
            *, limits: str | os.PathLike[str] | JointLimits | None = None,
            knots: str = "chord", velocity_scaling: float = 1.0,
            acceleration_scaling: float = 1.0, duration: float | None = None,
-           eps: float = 1e-4, options: IntegrationOptions | None = None) -> PathTrajectory:
+           eps: float = 1e-4, options: IntegrationOptions | None = None
+           ) -> PathTrajectory | ChainTrajectory:
     """Retime waypoints rest to rest in one call, as a toppra or TOTG user does.
 
     A C² spline through ``waypoints`` (an ``(n, nv)`` array, or a CSV / ``.npy`` file,
-    :meth:`~kinoreach.JointSpline.from_csv`), then the fastest trajectory from rest to
-    rest (or, with ``duration``, one that takes that long) inside R_ε.
+    :meth:`~kinoreach.JointSpline.from_csv`), or a path given, then the fastest
+    trajectory from rest to rest (or, with ``duration``, one that takes that long)
+    inside R_ε.
+
+    A path that comes to rest (‖q'‖ below :data:`ALPHA0_RTOL` of its largest, found by
+    :func:`~kinoreach.model.path.stops.find_stops`) is retimed as the curve it is: where
+    its direction is continuous (a clamped spline's ends, a via-point where it stops
+    and goes on) by its arc length
+    (:class:`~kinoreach.model.path.arclength.ArcLengthPath`), and where it turns back
+    (or turns a corner) split into pieces that each come to rest there, retimed rest to
+    rest as a chain (:func:`~kinoreach.plan.chain.chain`): the result is then one
+    :class:`~kinoreach.plan.chain.ChainTrajectory` of the whole motion, whose
+    ``chainset`` holds each piece's set. With ``duration`` on a split path, each
+    piece gets a share of it in proportion to its fastest duration. A path that stops
+    and stays (q' = 0 on an interval) is refused with Assumption 1's error.
 
     Parameters
     ----------
     waypoints
-        The joint waypoints.
+        The joint waypoints, or a :class:`~kinoreach.model.path.Path` (e.g. a
+        :class:`~kinoreach.JointSpline` with ``bc_type="clamped"``).
     robot
         A :class:`~kinoreach.Robot` or a catalogue name (``kr.robots.load``); its
         torque limits and its own velocity and acceleration limits apply. None: a
@@ -102,7 +120,10 @@ def retime(waypoints: ArrayLike | str | os.PathLike[str], robot: Robot | str | N
                           names=lim.names)
     elif lim is not None and not isinstance(lim, JointLimits):
         lim = read_joint_limits(lim, robot.joint_names)
-    if isinstance(waypoints, (str, os.PathLike)):
+    path: Path
+    if isinstance(waypoints, Path):
+        path = waypoints
+    elif isinstance(waypoints, (str, os.PathLike)):
         path = JointSpline.from_csv(waypoints, robot=robot, knots=knots)
     else:
         path = JointSpline(waypoints, knots=knots)
@@ -110,22 +131,50 @@ def retime(waypoints: ArrayLike | str | os.PathLike[str], robot: Robot | str | N
     acc = robot.acceleration_limits
     if lim is not None and lim.acceleration is not None:
         acc = lim.acceleration if acc is None else np.minimum(acc, lim.acceleration)
+    acc_rows = None if acc is None else _finite_or_none(acc * a_scale)
+    pieces, _ = rest_pieces(path, ALPHA0_RTOL)
     # Assumption 1 relative to the motion's own size: a joint moving 1e-7 rad is a path
-    problem = Problem(robot, path, alpha0=ALPHA0_RTOL * _speed_scale(path),
-                      joint_velocity_limits=vel * v_scale,
-                      joint_acceleration_limits=None if acc is None else _finite_or_none(
-                          acc * a_scale))
+    problems = [Problem(robot, p, alpha0=ALPHA0_RTOL * _speed_scale(p),
+                        joint_velocity_limits=vel * v_scale, joint_acceleration_limits=acc_rows)
+                for p in pieces]
+    if len(problems) == 1:
+        if duration is None:
+            return time_optimal(problems[0], eps=eps, options=options)
+        ras = reach_avoid_set(problems[0], REST_TO_REST, eps=eps, options=options)
+        return ras.trajectory([0.0, 0.0], duration=duration)
+    return _retime_chain(problems, duration, eps, options)
+
+
+def _retime_chain(problems: list[Problem], duration: float | None, eps: float,
+                  options: IntegrationOptions | None) -> ChainTrajectory:
+    """The pieces of a path split where it turns, rest to rest each: the fastest, or
+    with ``duration`` each piece's share of it in proportion to its fastest duration
+    (the pieces meet at rest, so each is retimed on its own)."""
+    from .._util.validation import as_scalar
+
+    chainset = chain(problems, REST_TO_REST, eps, options=options)
+    fastest_chain = chainset.fastest([0.0, 0.0], options=options)
     if duration is None:
-        return time_optimal(problem, eps=eps, options=options)
-    ras = reach_avoid_set(problem, REST_TO_REST, eps=eps, options=options)
-    return ras.trajectory([0.0, 0.0], duration=duration)
+        return fastest_chain
+    duration = as_scalar(duration, "duration", positive=True)
+    share = fastest_chain.durations / fastest_chain.duration
+    if not duration >= fastest_chain.duration:
+        from ..errors import InfeasibleError
+
+        raise InfeasibleError(
+            f"duration: {duration:.9g} s is below the fastest {fastest_chain.duration:.9g} s "
+            f"of the path's {len(problems)} pieces (it turns back {len(problems) - 1} "
+            "time(s), at rest each time)")
+    segments = tuple(ras.trajectory([0.0, 0.0], duration=float(duration * f))
+                     for ras, f in zip(chainset.sets, share))
+    return ChainTrajectory(segments, chainset)
 
 
 #: Assumption 1's α0 in :func:`retime`, relative to the path's largest ‖q'‖
 ALPHA0_RTOL = 1e-6
 
 
-def _speed_scale(path: JointSpline) -> float:
+def _speed_scale(path: Path) -> float:
     """The largest ‖q'(s)‖ on a grid of the path (its joint-space speed per unit s)."""
     _, dq, _ = path.evaluate(np.linspace(0.0, 1.0, 257))
     return float(np.linalg.norm(dq, axis=1).max())
