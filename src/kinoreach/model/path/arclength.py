@@ -148,7 +148,10 @@ class ArcLengthPath(Path):
         q''_old there and each one's distance scale for the Taylor form."""
         c = np.concatenate([[a], self.stops, [b]])
         _, d1, d2 = path.evaluate(c)
-        return c, d1, d2, np.full(c.size, TAYLOR_SPAN * (b - a))
+        # the Taylor form is exact for a cubic: it may not reach across a breakpoint
+        bps = np.asarray(path.breakpoints(), dtype=float)
+        gap = np.abs(c[:, None] - bps[None, :]).min(axis=1) if bps.size else np.full(c.size, np.inf)
+        return c, d1, d2, np.minimum(TAYLOR_SPAN * (b - a), np.where(gap > 0, gap, np.inf))
 
     def _frame(self, sig: Array) -> tuple[Array, Array, Array]:
         """q_old, the unit tangent T and the curvature vector κ at old parameters."""

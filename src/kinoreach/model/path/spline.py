@@ -137,7 +137,9 @@ class JointSpline(Path):
         Boundary condition of :class:`scipy.interpolate.CubicSpline`:
         ``"not-a-knot"`` (default), ``"natural"`` (q'' = 0 at both ends) or
         ``"clamped"`` (q' = 0 at both ends, so the path breaks Assumption 1 there
-        and :class:`kinoreach.Problem` refuses it; use it only with your own s range).
+        and :class:`kinoreach.Problem` refuses it as it is; :func:`kinoreach.retime`
+        retimes it by its arc length,
+        :class:`~kinoreach.model.path.arclength.ArcLengthPath`).
     s
         The knots as an array (the same as ``knots=array``).
     joint_names
