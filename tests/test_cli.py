@@ -412,11 +412,11 @@ def test_file_joint_acceleration_limits_are_the_librarys(tmp_path):
              "limits": {"joint_velocity": "none", "joint_acceleration": [20.0] * 6},
              "target": {"s": 0.9, "sd_min": 0.0, "sd_max": 1.0}}
     built = build(parse_problem(table))
-    lib = kr.Problem(built.problem.robot, built.problem.path,
+    lib = kr.Problem(built.problem.robot, built.problem.path, joint_velocity_limits=None,
                      extra_limits=[kr.JointAccelerationLimit([20.0] * 6)])
     s = np.linspace(0, 1, 51)
     np.testing.assert_array_equal(built.problem.velocity_limit(s), lib.velocity_limit(s))
-    plain = kr.Problem(built.problem.robot, built.problem.path)
+    plain = kr.Problem(built.problem.robot, built.problem.path, joint_velocity_limits=None)
     assert np.all(lib.velocity_limit(s) <= plain.velocity_limit(s) + 1e-12)
     assert np.any(lib.velocity_limit(s) < 0.99 * plain.velocity_limit(s))
     table["limits"]["joint_acceleration"] = [20.0] * 5

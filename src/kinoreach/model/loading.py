@@ -106,8 +106,8 @@ def check_urdf_tree(path: FsPath) -> None:
                                 field="urdf")
     try:
         root = ET.parse(path).getroot()
-    except (ET.ParseError, ValueError) as exc:
-        raise InvalidInputError(f"urdf: {str(path)!r} is not XML: {exc}", field="urdf") from exc
+    except (ET.ParseError, ValueError):
+        return  # not XML: urdfdom refuses it with its own diagnosis
     parent_of: dict[str, str] = {}
     for joint in root.iter("joint"):
         name = joint.get("name", "?")
