@@ -173,7 +173,7 @@ def build(case: Case) -> Built:
         path: kr.Path = kr.PlanarArc(r["lengths"], p["center"], p["radius"], p["theta_start"],
                                      p["theta_end"], p["elbow"])
     else:
-        robot = kr.robots.load(case.robot)
+        robot = kr.robots.load(case.robot, full=True)  # the waypoint files hold every joint
         assert case.file is not None
         names, wp = read_csv(CORPUS_DIR / case.file)
         if names != tuple(robot.joint_names):
@@ -245,7 +245,7 @@ FINGER = 0.02
 def generate_walk(case: Case, seed: int, n_waypoints: int, n_via: int) -> tuple[tuple[str, ...], Array]:
     """Waypoints of a random-walk case (deterministic for a seed): the first walk
     whose rounded waypoints give a valid spline."""
-    robot = kr.robots.load(case.robot)
+    robot = kr.robots.load(case.robot, full=True)
     fixed = {j: FINGER for j, n in enumerate(robot.joint_names) if "finger" in n}
     lo, hi = walk_box(robot, fixed)
     rng = np.random.default_rng(seed)

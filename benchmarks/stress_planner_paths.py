@@ -160,7 +160,7 @@ def targets(rng: np.random.Generator, problem: kr.Problem) -> list[kr.Target]:
 
 def build_cases(seed: int, n_paths: int, robots: tuple[str, ...]) -> list[Case]:
     rng = np.random.default_rng(seed)
-    loaded = {name: kr.robots.load(name) for name in robots}
+    loaded = {name: kr.robots.load(name, full=True) for name in robots}  # the arms as stored
     cases: list[Case] = []
     for k in range(n_paths):
         name = robots[k % len(robots)]

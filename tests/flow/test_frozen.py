@@ -161,7 +161,7 @@ def test_backward_trajectories_match_dop853(seed, lam, frac, limits):
 def _panda_walk(seed: int, n: int, **limits) -> kr.Problem:
     """A random-walk Panda spline (the review's generator, kept here verbatim)."""
     rng = np.random.default_rng(seed)
-    robot = kr.robots.load("panda")
+    robot = kr.robots.load("panda", full=True)
     q0 = rng.uniform(-1.5, 1.5, robot.nv)
     wp = q0 + np.cumsum(rng.normal(0.0, 0.3, (n, robot.nv)), axis=0)
     return kr.Problem(robot, kr.JointSpline(wp), check_position_limits=False, **limits)
@@ -190,7 +190,7 @@ def test_a_row_whose_b_is_rounding_noise_is_integrated_at_once():
     frozen segment, as DOP853 does."""
     a = np.array([-0.028, 0.779, 0.868, -0.284, 0.143, -0.356, 0.189, -0.324, -0.217])
     b = np.array([1.807, 0.852, 0.966, -0.194, 0.209, -0.338, 0.128, -0.324, -0.184])
-    problem = kr.Problem(kr.robots.load("panda"), kr.JointLine(a, b),
+    problem = kr.Problem(kr.robots.load("panda", full=True), kr.JointLine(a, b),
                          check_position_limits=False, joint_velocity_limits=None)
     s0 = 0.5
     y0 = 0.2 * float(problem.boundary_sq("upper", [s0])[0])

@@ -164,13 +164,13 @@ def test_every_listed_robot_passes():
     for name in kr.robots.available():
         nv = kr.robots.planar2r().nv if name == "planar2r" else \
             kr.robots._erd_model(name).nv
-        robot = kr.robots.load(name, torque_limits=(-np.ones(nv), np.ones(nv)))
+        robot = kr.robots.load(name, torque_limits=(-np.ones(nv), np.ones(nv)), full=True)
         check_model(robot.model, source=name)
         assert robot.nv == nv
 
 
 def test_lock_and_payload_results_are_checked(monkeypatch):
-    panda = kr.robots.load("panda")
+    panda = kr.robots.load("panda", full=True)
     arm = panda.lock({"panda_finger_joint1": 0.01, "panda_finger_joint2": 0.03})
     check_model(arm.model)
     # the lock result goes through the check: a broken reduced model is refused

@@ -24,7 +24,7 @@ def kinova():
 
 @pytest.fixture(scope="module")
 def panda():
-    return kr.robots.load("panda")
+    return kr.robots.load("panda", full=True)
 
 
 # ----------------------------------------------------------------- lock

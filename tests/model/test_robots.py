@@ -54,3 +54,18 @@ def test_planar2r_inertia_is_uniform_rod():
 def test_planar2r_rejects_bad_values(bad):
     with pytest.raises(kr.InvalidInputError):
         kr.robots.planar2r(**bad)
+
+
+def test_arms_load_as_the_arm_with_a_note_of_the_gripper_locked():
+    # MoveIt users plan for a Panda's 7 joints; limits given are then the arm's
+    panda = kr.robots.load("panda")
+    assert panda.nv == 7 and "panda_finger_joint1" not in panda.joint_names
+    assert dict(panda.locked) == {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+    full = kr.robots.load("panda", full=True)
+    assert full.nv == 9 and full.locked == ()
+    # the same arm dynamics as the full model with its fingers held there
+    same = full.lock(dict(panda.locked))
+    assert np.array_equal(same.model.inertias[3].toDynamicParameters(),
+                          panda.model.inertias[3].toDynamicParameters())
+    arm = kr.robots.load("panda", velocity_limits=np.full(7, 1.0))
+    assert arm.velocity_limits.tolist() == [1.0] * 7

@@ -22,7 +22,8 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 
 def _problem(robot, name, knots):
     wp = np.loadtxt(DATA / name, delimiter=",", skiprows=1)
-    return kr.Problem(kr.robots.load(robot), kr.JointSpline(wp, knots=knots), joint_velocity_limits=None)
+    return kr.Problem(kr.robots.load(robot, full=True), kr.JointSpline(wp, knots=knots),
+                      joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ LENGTH = 0.0018
 def panda10():
     """The stress corpus's case panda/chord/m=42/path10/target0, eps = 1e-2."""
     wp = np.loadtxt(DATA / "panda_chord_42_waypoints.csv", delimiter=",", skiprows=1)
-    problem = kr.Problem(kr.robots.load("panda"), kr.JointSpline(wp, knots="chord"),
+    problem = kr.Problem(kr.robots.load("panda", full=True), kr.JointSpline(wp, knots="chord"),
                          joint_velocity_limits=None)
     target = kr.Target(s=1.0, sd_min=0.0, sd_max=0.0382024223878217)
     return problem, kr.reach_avoid_set(problem, target, 1e-2)

@@ -66,7 +66,7 @@ def panda22():
     wp = np.loadtxt(DATA / "panda_chord_31_waypoints.csv", delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
     path = kr.JointSpline(wp, s=d / d[-1])
-    problem = kr.Problem(kr.robots.load("panda"), path, joint_velocity_limits=None)
+    problem = kr.Problem(kr.robots.load("panda", full=True), path, joint_velocity_limits=None)
     target = kr.Target(0.3838331873382636, 0.14582846599888483, 0.38441147836674444)
     return problem, path.knots, target, kr.reach_avoid_set(problem, target, EPS)
 

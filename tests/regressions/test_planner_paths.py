@@ -238,7 +238,8 @@ def test_panda_chord_knots_algorithm_2_starts_below_the_left_limit():
     wp = np.loadtxt(FsPath(__file__).parents[1] / "data" / "panda_chord_31_waypoints.csv",
                     delimiter=",", skiprows=1)
     d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
-    problem = kr.Problem(kr.robots.load("panda"), kr.JointSpline(wp, s=d / d[-1]), joint_velocity_limits=None)
+    problem = kr.Problem(kr.robots.load("panda", full=True), kr.JointSpline(wp, s=d / d[-1]),
+                         joint_velocity_limits=None)
     knot = 0.16764680717663505
     left, at = np.sqrt(problem.boundary_sq("upper", [knot - 1e-12, knot + 1e-13]))
     assert at - left > 2e-4  # the step is larger than eps

@@ -340,8 +340,10 @@ def _build_robot(ck: _Checker, spec: ProblemSpec) -> tuple[Robot, bool]:
             if r.masses is not None:
                 kw["masses"] = r.masses
             return robots.planar2r(**kw)
+        # a file that locks joints itself manages them: the full model (an arm with a
+        # gripper otherwise loads as the arm, its gripper locked)
         return robots.load(r.name, gravity=r.gravity, torque_limits=limits,
-                           velocity_limits=velocity)
+                           velocity_limits=velocity, full=r.lock is not None)
 
     where = "robot.urdf" if r.urdf is not None else "robot" if r.name == "planar2r" \
         else "robot.name"

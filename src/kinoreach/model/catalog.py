@@ -33,9 +33,19 @@ def _fixed_base_names() -> list[str]:
     return [n for n, loader in ROBOTS.items() if not getattr(loader, "free_flyer", True)]
 
 
+#: the gripper joints of the catalogue's arms, locked by :func:`load` (MoveIt users
+#: plan for the arm; the fingers are held at the middle of their range)
+ARM_GRIPPERS: dict[str, tuple[str, ...]] = {
+    "panda": ("panda_finger_joint1", "panda_finger_joint2"),
+    "panda_collision": ("panda_finger_joint1", "panda_finger_joint2"),
+    "z1": ("jointGripper",),
+    "talos_arm": ("gripper_left_joint",),
+}
+
+
 def load(name: str, *, gravity: Gravity = True,
          torque_limits: tuple[ArrayLike, ArrayLike] | None = None,
-         velocity_limits: ArrayLike | None = None) -> Robot:
+         velocity_limits: ArrayLike | None = None, full: bool = False) -> Robot:
     """Load a robot by name.
 
     ``"ur5"`` gives :func:`ur5`, ``"planar2r"`` the default :func:`planar2r`; any
@@ -53,6 +63,11 @@ def load(name: str, *, gravity: Gravity = True,
         whose URDF has zero or missing effort limits (e.g. ``"double_pendulum"``).
     velocity_limits
         Joint speed limits replacing the robot's own.
+    full
+        An arm with a gripper (:data:`ARM_GRIPPERS`: ``"panda"``, ``"z1"``, ...) loads
+        as the arm, its gripper joints locked at the middle of their range (the robot's
+        :attr:`~kinoreach.Robot.locked` says which); ``full=True`` keeps them (the
+        limits given are then for every joint).
 
     Raises
     ------
@@ -86,8 +101,22 @@ def load(name: str, *, gravity: Gravity = True,
             f"robot.name: {name!r} of example-robot-data has a floating base; kinoreach "
             f"needs a fixed-base arm, one of: {', '.join(available())}", field="robot.name")
     model = _erd_model(name)
-    return Robot.from_model(model, torque_limits, velocity_limits, gravity=gravity, name=name,
-                            source=f"example-robot-data robot {name!r}")
+    grip = () if full else ARM_GRIPPERS.get(name, ())
+    whole = Robot.from_model(model, None if grip else torque_limits,
+                             None if grip else velocity_limits, gravity=gravity, name=name,
+                             source=f"example-robot-data robot {name!r}")
+    if not grip:
+        return whole
+    lo, hi = whole.position_limits
+    mid = {j: float(0.5 * (lo[i] + hi[i])) for i, j in enumerate(whole.joint_names) if j in grip}
+    arm = whole.lock(mid)
+    if torque_limits is not None or velocity_limits is not None:  # given for the arm's joints
+        from dataclasses import replace
+
+        tl = arm.torque_limits if torque_limits is None else torque_limits
+        vl = arm.velocity_limits if velocity_limits is None else velocity_limits
+        arm = replace(arm, torque_limits=tl, velocity_limits=vl)  # type: ignore[arg-type]
+    return arm
 
 
 def _erd_model(name: str) -> pin.Model:

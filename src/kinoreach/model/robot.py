@@ -45,6 +45,9 @@ class Robot:
         Joint acceleration limits ``a_i > 0`` (may be ``inf``), where the robot's are
         known (a MoveIt ``joint_limits.yaml``, :func:`kinoreach.robots.kinematic`);
         None when they are not (URDF has none).
+    locked
+        The joints :meth:`lock` fixed, ``(name, value)`` pairs (the note of what a
+        catalogue arm without its gripper left out).
     """
 
     model: pin.Model
@@ -53,6 +56,7 @@ class Robot:
     name: str = "robot"
     joint_names: tuple[str, ...] = field(default=())
     acceleration_limits: NDArray[np.float64] | None = None
+    locked: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, pin.Model):
@@ -113,14 +117,8 @@ class Robot:
         return tuple(self.joint_names[i] for i in _continuous_indices(self.model))
 
     def configuration(self, q: ArrayLike) -> NDArray[np.float64]:
-        """Pinocchio configurations of joint angles: ``(nv,)`` -> ``(nq,)`` or
-        ``(n, nv)`` -> ``(n, nq)`` (vectorised).
-
-        A continuous joint's angle θ becomes (cos θ, sin θ); other joints are copied.
-        For a robot without continuous joints this is ``q`` itself. Use it wherever
-        a path's ``q`` goes to a Pinocchio function (``pin.rnea``,
-        ``pin.forwardKinematics``, ...).
-        """
+        """Pinocchio configurations of joint angles, ``(..., nv)`` -> ``(..., nq)``: a
+        continuous joint's θ becomes (cos θ, sin θ). For any path q going to Pinocchio."""
         return configuration(self.model, q)
 
     def lock(self, values: Mapping[str, float]) -> Robot:
@@ -142,7 +140,8 @@ class Robot:
                        torque_limits=(self.torque_limits[0][keep], self.torque_limits[1][keep]),
                        velocity_limits=self.velocity_limits[keep],
                        joint_names=tuple(self.joint_names[i] for i in keep),
-                       acceleration_limits=None if acc is None else acc[keep])
+                       acceleration_limits=None if acc is None else acc[keep],
+                       locked=(*self.locked, *((n, float(v)) for n, v in values.items())))
 
     def with_payload(self, frame: str, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
                      inertia: ArrayLike | None = None) -> Robot:
