@@ -50,7 +50,7 @@ def times_of(path):
 
 # ------------------------------------------------------------------ the set's methods
 def test_set_methods_are_the_trajectory_functions(ras, fastest):
-    import kinoreach.motion.trajectory as trj
+    import kinoreach.motion.profiles as trj
 
     assert fastest.duration == trj.fastest(ras, X0).duration
     lo, hi = ras.duration_range(X0)

@@ -13,7 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import kinoreach as kr
-import kinoreach.motion.trajectory as trj
+import kinoreach.motion.profiles as trj
 from oracle.toppra_oracle import instance
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
@@ -226,7 +226,7 @@ def test_joint_trajectory_round_trip(cases, tmp_path, suffix):
     assert abs(ns[-1] * 1e-9 - fast.duration) < 1e-9
     path = tmp_path / f"traj{suffix}"
     (fast.write_json if suffix == ".json" else fast.write_yaml)(path, dt=0.01)
-    back = trj.read_joint_trajectory(path)
+    back = kr.read_joint_trajectory(path)
     smp = fast.sample(0.01)
     assert back["joint_names"] == tuple(problem.robot.joint_names)
     assert np.allclose(back["t"], smp["t"], atol=1e-9)

@@ -14,7 +14,7 @@ from ..errors import InvalidInputError
 
 if TYPE_CHECKING:
     from ..motion.closed_loop import ClosedLoopTrajectory
-    from ..motion.trajectory import PathTrajectory
+    from ..motion.path_trajectory import PathTrajectory
 
 
 def trajectory_csv(trajectory: ClosedLoopTrajectory | PathTrajectory,
@@ -26,7 +26,7 @@ def trajectory_csv(trajectory: ClosedLoopTrajectory | PathTrajectory,
     :class:`~kinoreach.PathTrajectory` is sampled every ``dt`` seconds and at its end
     (λ its actuation level, :meth:`~kinoreach.PathTrajectory.sample`).
     """
-    from ..motion.trajectory import PathTrajectory
+    from ..motion.path_trajectory import PathTrajectory
 
     if isinstance(trajectory, PathTrajectory):
         if dt is None:

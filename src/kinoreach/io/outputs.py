@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ..motion.closed_loop import ClosedLoopTrajectory
-    from ..motion.trajectory import PathTrajectory
+    from ..motion.path_trajectory import PathTrajectory
     from ..reachavoid import ReachAvoidSet
 
 MANIFEST = ".kinoreach-manifest.json"

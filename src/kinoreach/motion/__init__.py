@@ -6,7 +6,7 @@
 - :mod:`~kinoreach.motion.joint_trajectory`: its ROS 2 JointTrajectory (document,
   JSON and YAML writer, reader);
 - :mod:`~kinoreach.motion.profiles`: the fastest trajectory and one of a chosen
-  duration (:mod:`~kinoreach.motion.trajectory` gives these names in one place);
+  duration;
 - :mod:`~kinoreach.motion.closed_loop`: :func:`~kinoreach.simulate` and
   :class:`~kinoreach.ClosedLoopTrajectory`.
 

@@ -21,7 +21,7 @@ from .._util.validation import SPACING_MIN, as_choice, as_s_array, as_scalar, as
 from ..flow.extreme import ExtremeTrajectory
 from ..flow.options import IntegrationOptions
 from ..flow.pieces import Piece, eval_pieces, slope_pieces_sq
-from ..motion import trajectory as _trajectory
+from ..motion import profiles as _profiles
 from ..tolerances import JUMP_WIDTH
 from ..xset.problem import Problem, Side
 from ..xset.target import Target
@@ -31,7 +31,7 @@ from .situations import BoundaryLabel, Situation, boundary_label
 
 if TYPE_CHECKING:
     from ..motion.control import ActuationController
-    from ..motion.trajectory import PathTrajectory
+    from ..motion.path_trajectory import PathTrajectory
 
 Array = NDArray[np.float64]
 @dataclass(frozen=True)
@@ -198,30 +198,30 @@ class ReachAvoidSet:
 
         return ActuationController.from_set(self, spacing)
 
-    # --- trajectories through the set (kinoreach additions, :mod:`kinoreach.motion.trajectory`)
+    # --- trajectories through the set (kinoreach additions, :mod:`kinoreach.motion.profiles`)
     def fastest(self, x0: ArrayLike, *, options: IntegrationOptions | None = None,
                 check: bool = True) -> PathTrajectory:
         """The time-optimal trajectory from ``x0 = (s0, sd0)`` in R_ε into X_T inside
         R_ε: λ = 1 below Z_u, along Z_u where it is met
-        (:func:`kinoreach.motion.trajectory.fastest`, which lists what it raises)."""
-        return _trajectory.fastest(self, x0, options=options, check=check)
+        (:func:`kinoreach.motion.profiles.fastest`, which lists what it raises)."""
+        return _profiles.fastest(self, x0, options=options, check=check)
 
     def trajectory(self, x0: ArrayLike, *, duration: float,
                    options: IntegrationOptions | None = None, check: bool = True
                    ) -> PathTrajectory:
         """A trajectory from ``x0`` into X_T inside R_ε taking ``duration`` seconds, a
         blend of the slowest and the fastest profile
-        (:func:`kinoreach.motion.trajectory.trajectory`; raises
+        (:func:`kinoreach.motion.profiles.trajectory`; raises
         :class:`~kinoreach.errors.InfeasibleError` outside :meth:`duration_range`)."""
-        return _trajectory.trajectory(self, x0, duration=duration, options=options,
+        return _profiles.trajectory(self, x0, duration=duration, options=options,
                                       check=check)
 
     def duration_range(self, x0: ArrayLike, *, options: IntegrationOptions | None = None
                        ) -> tuple[float, float]:
         """(shortest, longest) duration of a trajectory from ``x0`` into X_T inside
         R_ε; the longest is ``inf`` when the set lets the motion stop
-        (:func:`kinoreach.motion.trajectory.duration_range`)."""
-        return _trajectory.duration_range(self, x0, options=options)
+        (:func:`kinoreach.motion.profiles.duration_range`)."""
+        return _profiles.duration_range(self, x0, options=options)
 
     def summary(self) -> dict[str, object]:
         """A JSON-ready summary of the set."""
