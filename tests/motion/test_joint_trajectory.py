@@ -25,11 +25,14 @@ def fast(ur5_problem):
 
 
 def test_public_names_live_in_their_modules():
-    from kinoreach.motion import path_trajectory, profiles, trajectory
+    from kinoreach.motion import path_trajectory, profiles
+    from kinoreach.plan.chain import ChainTrajectory
 
-    assert kr.PathTrajectory is path_trajectory.PathTrajectory is trajectory.PathTrajectory
-    assert kr.fastest is profiles.fastest is trajectory.fastest
-    assert kr.read_joint_trajectory is jt.read_joint_trajectory is trajectory.read_joint_trajectory
+    assert kr.PathTrajectory is path_trajectory.PathTrajectory
+    assert kr.fastest is profiles.fastest
+    assert kr.read_joint_trajectory is jt.read_joint_trajectory
+    # one export for every motion sampled in time
+    assert issubclass(kr.PathTrajectory, jt.Exportable) and issubclass(ChainTrajectory, jt.Exportable)
 
 
 def test_files_are_json_dumps_and_safe_dump(fast, tmp_path):

@@ -25,7 +25,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .._util.files import json_text
+from .._util.files import atomic_write, json_text
 from ..errors import InvalidInputError
 
 __all__ = ["joint_trajectory_document", "joint_trajectory_texts", "path_joint_trajectory_texts",
@@ -352,3 +352,43 @@ def _yaml_list(node: list[Any], indent: int, lead: str, lines: list[str],
             lines.append(f"{lead}- {v}")
         lead = pad
     return True
+
+
+class Exportable:
+    """The ROS 2 JointTrajectory export of a motion that can be sampled in time: what
+    :class:`~kinoreach.PathTrajectory` and a chain's trajectory share. The class using
+    it gives ``sample(dt)`` (``t``, ``q``, ``qd``, ``qdd``, ``tau``) and ``joint_names``."""
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints, in the order of the samples' columns (the class's own)."""
+        raise NotImplementedError
+
+    def sample(self, dt: float) -> dict[str, Array]:
+        """Uniform samples every ``dt`` seconds and at the end (the class's own)."""
+        raise NotImplementedError
+
+    def to_joint_trajectory(self, dt: float = 0.01) -> dict[str, Any]:
+        """A ROS 2 ``trajectory_msgs/JointTrajectory`` as a dict, sampled every ``dt``
+        seconds and at the end
+        (:func:`~kinoreach.motion.joint_trajectory.joint_trajectory_document`)."""
+        return joint_trajectory_document(self, dt)
+
+    def _joint_trajectory_rows(self, dt: float = 0.01) -> tuple[Array, list[tuple[int, int]]]:
+        """The points of :meth:`to_joint_trajectory` as arrays
+        (:func:`~kinoreach.motion.joint_trajectory.point_rows` of :meth:`sample`)."""
+        return point_rows(self.sample(dt))
+
+    def write_json(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
+        """Write :meth:`to_joint_trajectory` as JSON (atomically)."""
+        path = FsPath(path)
+        atomic_write(path, to_json_text(self.to_joint_trajectory(dt)))
+        return path
+
+    def write_yaml(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
+        """Write :meth:`to_joint_trajectory` as YAML (atomically), the text of PyYAML's
+        ``safe_dump(doc, sort_keys=False)``
+        (:func:`~kinoreach.motion.joint_trajectory.to_yaml_text`)."""
+        path = FsPath(path)
+        atomic_write(path, to_yaml_text(self.to_joint_trajectory(dt)))
+        return path

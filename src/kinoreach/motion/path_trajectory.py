@@ -11,13 +11,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path as FsPath
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._util.files import atomic_write
 from .._util.validation import as_scalar, as_vector
 from ..errors import InvalidInputError
 from ..xset.problem import Problem
@@ -51,7 +48,7 @@ def _quintic(t: Array, s: Array, sd: Array, sdd: Array) -> tuple[Array, Array, A
 
 
 @dataclass(frozen=True)
-class PathTrajectory:
+class PathTrajectory(_jt.Exportable):
     """A motion along a path in time: s(t), ṡ(t), s̈(t) on [0, duration].
 
     Built from nodes ``t`` (non-decreasing from 0; a repeated time marks a jump of s̈,
@@ -232,29 +229,3 @@ class PathTrajectory:
                 "q": smp.q, "qd": smp.dq * sd[:, None],
                 "qdd": smp.dq * sdd[:, None] + smp.ddq * (sd * sd)[:, None],
                 "tau": self.problem.torques(smp, sd, sdd)}
-
-    # ------------------------------------------------------------- export
-    def to_joint_trajectory(self, dt: float = 0.01) -> dict[str, Any]:
-        """A ROS 2 ``trajectory_msgs/JointTrajectory`` as a dict, sampled every ``dt``
-        seconds and at the end
-        (:func:`~kinoreach.motion.joint_trajectory.joint_trajectory_document`)."""
-        return _jt.joint_trajectory_document(self, dt)
-
-    def _joint_trajectory_rows(self, dt: float = 0.01) -> tuple[Array, list[tuple[int, int]]]:
-        """The points of :meth:`to_joint_trajectory` as arrays
-        (:func:`~kinoreach.motion.joint_trajectory.point_rows` of :meth:`sample`)."""
-        return _jt.point_rows(self.sample(dt))
-
-    def write_json(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
-        """Write :meth:`to_joint_trajectory` as JSON (atomically)."""
-        path = FsPath(path)
-        atomic_write(path, _jt.to_json_text(self.to_joint_trajectory(dt)))
-        return path
-
-    def write_yaml(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
-        """Write :meth:`to_joint_trajectory` as YAML (atomically), the text of PyYAML's
-        ``safe_dump(doc, sort_keys=False)``
-        (:func:`~kinoreach.motion.joint_trajectory.to_yaml_text`)."""
-        path = FsPath(path)
-        atomic_write(path, _jt.to_yaml_text(self.to_joint_trajectory(dt)))
-        return path

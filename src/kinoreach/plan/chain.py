@@ -27,13 +27,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path as FsPath
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._util.files import atomic_write
 from .._util.validation import as_scalar, as_vector
 from ..errors import InfeasibleError, InvalidInputError
 from ..flow.options import IntegrationOptions
@@ -158,7 +156,7 @@ class ChainController:
 
 
 @dataclass(frozen=True)
-class ChainTrajectory:
+class ChainTrajectory(_jt.Exportable):
     """Per-segment :class:`~kinoreach.PathTrajectory` objects played one after the
     other: ``segments[k]`` starts at ``offsets[k]`` seconds.
 
@@ -246,26 +244,6 @@ class ChainTrajectory:
         out["t"] = tt
         out["segment"] = k
         return out
-
-    def to_joint_trajectory(self, dt: float = 0.01) -> dict[str, Any]:
-        """The ROS 2 ``trajectory_msgs/JointTrajectory`` of the whole chain as a dict,
-        sampled every ``dt`` seconds and at the end."""
-        return _jt.joint_trajectory_document(self, dt)
-
-    def _joint_trajectory_rows(self, dt: float = 0.01) -> tuple[Array, list[tuple[int, int]]]:
-        return _jt.point_rows(self.sample(dt))
-
-    def write_json(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
-        """Write :meth:`to_joint_trajectory` as JSON (atomically)."""
-        path = FsPath(path)
-        atomic_write(path, _jt.to_json_text(self.to_joint_trajectory(dt)))
-        return path
-
-    def write_yaml(self, path: str | FsPath, dt: float = 0.01) -> FsPath:
-        """Write :meth:`to_joint_trajectory` as YAML (atomically)."""
-        path = FsPath(path)
-        atomic_write(path, _jt.to_yaml_text(self.to_joint_trajectory(dt)))
-        return path
 
 
 def _samples_at(seg: PathTrajectory, t: Array) -> dict[str, Array]:
