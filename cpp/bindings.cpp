@@ -143,17 +143,20 @@ void poll_signals() {
 
 nb::dict backward_extreme(const kinoreach::ClosedFormSet& x, double s0, double sd0, double lam,
                           double s_stop, double rtol, double atol, double max_step,
-                          long max_steps, const In& grid, const In& tangents) {
+                          long max_steps, const In& grid, const In& tangents,
+                          const In& grid_lo_sq, const In& grid_up_sq) {
   KINOREACH_REQUIRE(max_steps > 0, "options.max_steps",
                     "must be > 0, got " + std::to_string(max_steps));
   kinoreach::ExtremeOptions opt;
   opt.tol = kinoreach::dopri::Tolerances{rtol, atol, max_step};
   opt.max_steps = static_cast<std::size_t>(max_steps);
   const std::vector<double> g = to_vector(grid, "grid"), t = to_vector(tangents, "tangents");
+  const std::vector<double> lo = to_vector(grid_lo_sq, "grid_lo_sq"),
+                            up = to_vector(grid_up_sq, "grid_up_sq");
   kinoreach::Extreme r;
   try {
     nb::gil_scoped_release release;
-    r = kinoreach::backward_extreme(x, s0, sd0, lam, s_stop, opt, g, t, poll_signals);
+    r = kinoreach::backward_extreme(x, s0, sd0, lam, s_stop, opt, g, lo, up, t, poll_signals);
   } catch (const kinoreach::Interrupted&) {
     throw nb::python_error();  // the GIL is held again; the handler's error is set
   }
@@ -210,6 +213,20 @@ NB_MODULE(_core, m) {
         }
       },
       integration_error);
+  // Stalled: an IntegrationError of its own kind (the seam may run the reference instead);
+  // registered after IntegrationFailure's translator, so it is tried first
+  static PyObject* stalled =
+      PyErr_NewException("kinoreach._core.Stalled", integration_error, nullptr);
+  m.attr("Stalled") = nb::handle(stalled);
+  nb::register_exception_translator(
+      [](const std::exception_ptr& p, void* payload) {
+        try {
+          std::rethrow_exception(p);
+        } catch (const kinoreach::Stalled& e) {
+          PyErr_SetString(static_cast<PyObject*>(payload), e.what());
+        }
+      },
+      stalled);
 
   m.attr("ZERO_INERTIA_RTOL") = kinoreach::tol::ZERO_INERTIA_RTOL;
   m.attr("BETA_SAMPLE_RTOL") = kinoreach::tol::BETA_SAMPLE_RTOL;
@@ -354,6 +371,7 @@ NB_MODULE(_core, m) {
 
   m.def("backward_extreme", &backward_extreme, "xset"_a, "s0"_a, "sd0"_a, "lam"_a, "s_stop"_a,
         "rtol"_a, "atol"_a, "max_step"_a, "max_steps"_a, "grid"_a, "tangents"_a,
+        "grid_lo_sq"_a, "grid_up_sq"_a,
         "T_b((s0, sd0), lam) of eqs. (12)-(14) down to s_stop or an exit from X (extreme.hpp): "
         "a dict of the end, the step points and the per-step dense output.");
 

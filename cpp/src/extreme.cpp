@@ -59,9 +59,10 @@ class Backward {
  public:
   Backward(const ClosedFormSet& x, double s0, double lam, double s_stop,
            const ExtremeOptions& opt, const std::vector<double>& grid,
+           const std::vector<double>& grid_lo_sq, const std::vector<double>& grid_up_sq,
            std::vector<double> tangents, const std::function<void()>& poll)
       : x_(x), dyn_(x.dyn()), s0_(s0), lam_(lam), s_stop_(s_stop), opt_(opt), grid_(grid),
-        tangents_(std::move(tangents)), poll_(poll), p_(x), q_(x), rhs_{this},
+        grid_lo_sq_(grid_lo_sq), grid_up_sq_(grid_up_sq), tangents_(std::move(tangents)), poll_(poll), p_(x), q_(x), rhs_{this},
         stepper_(rhs_, opt.tol), groups_(x.n_groups()), m_old_(groups_ * x.nv()),
         m_new_(groups_ * x.nv()) {
     std::sort(tangents_.begin(), tangents_.end());
@@ -288,6 +289,18 @@ class Backward {
     pts_.erase(std::unique(pts_.begin(), pts_.end()), pts_.end());
   }
 
+  /// C_l², C_u² at p from the boundary table if p is one of its points (the reference's
+  /// grid check reads the same table), else false.
+  bool tabled_bounds(double p, double& lo, double& up) const {
+    if (grid_up_sq_.empty()) return false;
+    const auto it = std::lower_bound(grid_.begin(), grid_.end(), p);
+    if (it == grid_.end() || *it != p) return false;
+    const auto k = static_cast<std::size_t>(it - grid_.begin());
+    lo = grid_lo_sq_[k];
+    up = grid_up_sq_[k];
+    return true;
+  }
+
   /// The first event of the step going left: y outside X (beyond EXIT_RTOL · C_u²) or,
   /// on a frozen segment, the frozen rows no longer the active ones; refined on the dense
   /// output (the largest root where several are flagged at one point).
@@ -297,9 +310,10 @@ class Backward {
     for (double p : pts_) {
       if (!(p < s_old && p >= s_new)) continue;
       const double y = d(p);
-      x_.at(p, panel_, q_);
       double lo, up;
-      x_.bounds_sq(q_, lo, up);
+      const bool tabled = tabled_bounds(p, lo, up);
+      if (!tabled || mode_.frozen) x_.at(p, panel_, q_);
+      if (!tabled) x_.bounds_sq(q_, lo, up);
       const double tol = kExitRtol * (std::isfinite(up) ? std::fabs(up) : 1.0) + 1e-300;
       bool flag[3] = {y > up + tol, y < lo - tol, false};
       if (mode_.frozen) {
@@ -382,6 +396,7 @@ class Backward {
   double s0_, lam_, s_stop_;
   const ExtremeOptions& opt_;
   const std::vector<double>& grid_;
+  const std::vector<double>&grid_lo_sq_, &grid_up_sq_;  // empty, or C_l², C_u² at grid_
   std::vector<double> tangents_;
   const std::function<void()>& poll_;
   ClosedFormSet::Point p_, q_;  // the right-hand side's point; the checks' point
@@ -442,7 +457,7 @@ Extreme Backward::run(double y0) {
     const double s_old = stepper_.s;
     if (stepper_.step(lower_bound_of_panel()) == StepResult::too_small) {
       if (!mode_.frozen) {
-        throw IntegrationFailure(stall_message(seg_start, stepper_.s, stepper_.y));
+        throw Stalled(stall_message(seg_start, stepper_.s, stepper_.y));
       }
       mode_ = Mode{};  // a frozen row that is not the active one: the max/min formula
       restart(stepper_.s, stepper_.y);
@@ -504,6 +519,15 @@ Extreme backward_extreme(const ClosedFormSet& x, double s0, double sd0, double l
                          double s_stop, const ExtremeOptions& options,
                          const std::vector<double>& grid, const std::vector<double>& tangents,
                          const std::function<void()>& poll) {
+  return backward_extreme(x, s0, sd0, lam, s_stop, options, grid, {}, {}, tangents, poll);
+}
+
+Extreme backward_extreme(const ClosedFormSet& x, double s0, double sd0, double lam,
+                         double s_stop, const ExtremeOptions& options,
+                         const std::vector<double>& grid, const std::vector<double>& grid_lo_sq,
+                         const std::vector<double>& grid_up_sq,
+                         const std::vector<double>& tangents,
+                         const std::function<void()>& poll) {
   const PathDynamics& dyn = x.dyn();
   const double lo = std::max(0.0, dyn.s_lo()), hi = std::min(1.0, dyn.s_hi());
   require_in(s0, lo, hi, "s0", "must lie in the path and the cache's range");
@@ -529,8 +553,21 @@ Extreme backward_extreme(const ClosedFormSet& x, double s0, double sd0, double l
                       "must be ascending, got " + repr(grid[i - 1]) + " before " +
                           repr(grid[i]) + " at index " + std::to_string(i));
   }
+  for (const auto& [env, field] : {std::pair{&grid_lo_sq, "grid_lo_sq"},
+                                   std::pair{&grid_up_sq, "grid_up_sq"}}) {
+    KINOREACH_REQUIRE(env->empty() || env->size() == grid.size(), field,
+                      "expected none or one value per grid point (" +
+                          std::to_string(grid.size()) + "), got " +
+                          std::to_string(env->size()));
+    for (std::size_t i = 0; i < env->size(); ++i) {  // C_u² may be inf (no upper bound)
+      KINOREACH_REQUIRE(!std::isnan((*env)[i]), field,
+                        "must not be NaN, got one at index " + std::to_string(i));
+    }
+  }
+  KINOREACH_REQUIRE(grid_lo_sq.empty() == grid_up_sq.empty(), "grid_up_sq",
+                    "give both envelopes or neither");
   require_finite(tangents.data(), tangents.size(), "tangents");
-  Backward b(x, s0, lam, s_stop, options, grid, tangents, poll);
+  Backward b(x, s0, lam, s_stop, options, grid, grid_lo_sq, grid_up_sq, tangents, poll);
   return b.run(sd0 * sd0);
 }
 

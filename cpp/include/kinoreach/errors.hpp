@@ -33,6 +33,14 @@ class IntegrationFailure : public std::runtime_error {
   explicit IntegrationFailure(const std::string& what) : std::runtime_error(what) {}
 };
 
+/// A trajectory whose step size underflowed (a stall at a singularity of the path
+/// dynamics): an IntegrationFailure the seam reports as its own kind, since the reference
+/// engine integrates frozen segments exactly and can pass where these steps stall.
+class Stalled : public IntegrationFailure {
+ public:
+  explicit Stalled(const std::string& what) : IntegrationFailure(what) {}
+};
+
 /// Thrown by a caller's poll (a pending Ctrl-C) to abandon a long computation; the
 /// Python error it stands for is already set.
 class Interrupted : public std::exception {

@@ -58,10 +58,21 @@ struct Extreme {
 /// Definition 5 the caller knows). `poll` is called every few hundred steps (it may throw
 /// Interrupted). Throws InvalidInput for a bad argument (fields "s0", "sd0", "lam",
 /// "s_stop", "options.*", "grid", "tangents") and IntegrationFailure where the trajectory
-/// stalls or exceeds its budget.
+/// stalls (Stalled) or exceeds its budget.
 Extreme backward_extreme(const ClosedFormSet& x, double s0, double sd0, double lam,
                          double s_stop, const ExtremeOptions& options,
                          const std::vector<double>& grid, const std::vector<double>& tangents,
+                         const std::function<void()>& poll);
+
+/// The same, with C_l² and C_u² at the grid's points given (the boundary table's
+/// envelopes, each empty or one value per grid point): a grid point then costs the dense
+/// output and the switch check, not the envelope of eq. (7). Fields "grid_lo_sq" and
+/// "grid_up_sq" for a bad size or a NaN.
+Extreme backward_extreme(const ClosedFormSet& x, double s0, double sd0, double lam,
+                         double s_stop, const ExtremeOptions& options,
+                         const std::vector<double>& grid, const std::vector<double>& grid_lo_sq,
+                         const std::vector<double>& grid_up_sq,
+                         const std::vector<double>& tangents,
                          const std::function<void()>& poll);
 
 }  // namespace kinoreach
