@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import weakref
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
@@ -30,13 +29,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import IntegrationError, InvalidInputError
-from . import _array, _call, load_dynamics, native
+from . import _array, _call, available, load_dynamics, native
 
 Array = NDArray[np.float64]
 EndReason = Literal["upper", "lower", "start", "stop"]
 
-__all__ = ["DenseOutput", "NativeExtreme", "NativeSet", "backward_extreme", "native_set",
-           "supports"]
+__all__ = ["DenseOutput", "NativeExtreme", "NativeSet", "NativeStalled", "backward_extreme",
+           "native_set", "refusal", "supports"]
 
 #: the defaults of kinoreach.flow.options.IntegrationOptions (rtol, atol, max_step)
 DEFAULT_RTOL, DEFAULT_ATOL, DEFAULT_MAX_STEP = 1e-10, 1e-10, 0.05
@@ -51,9 +50,12 @@ _VELOCITY_LIMIT = ("kinoreach.model.limits", "JointVelocityLimit")
 
 
 class _Options(Protocol):
-    rtol: float
-    atol: float
-    max_step: float
+    @property
+    def rtol(self) -> float: ...
+    @property
+    def atol(self) -> float: ...
+    @property
+    def max_step(self) -> float: ...
 
 
 def _unsupported(problem: Any) -> str | None:
@@ -68,6 +70,37 @@ def _unsupported(problem: Any) -> str | None:
         kind = (type(lim).__module__, type(lim).__qualname__)
         if kind != _VELOCITY_LIMIT:
             return f"its state limit {type(lim).__name__} is evaluated in Python"
+    return None
+
+
+class NativeStalled(IntegrationError):
+    """The native step size underflowed on a segment (a stall at a singularity of the
+    path dynamics, or a frozen-row segment the adaptive steps cannot pass).
+
+    The reference integrates a frozen segment exactly per cache panel
+    (:mod:`kinoreach.flow._exact`), so it can pass where the native DOP853 steps stall:
+    a caller that has the reference may run it instead (the only native failure that
+    is a documented limit rather than a failure; it is an
+    :class:`~kinoreach.errors.IntegrationError` for every other caller)."""
+
+
+def refusal(problem: Any, s0: float, s_stop: float, method: str = "DOP853") -> str | None:
+    """Why :func:`backward_extreme` would refuse T_b from ``s0`` down to ``s_stop`` on
+    ``problem`` for a documented limit of the native engine (not built, a problem it
+    does not support, another integration ``method``, a point outside the range of the
+    dynamics cache, where the reference extrapolates), or None."""
+    if not available():
+        return "kinoreach._core is not built (reinstall with `pip install .`)"
+    if method != "DOP853":
+        return f"its integrator is DOP853, got options.method = {method!r}"
+    why = _unsupported(problem)
+    if why is not None:
+        return f"the problem is not supported: {why}"
+    cache = problem.dynamics_cache
+    lo, hi = max(0.0, float(cache.s_lo)), min(1.0, float(cache.s_hi))
+    for name, v in (("s0", s0), ("s_stop", s_stop)):
+        if not lo <= v <= hi:
+            return f"{name} = {v!r} is outside the dynamics cache's range [{lo!r}, {hi!r}]"
     return None
 
 
@@ -94,8 +127,12 @@ class NativeSet:
         self.handle = _call(core.ClosedFormSet, self.dynamics.handle,
                             _array(rows.tau_min, "tau_min"), _array(rows.tau_max, "tau_max"),
                             int(rows.n_blocks), float(problem.beta_floor), _array(v, "v_max"))
-        #: the points of the problem's boundary table (X is checked there too)
-        self.grid: Array = np.ascontiguousarray(problem.table().sample.s, dtype=float)
+        #: the points of the problem's boundary table (X is checked there too) and C_l²,
+        #: C_u² there (read from the table, not recomputed per trajectory)
+        grid, lo_sq, up_sq = problem.table().envelopes()
+        self.grid: Array = np.ascontiguousarray(grid, dtype=float)
+        self.lo_sq: Array = np.ascontiguousarray(lo_sq, dtype=float)
+        self.up_sq: Array = np.ascontiguousarray(up_sq, dtype=float)
 
 
 _SETS: weakref.WeakKeyDictionary[Any, NativeSet] = weakref.WeakKeyDictionary()
@@ -192,7 +229,7 @@ def _scalar(x: object, name: str) -> float:
 
 
 def backward_extreme(problem: Any, s0: float, sd0: float, lam: float, s_stop: float = 0.0,
-                     options: _Options | None = None, tangents: Sequence[float] | None = None,
+                     options: _Options | None = None, tangents: ArrayLike | None = None,
                      max_steps: int = MAX_STEPS) -> NativeExtreme:
     """Integrate T_b((s0, sd0), λ) towards smaller s until it leaves X or s = s_stop,
     natively (the semantics of :func:`kinoreach.flow.backward.integrate_backward`).
@@ -223,8 +260,10 @@ def backward_extreme(problem: Any, s0: float, sd0: float, lam: float, s_stop: fl
     InvalidInputError
         A start, λ, s_stop or option out of range (``field`` names it), or a problem the
         native engine cannot integrate (``field="problem"``).
+    NativeStalled
+        The step size underflowed (a stall at a singularity of the path dynamics).
     IntegrationError
-        The trajectory stalls at a singularity of the path dynamics or exceeds its budget.
+        The trajectory exceeds its step or switch budget.
     KeyboardInterrupt
         Ctrl-C during the call.
     """
@@ -238,7 +277,9 @@ def backward_extreme(problem: Any, s0: float, sd0: float, lam: float, s_stop: fl
     tan = _array(np.empty(0) if tangents is None else tangents, "tangents").reshape(-1)
     try:
         r = _call(core.backward_extreme, xs.handle, s0_, sd0_, lam_, stop_, rtol, atol,
-                  max_step, int(max_steps), xs.grid, tan)
+                  max_step, int(max_steps), xs.grid, tan, xs.lo_sq, xs.up_sq)
+    except core.Stalled as exc:  # before its base class, core.IntegrationError
+        raise NativeStalled(str(exc)) from None
     except core.IntegrationError as exc:
         raise IntegrationError(str(exc)) from None
     ends = r["s"]

@@ -25,6 +25,11 @@ equation in y and is integrated exactly per cache panel instead
 (:mod:`kinoreach.flow._exact`); the adaptive integrator is kept for the unfrozen max/min
 formula, other limits, and the stretches next to a zero-inertia point that the exact
 integration hands back.
+
+:func:`integrate_backward` is also the seam to the compiled engine
+(:mod:`kinoreach.engine.extreme`, the same trajectory integrated in C++): which of the
+two runs is chosen once, at its top, by ``options.engine``; the NumPy code of this
+module is the reference.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
+from ..engine import extreme as native
 from ..errors import IntegrationError, InvalidInputError
 from ..tolerances import MODE_TIE_RTOL
 from ..xset.blend import blend
@@ -438,6 +444,31 @@ def _segment_target(fast: bool, knots: list[float], s_stop: float, slow: bool,
     return s_to
 
 
+def _native_trajectory(problem: Problem, s0: float, sd0: float, lam: float, s_stop: float,
+                       options: IntegrationOptions, tangents: Array | None
+                       ) -> ExtremeTrajectory | None:
+    """T_b by the compiled engine as ``options.engine`` asks, or None where the reference
+    is to integrate it: ``"python"``, or ``"auto"`` on a documented limit of the compiled
+    engine (:func:`kinoreach.engine.extreme.refusal`; a step size that underflows, which
+    the reference's exact frozen segments can pass). Every other native failure is
+    raised, never hidden by a second attempt."""
+    if options.engine == "python":
+        return None
+    why = native.refusal(problem, s0, s_stop, options.method)
+    if why is not None:
+        if options.engine == "native":
+            raise InvalidInputError(f"options.engine: 'native' cannot integrate from s0 = "
+                                    f"{s0!r}: {why}", field="options.engine")
+        return None
+    try:
+        r = native.backward_extreme(problem, s0, sd0, lam, s_stop, options, tangents)
+    except native.NativeStalled:
+        if options.engine == "native":
+            raise
+        return None
+    return ExtremeTrajectory(**r.fields())
+
+
 def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
                        s_stop: float = 0.0,
                        options: IntegrationOptions = IntegrationOptions(),
@@ -452,13 +483,20 @@ def integrate_backward(problem: Problem, s0: float, sd0: float, lam: float,
     back, the flow's slope 2u and the boundary's d(C²)/ds swap order between the two
     crossings, so S of condition (21) changes sign (or C kinks) between them, however
     narrow the excursion (it can be narrower than the spacing of any check grid).
-    """
-    from scipy.integrate import OdeSolution
 
+    ``options.engine`` chooses the integrator (:class:`IntegrationOptions`): the
+    compiled one returns the same trajectory to the integration tolerance (its dense
+    output is DOP853's, called as an :class:`scipy.integrate.OdeSolution` is).
+    """
     if not s0 > s_stop:
         raise IntegrationError(f"backward trajectory needs s0 > s_stop, got {s0} <= {s_stop}")
     if not (math.isfinite(sd0) and sd0 >= 0.0):
         raise InvalidInputError(f"sd0: expected a finite path velocity >= 0, got {sd0}")
+    fast_path = _native_trajectory(problem, s0, sd0, lam, s_stop, options, tangents)
+    if fast_path is not None:
+        return fast_path
+    from scipy.integrate import OdeSolution  # the reference's only (start-up time)
+
     s_cur, y_cur = float(s0), float(sd0) * float(sd0)
     leaving = _leaves_at_start(problem, lam, s_cur, y_cur)
     if leaving is not None:  # on V^u or V^l with the flow pointing out of X
