@@ -30,6 +30,8 @@ from kinoreach.model.limits import JointAccelerationLimit
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import corpus
 
+#: the reference engine (integrate_backward picks the native one by default)
+PYTHON = kr.IntegrationOptions(engine="python")
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
 
 
@@ -81,12 +83,13 @@ def main() -> None:
         ratios, nat_times = [], []
         for s0, sd0, lam in todo:
             got = backward_extreme(pb, s0, sd0, lam)
-            ref = integrate_backward(pb, s0, sd0, lam)
+            ref = integrate_backward(pb, s0, sd0, lam, options=PYTHON)
             s = np.linspace(max(got.s_end, ref.s_end), s0, 1001)
             sd, sd_ref = got.sd(s), ref.sd(s)
             fast = sd_ref >= 5e-2
             dsd = float(np.max(np.abs(sd - sd_ref)[fast] / (1 + sd_ref[fast]), initial=0.0))
-            t_ref = best(lambda: integrate_backward(pb, s0, sd0, lam), args.repeat)
+            t_ref = best(lambda: integrate_backward(pb, s0, sd0, lam, options=PYTHON),
+                         args.repeat)
             t_nat = best(lambda: backward_extreme(pb, s0, sd0, lam), args.repeat)
             ratios.append(t_ref / t_nat)
             nat_times.append(t_nat)

@@ -45,6 +45,8 @@ S_END_TOL = 1e-9
 Y_RTOL = 1e-8
 SD_RTOL = 1e-8
 SD_FLOOR = 5e-2
+#: the reference (integrate_backward picks the native engine by default)
+PYTHON = IntegrationOptions(engine="python")
 
 UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
 
@@ -76,7 +78,7 @@ def panda():
 def _compare(problem, s0, sd0, lam, s_stop=0.0, tangents=None):
     """Both engines from (s0, sd0); returns the largest differences seen."""
     got = backward_extreme(problem, s0, sd0, lam, s_stop, tangents=tangents)
-    ref = integrate_backward(problem, s0, sd0, lam, s_stop,
+    ref = integrate_backward(problem, s0, sd0, lam, s_stop, PYTHON,
                              tangents=None if tangents is None else np.asarray(tangents))
     where = f"s0={s0!r}, sd0={sd0!r}, lam={lam}"
     assert got.end == ref.end, where
