@@ -1,6 +1,7 @@
 """kinoreach against toppra at equal accuracy over the benchmark corpus (issue #13).
 
 Run: python benchmarks/bench_corpus.py [--quick] [--eps 1e-2 1e-3 1e-4 1e-6]
+                                      [--engine auto python]
      python benchmarks/bench_corpus.py --profile [--profile-case ur10_uniform --profile-eps 1e-2]
      python benchmarks/bench_corpus.py --check-over CASE --profile-eps EPS  (is Z_u too high?)
 
@@ -27,6 +28,10 @@ For each case of benchmarks/corpus.py:
   below twice the reference's resolution (its largest estimated error where errors
   are measured).
   Beyond the ladder the ratio is a lower bound (">").
+
+--engine times kinoreach with each engine given (IntegrationOptions.engine: "auto", the
+compiled one where it applies; "python", the NumPy reference) against the same reference
+and toppra ladder; the table is printed once per engine.
 
 Timings include building the Problem (kinoreach) and the toppra instance (toppra).
 The machine may be shared: the load average is printed with the numbers.
@@ -57,6 +62,7 @@ sys.path.insert(0, str(FsPath(__file__).resolve().parent))
 import corpus
 
 import kinoreach as kr
+from kinoreach import engine as kr_engine
 from oracle.toppra_oracle import ToppraPath, torque_constraint
 
 Array = NDArray[np.float64]
@@ -264,12 +270,14 @@ class KrRun:
     over_at: float = np.nan
 
 
-def run_kinoreach(built: corpus.Built, eps: float, repeats: int, ref: Reference) -> KrRun:
+def run_kinoreach(built: corpus.Built, eps: float, repeats: int, ref: Reference,
+                  engine: str = "auto") -> KrRun:
     out = KrRun(eps)
+    options = kr.IntegrationOptions(engine=engine)
 
     def once():
         problem = built.problem()
-        return problem, kr.reach_avoid_set(problem, built.target, eps=eps)
+        return problem, kr.reach_avoid_set(problem, built.target, eps=eps, options=options)
     try:
         out.seconds, (problem, ras) = best_of(once, repeats)
     except kr.KinoreachError as exc:
@@ -346,18 +354,22 @@ class CaseResult:
     kr: dict[float, KrRun]
     toppra: list[ToppraRow]
     traj: dict[str, float] = field(default_factory=dict)
+    #: kinoreach's runs per engine (``kr`` is the first engine's)
+    by_engine: dict[str, dict[float, KrRun]] = field(default_factory=dict)
 
 
 def run_case(case: corpus.Case, levels: tuple[float, ...], repeats: int, ref_n: int,
-             n_max: int) -> CaseResult:
+             n_max: int, engines: tuple[str, ...] = ("auto",)) -> CaseResult:
     built = corpus.build(case)
     cu_c = float(built.problem().velocity_limit([built.target.s])[0])
     ref = reference(built, ref_n)
-    krs = {eps: run_kinoreach(built, eps, repeats, ref) for eps in levels}
+    by_engine = {e: {eps: run_kinoreach(built, eps, repeats, ref, e) for eps in levels}
+                 for e in engines}
+    krs = by_engine[engines[0]]
     errs = [k.error for k in krs.values() if np.isfinite(k.error)]
     tol = max(min([eps * cu_c for eps in levels] + errs), 2 * ref.resolution)
     rows = ladder(built, tol, repeats, ref, n_max)
-    return CaseResult(case, cu_c, ref, krs, rows)
+    return CaseResult(case, cu_c, ref, krs, rows, by_engine=by_engine)
 
 
 def print_case(res: CaseResult) -> None:
@@ -603,6 +615,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--eps", type=float, nargs="+", default=list(LEVELS))
     ap.add_argument("--cases", nargs="+", help="case names (default: all, or the quick ones)")
+    ap.add_argument("--engine", nargs="+", default=["auto"],
+                    choices=["auto", "native", "python"],
+                    help="kinoreach's engines to time (IntegrationOptions.engine), each "
+                         "against the same reference and toppra runs")
     ap.add_argument("--profile", action="store_true",
                     help="cProfile one case (--profile-case, --profile-eps) instead")
     ap.add_argument("--profile-case", default="ur10_uniform")
@@ -632,13 +648,18 @@ def main(argv: list[str] | None = None) -> int:
     t_all = time.perf_counter()
     results = []
     for case in chosen:
-        res = run_case(case, levels, args.repeats, ref_n, n_max)
+        res = run_case(case, levels, args.repeats, ref_n, n_max, tuple(args.engine))
         print_case(res)
         if not res.kr[levels[0]].failure:
             res.traj = trajectory_costs(corpus.build(case), levels[0])
         results.append(res)
-    summary_table(results, levels)
-    cost_fit(results, levels[0])
+    for engine in args.engine:
+        print(f"\nkinoreach engine: {engine!r} (compiled engine built: "
+              f"{kr_engine.available()})")
+        for res in results:
+            res.kr = res.by_engine[engine]
+        summary_table(results, levels)
+        cost_fit(results, levels[0])
     print(f"\ntotal {time.perf_counter() - t_all:.0f} s; load average "
           f"{os.getloadavg()[0]:.1f} at the end")
     return 0
