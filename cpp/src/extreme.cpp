@@ -21,7 +21,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// relative steps (times max(1, |s|)) of the probe left of a switch, smallest first
 constexpr double kModeProbeSteps[] = {1e-12, 1e-11, 1e-10, 1e-9, 1e-8};
 /// the frozen rows are no longer the active ones where their margin is below
-/// −SWITCH_RTOL (1 + |D_kD|)
+/// −SWITCH_RTOL |D_kD|: relative to the accelerations alone, as the problem's scale is
+/// arbitrary (an absolute floor hides every switch among accelerations of ~SWITCH_RTOL,
+/// joint acceleration limits of 1e-9 and less, and Z_u rises above the true set)
 constexpr double kSwitchRtol = 1e-9;
 /// y is outside X where it exceeds C_u² (or falls below C_l²) by EXIT_RTOL · C_u²
 constexpr double kExitRtol = 1e-10;
@@ -134,7 +136,7 @@ class Backward {
   /// flow._exact.lost_active: the frozen rows are not the active ones beyond SWITCH_RTOL.
   bool lost(const ClosedFormSet::Point& p) const {
     const double d = p.D[mode_.kD];
-    return !(raw_margin(p) >= -kSwitchRtol * (1.0 + (std::isfinite(d) ? std::fabs(d) : 0.0)));
+    return !(raw_margin(p) >= -kSwitchRtol * (std::isfinite(d) ? std::fabs(d) : 0.0));
   }
 
   /// flow._exact.switch_margin: the switch event's function (±1 where not finite).
