@@ -35,7 +35,7 @@ Array = NDArray[np.float64]
 EndReason = Literal["upper", "lower", "start", "stop"]
 
 __all__ = ["DenseOutput", "NativeExtreme", "NativeSet", "NativeStalled", "backward_extreme",
-           "native_set", "refusal", "supports"]
+           "native_set", "refusal", "supports", "y_scale"]
 
 #: the defaults of kinoreach.flow.options.IntegrationOptions (rtol, atol, max_step)
 DEFAULT_RTOL, DEFAULT_ATOL, DEFAULT_MAX_STEP = 1e-10, 1e-10, 0.05
@@ -133,6 +133,23 @@ class NativeSet:
         self.grid: Array = np.ascontiguousarray(grid, dtype=float)
         self.lo_sq: Array = np.ascontiguousarray(lo_sq, dtype=float)
         self.up_sq: Array = np.ascontiguousarray(up_sq, dtype=float)
+        #: the scale of y = ṡ² on this problem (see :func:`y_scale`)
+        self.y_scale: float = y_scale(self.up_sq)
+
+
+def y_scale(up_sq: Array) -> float:
+    """The scale of y = ṡ² on a problem: the largest finite C_u² of its boundary table,
+    at most 1 (1 where none is finite and positive).
+
+    The absolute tolerance of the native integrator is ``atol`` times this scale. The
+    reference integrates most segments exactly per cache panel (accurate to ``rtol``
+    relative however small y is); DOP853's error control is absolute where
+    rtol·|y| < atol, so on a problem whose whole X lies below y = atol / rtol (small
+    limits: C_u² ~ 1e-12) an unscaled ``atol`` would let errors of the size of the
+    set itself pass. Scaled, the native trajectories of a problem whose limits are
+    scaled by a are those of the original scaled by a, as the reference's are."""
+    fin = up_sq[np.isfinite(up_sq) & (up_sq > 0.0)]
+    return float(min(1.0, fin.max())) if fin.size else 1.0
 
 
 _SETS: weakref.WeakKeyDictionary[Any, NativeSet] = weakref.WeakKeyDictionary()
@@ -246,7 +263,8 @@ def backward_extreme(problem: Any, s0: float, sd0: float, lam: float, s_stop: fl
         Where the trajectory ends at the latest (``end="start"`` for 0, ``"stop"``
         otherwise).
     options
-        ``rtol``, ``atol`` (on y = ṡ²) and ``max_step`` as
+        ``rtol``, ``atol`` (on y = ṡ², times the problem's :func:`y_scale`) and
+        ``max_step`` as
         :class:`kinoreach.flow.options.IntegrationOptions` holds them (its ``method`` is
         not read: the native integrator is DOP853); None for their defaults.
     tangents
@@ -272,7 +290,7 @@ def backward_extreme(problem: Any, s0: float, sd0: float, lam: float, s_stop: fl
     s0_, sd0_, lam_, stop_ = (_scalar(v, n) for v, n in
                               ((s0, "s0"), (sd0, "sd0"), (lam, "lam"), (s_stop, "s_stop")))
     rtol = _scalar(getattr(options, "rtol", DEFAULT_RTOL), "options.rtol")
-    atol = _scalar(getattr(options, "atol", DEFAULT_ATOL), "options.atol")
+    atol = _scalar(getattr(options, "atol", DEFAULT_ATOL), "options.atol") * xs.y_scale
     max_step = _scalar(getattr(options, "max_step", DEFAULT_MAX_STEP), "options.max_step")
     tan = _array(np.empty(0) if tangents is None else tangents, "tangents").reshape(-1)
     try:
