@@ -22,6 +22,9 @@ import kinoreach as kr
 from kinoreach.flow import _exact as frozen
 from kinoreach.flow import backward as flow
 
+#: the exact segments are the NumPy reference engine's: run it, not the compiled one
+REFERENCE = flow.IntegrationOptions(engine="python")
+
 TAU = 12.0  # the elbow's limit; the shoulder's is so large that the elbow row binds
 Q_START, Q_END, ELBOW = 0.3, 1.5, 0.8
 
@@ -146,7 +149,8 @@ def test_backward_trajectories_match_dop853(seed, lam, frac, limits):
     real = frozen.integrate_frozen
     frozen.integrate_frozen = spy
     try:
-        tr = flow.integrate_backward(problem, s0, math.sqrt(y0), lam)
+        tr = flow.integrate_backward(problem, s0, math.sqrt(y0), lam,
+                                     options=REFERENCE)  # this file tests the reference
     finally:
         frozen.integrate_frozen = real
     ref = reference(problem, lam, s0, y0)
@@ -175,7 +179,7 @@ def test_exit_on_a_small_upper_boundary_is_not_late():
                           joint_acceleration_limits=np.full(9, 30.0),
                           extra_limits=(kr.KineticEnergyLimit(1e-4),))
     s0, y0, lam = 0.8339686920172198, 4.1071110143321085e-07, 0.5
-    options = flow.IntegrationOptions(rtol=1e-13, atol=1e-13)
+    options = flow.IntegrationOptions(rtol=1e-13, atol=1e-13, engine="python")
     tr = flow.integrate_backward(problem, s0, math.sqrt(y0), lam, 0.0, options)
     ref = reference(problem, lam, s0, y0)
     assert tr.end == "upper" and ref.status == 1
