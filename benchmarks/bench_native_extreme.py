@@ -85,7 +85,7 @@ def main() -> None:
             got = backward_extreme(pb, s0, sd0, lam)
             ref = integrate_backward(pb, s0, sd0, lam, options=PYTHON)
             s = np.linspace(max(got.s_end, ref.s_end), s0, 1001)
-            sd, sd_ref = got.sd(s), ref.sd(s)
+            sd, sd_ref = np.sqrt(np.maximum(got.solution(s)[0], 0.0)), ref.sd(s)
             fast = sd_ref >= 5e-2
             dsd = float(np.max(np.abs(sd - sd_ref)[fast] / (1 + sd_ref[fast]), initial=0.0))
             t_ref = best(lambda: integrate_backward(pb, s0, sd0, lam, options=PYTHON),

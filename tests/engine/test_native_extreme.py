@@ -89,7 +89,7 @@ def _compare(problem, s0, sd0, lam, s_stop=0.0, tangents=None):
     y, y_ref = got.solution(s)[0], ref.solution(s)[0]
     dy = float(np.max(np.abs(y - y_ref) / (1.0 + np.abs(y_ref))))
     assert dy <= Y_RTOL, where
-    sd, sd_ref = got.sd(s), ref.sd(s)
+    sd, sd_ref = ExtremeTrajectory(**got.fields()).sd(s), ref.sd(s)
     fast = sd_ref >= SD_FLOOR
     dsd = float(np.max(np.abs(sd - sd_ref)[fast] / (1.0 + sd_ref[fast]), initial=0.0))
     assert dsd <= SD_RTOL, where
@@ -133,7 +133,8 @@ def test_start_on_the_upper_boundary(paper, lam):
     got, ref = _compare(paper, s0, sd0, lam)
     if ref.s_end == s0:
         assert got.s_end == s0 and got.s_steps.size == 1
-        assert got.sd(np.array([s0]))[0] == pytest.approx(sd0, rel=1e-12)
+        assert ExtremeTrajectory(**got.fields()).sd(np.array([s0]))[0] == pytest.approx(
+            sd0, rel=1e-12)
 
 
 # ------------------------------------------------------------------ planner splines
@@ -161,12 +162,11 @@ def test_velocity_and_acceleration_limits(panda):
 def test_result_is_an_extreme_trajectory(paper):
     got = backward_extreme(paper, 0.9, 3.0, 1.0)
     assert got.solution(0.5).shape == (1,)
-    s = np.linspace(got.s_lo, got.s_hi, 7)
+    s = np.linspace(got.s_end, got.s_start, 7)
     assert got.solution(s).shape == (1, 7)
-    as_ref = ExtremeTrajectory(**got.fields())
-    np.testing.assert_array_equal(as_ref.sd(s), got.sd(s))
-    np.testing.assert_array_equal(as_ref.knots(), got.knots())
-    assert got.knots().size == 4 * (got.s_steps.size - 1) + 1
+    as_ref = ExtremeTrajectory(**got.fields())  # what integrate_backward returns
+    np.testing.assert_array_equal(as_ref.sd(s), np.sqrt(np.maximum(got.solution(s)[0], 0.0)))
+    assert as_ref.knots().size == 4 * (got.s_steps.size - 1) + 1
     # y and dy/ds at the steps are those of the dense output and of 2u
     np.testing.assert_allclose(got.solution(got.s_steps)[0], got.y_steps, rtol=1e-13)
     D, A = paper.accel_bounds(got.s_steps[:-1], np.sqrt(np.maximum(got.y_steps[:-1], 0)))

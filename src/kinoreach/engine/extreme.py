@@ -207,28 +207,6 @@ class NativeExtreme:
     n_rhs: int = 0
     n_segments: int = 0
 
-    @property
-    def s_lo(self) -> float:
-        return self.s_end
-
-    @property
-    def s_hi(self) -> float:
-        return self.s_start
-
-    def sd(self, s: ArrayLike) -> Array:
-        """ṡ along the trajectory at ``s`` in [s_end, s_start]."""
-        y = np.atleast_2d(self.solution(np.asarray(s, dtype=float)))[0]
-        return np.sqrt(np.maximum(y, 0.0))
-
-    def knots(self, per_step: int = 4) -> Array:
-        """Integrator steps refined ``per_step`` times: points to tabulate at."""
-        st = np.sort(self.s_steps)
-        if st.size < 2:
-            return st
-        frac = np.linspace(0.0, 1.0, per_step + 1)[:-1]
-        pts = (st[:-1, None] + np.diff(st)[:, None] * frac[None, :]).ravel()
-        return np.append(pts, st[-1])
-
     def fields(self) -> dict[str, Any]:
         """The keyword arguments of an ExtremeTrajectory with this trajectory."""
         return {"lam": self.lam, "s_start": self.s_start, "s_end": self.s_end,
