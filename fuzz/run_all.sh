@@ -35,8 +35,15 @@ for t in "${targets[@]}"; do
     echo "=== fuzz $t for ${duration}s (log: $log)"
     # the seeds first (-runs over the corpus is part of every start), then mutation;
     # a hard wall-clock stop a minute past the budget in case libFuzzer itself hangs
+    # FUZZ_RUNS: a fixed number of runs from a fixed seed (FUZZ_SEED, default 1), so a
+    # run is reproducible (CI); otherwise DURATION seconds from a random seed
+    if [ -n "${FUZZ_RUNS:-}" ]; then
+        budget=(-runs="$FUZZ_RUNS" -seed="${FUZZ_SEED:-1}")
+    else
+        budget=(-max_total_time="$duration")
+    fi
     timeout --signal=INT "$((duration + 60))" "$python" "fuzz_$t.py" "$work" \
-        -max_total_time="$duration" -timeout="$timeout_s" -rss_limit_mb=2048 \
+        "${budget[@]}" -timeout="$timeout_s" -rss_limit_mb=2048 \
         -max_len=8192 -print_final_stats=1 \
         -artifact_prefix="$KINOREACH_FUZZ_FINDINGS/$t/" >"$log" 2>&1
     rc=$?

@@ -62,6 +62,11 @@ CASES = [
          "JointSpline._min_speed, Polynomial.roots) raises numpy LinAlgError"),
         id="problem-knot-gap-1e-300"),
     pytest.param(
+        "problem", "gravity_beyond_torques.toml", kr.InfeasibleError,
+        ("gravity of 9.8e6 m/s^2 beyond a torque-speed curve leaves X empty: "
+         "Problem.boundary_sq returned NaN there (xset/problem.py), now InfeasibleError"),
+        id="problem-empty-x-nan"),
+    pytest.param(
         "problem_bytes", "knot_gap_1e-300.toml", kr.InvalidInputError,
         ("the same file through load_problem_file: LinAlgError from "
          "JointSpline._min_speed"),

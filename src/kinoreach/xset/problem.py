@@ -269,9 +269,14 @@ class Problem:
         return self.constraint_bounds(s)[0]
 
     def boundary_sq(self, side: Side, s: ArrayLike) -> Array:
-        """C_u(s)² or C_l(s)², without the emptiness check."""
+        """C_u(s)² or C_l(s)², without the emptiness check where X is not empty (C_l
+        may exceed C_u by rounding); an s where no speed is admissible at all (NaN
+        from the bisection of state-dependent limits) raises InfeasibleError."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
-        lo, up = self.xset.candidates.bounds_sq(self.sample(s))
+        arr = as_unit_s(s)
+        lo, up = self.xset.candidates.bounds_sq(self.sample(arr))
+        if np.isnan(lo).any() or np.isnan(up).any():
+            check_nonempty(arr, lo, up)
         return up if side == "upper" else lo
 
     def boundary_slope(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
