@@ -264,14 +264,12 @@ class Problem:
 
     def lower_limit(self, s: ArrayLike) -> Array:
         """C_l(s): 0 unless a lower curve, or gravity beyond the torque limits at rest
-        (the lowest feasible speed: closed form for constant limits, a scan and
-        bisection otherwise), raises it."""
+        (the lowest feasible speed), raises it."""
         return self.constraint_bounds(s)[0]
 
     def boundary_sq(self, side: Side, s: ArrayLike) -> Array:
-        """C_u(s)² or C_l(s)², without the emptiness check where X is not empty (C_l
-        may exceed C_u by rounding); an s where no speed is admissible at all (NaN
-        from the bisection of state-dependent limits) raises InfeasibleError."""
+        """C_u(s)² or C_l(s)², unchecked (C_l may exceed C_u by rounding) but where no
+        speed at all is admissible (NaN): InfeasibleError there."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
         arr = as_unit_s(s)
         lo, up = self.xset.candidates.bounds_sq(self.sample(arr))
