@@ -32,7 +32,7 @@ def test_enforced_limits_are_drawn_and_the_urdf_ones_only_when_off(ur5):
     assert np.all(np.abs(d["series"]["qdd"]) <= acc * (1 + 1e-6))
     off = kr.Problem(ur5, kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
     table = joint_limit_table(off)
-    assert np.array_equal(table.unenforced_velocity(), ur5.velocity_limits)
+    assert np.array_equal(table.unenforced_velocity, ur5.velocity_limits)
 
 
 def test_peak_jerk_is_the_largest_sampled_change_of_acceleration():

@@ -4,13 +4,11 @@ joint-space figures, the report and the checks of exported trajectories."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from ..xset.problem import Problem
+from ..xset.problem import Problem, enforced_joint_velocity
 
 Array = NDArray[np.float64]
 
@@ -21,37 +19,30 @@ class JointLimitTable:
 
     ``position`` is the robot's (the problem checks its path against them);
     ``velocity`` and ``acceleration`` are the bounds the problem enforces (the
-    tightest of its joint velocity / acceleration limits); ``robot_velocity`` is the
-    robot's own velocity limit (its URDF's), enforced or not.
+    tightest of its joint velocity / acceleration limits); ``unenforced_velocity`` the
+    robot's own velocity limits (its URDF's) that the problem does not enforce
+    (:meth:`~kinoreach.Problem.unenforced_velocity_limits`).
     """
 
     names: tuple[str, ...]
     position: tuple[Array, Array]
     velocity: Array
     acceleration: tuple[Array, Array]
-    robot_velocity: Array
-
-    def unenforced_velocity(self) -> Array:
-        """The robot's velocity limits the problem does not enforce (inf elsewhere)."""
-        return np.where(self.robot_velocity < self.velocity, self.robot_velocity, np.inf)
+    unenforced_velocity: Array
 
 
 def joint_limit_table(problem: Problem) -> JointLimitTable:
     """The :class:`JointLimitTable` of ``problem``."""
     robot = problem.robot
     nv = robot.nv
-    vel = np.full(nv, np.inf)
-    for lim in problem.limits:
-        v_max = getattr(lim, "v_max", None)
-        if lim.name == "joint_velocity" and v_max is not None:
-            vel = np.minimum(vel, np.asarray(v_max, dtype=float))
     a_lo, a_hi = np.full(nv, -np.inf), np.full(nv, np.inf)
     for acc in problem.accel_limits:
         a_lo = np.maximum(a_lo, acc.a_min)
         a_hi = np.minimum(a_hi, acc.a_max)
     return JointLimitTable(names=tuple(robot.joint_names), position=robot.position_limits,
-                           velocity=vel, acceleration=(a_lo, a_hi),
-                           robot_velocity=np.asarray(robot.velocity_limits, dtype=float))
+                           velocity=enforced_joint_velocity(problem.limits, nv),
+                           acceleration=(a_lo, a_hi),
+                           unenforced_velocity=problem.unenforced_velocity_limits())
 
 
 def peak_jerk(t: Array, qdd: Array) -> Array:

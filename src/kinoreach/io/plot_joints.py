@@ -44,7 +44,7 @@ def joint_histories_data(trajectory: Any, title: str | None = None) -> dict[str,
     inf = np.full(q.shape[1], np.inf)
     bounds = {"q": lim.position, "qd": (-lim.velocity, lim.velocity),
               "qdd": lim.acceleration, "jerk": (-inf, inf)}
-    unenforced = lim.unenforced_velocity()
+    unenforced = lim.unenforced_velocity
     return {"t": t, "t_mid": t_mid, "series": {"q": q, "qd": qd, "qdd": qdd, "jerk": jerk},
             "bounds": bounds, "robot_velocity": unenforced, "names": lim.names,
             "peak_jerk": np.abs(jerk).max(axis=0) if jerk.size else np.zeros(q.shape[1]),

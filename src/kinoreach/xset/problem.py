@@ -329,13 +329,18 @@ class Problem:
                            *(acc.describe() for acc in self.accel_limits)]}
 
 
-def _unenforced(own: Array, limits: Sequence[SpeedLimit]) -> Array:
-    """``own`` where the joint velocity limits among ``limits`` are looser, else inf."""
-    enforced = np.full(own.shape, np.inf)
+def enforced_joint_velocity(limits: Sequence[SpeedLimit], nv: int) -> Array:
+    """The tightest joint velocity limit among ``limits`` per joint, inf where none."""
+    enforced = np.full(nv, np.inf)
     for lim in limits:
         if isinstance(lim, JointVelocityLimit):
             enforced = np.minimum(enforced, lim.v_max)
-    return np.where(own < enforced, own, np.inf)
+    return enforced
+
+
+def _unenforced(own: Array, limits: Sequence[SpeedLimit]) -> Array:
+    """``own`` where the joint velocity limits among ``limits`` are looser, else inf."""
+    return np.where(own < enforced_joint_velocity(limits, own.size), own, np.inf)
 
 
 def _check_problem_args(robot: object, path: object, joint_velocity_limits: object,
