@@ -108,6 +108,21 @@ def check_fastest_from_rest(problem, ras, dips=(), length=0.01):
         assert np.all(fast.exact(x)[0] <= bound(x) * (1 + 1e-9) + 1e-12)
 
 
+#: the planar 2R on a joint line to rest at its end, as a problem file (the tests add
+#: their sections to it)
+PLANAR2R_REST = """
+[robot]
+name = "planar2r"
+[path]
+kind = "line"
+start = [0.3, 0.2]
+end = [1.4, -0.9]
+[target]
+s = 1.0
+sd_min = 0.0
+sd_max = 0.0
+"""
+
 #: a small problem file (planar 2R, a joint line, a target inside X, a closed loop from
 #: x0) shared by the command-line tests
 PLANAR2R_PROBLEM = """

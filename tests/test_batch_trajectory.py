@@ -10,20 +10,8 @@ import tomllib
 import pytest
 
 import kinoreach as kr
+from helpers import PLANAR2R_REST as PLANAR
 from kinoreach.app.cli import main
-
-PLANAR = """
-[robot]
-name = "planar2r"
-[path]
-kind = "line"
-start = [0.3, 0.2]
-end = [1.4, -0.9]
-[target]
-s = 1.0
-sd_min = 0.0
-sd_max = 0.0
-"""
 
 
 def test_batch_writes_one_joint_trajectory_per_job(tmp_path, capsys):

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import kinoreach as kr
+from helpers import PLANAR2R_REST as PLANAR
 from kinoreach.app.cli import main
 
 #: relative slack on a limit on the samples (the set's boundaries are met to ~1e-9)
@@ -94,18 +95,6 @@ def test_check_names_tool_speed_and_curves(tmp_path, capsys):
 
 
 # ------------------------------------------------------------ --json error fields
-PLANAR = """
-[robot]
-name = "planar2r"
-[path]
-kind = "line"
-start = [0.3, 0.2]
-end = [1.4, -0.9]
-[target]
-s = 1.0
-sd_min = 0.0
-sd_max = 0.0
-"""
 
 
 @pytest.mark.parametrize(("extra", "code", "field"), [

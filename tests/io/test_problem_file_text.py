@@ -5,19 +5,8 @@ from __future__ import annotations
 
 import pytest
 
+from helpers import PLANAR2R_REST as BODY
 from kinoreach.io.problem_file import ProblemFileError, load_problem_file
-
-BODY = """[robot]
-name = "planar2r"
-[path]
-kind = "line"
-start = [0.3, 0.2]
-end = [1.4, -0.9]
-[target]
-s = 1.0
-sd_min = 0.0
-sd_max = 0.0
-"""
 
 
 def test_a_byte_order_mark_is_not_part_of_the_toml(tmp_path):
