@@ -157,3 +157,21 @@ def stress_case(seed, n_paths, prefix, eps):
 
     return next(c for c in spp.build_cases(seed, n_paths, ("ur5", "ur10", "panda", "xarm7"))
                 if c.name.startswith(prefix) and c.eps == eps)
+
+
+def native_or_skip() -> None:
+    """At a test module's top: skip it where kinoreach._core is not built (a source
+    checkout run with PYTHONPATH=src), but fail where it must be (an installed
+    kinoreach, or KINOREACH_REQUIRE_NATIVE=1, as CI sets)."""
+    import os
+
+    import pytest
+
+    import kinoreach as kr
+    from kinoreach import engine
+
+    if engine.available():
+        return
+    if "site-packages" in (kr.__file__ or "") or os.environ.get("KINOREACH_REQUIRE_NATIVE"):
+        raise ImportError("kinoreach is installed but kinoreach._core does not import")
+    pytest.skip("kinoreach._core is not built (source checkout)", allow_module_level=True)

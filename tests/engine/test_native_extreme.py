@@ -13,7 +13,6 @@ the integration tolerance, not to rounding.
 from __future__ import annotations
 
 import _thread
-import os
 import sys
 import threading
 import time
@@ -22,22 +21,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import kinoreach as kr
+from helpers import native_or_skip
 from kinoreach import engine
 from kinoreach.errors import IntegrationError, InvalidInputError
 from kinoreach.flow.backward import integrate_backward
 from kinoreach.flow.extreme import ExtremeTrajectory
 from kinoreach.flow.options import IntegrationOptions
-from kinoreach.model.limits import JointAccelerationLimit
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import corpus
 
-_REQUIRED = "site-packages" in (kr.__file__ or "") or bool(os.environ.get("KINOREACH_REQUIRE_NATIVE"))
-if not engine.available():
-    if _REQUIRED:
-        raise ImportError("kinoreach is installed but kinoreach._core does not import")
-    pytest.skip("kinoreach._core is not built (source checkout)", allow_module_level=True)
+native_or_skip()
 
 from kinoreach.engine.extreme import backward_extreme, supports  # noqa: E402
 
@@ -48,25 +42,6 @@ SD_FLOOR = 5e-2
 #: the reference (integrate_backward picks the native engine by default)
 PYTHON = IntegrationOptions(engine="python")
 
-UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
-
-
-@pytest.fixture(scope="module")
-def paper():
-    """The paper's UR5 JointLine, torque limits only (Section VI)."""
-    return kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)), joint_velocity_limits=None)
-
-
-@pytest.fixture(scope="module")
-def xarm_accel():
-    """A 7-joint xArm7 spline with joint acceleration limits (torque + acceleration rows)."""
-    robot = kr.robots.load("xarm7")
-    rng = np.random.default_rng(7)
-    lo, hi = robot.position_limits
-    wp = rng.uniform(0.4 * lo, 0.4 * hi, size=(6, robot.nv))
-    return kr.Problem(robot, kr.JointSpline(wp),
-                      extra_limits=[JointAccelerationLimit([5.0] * robot.nv, [-4.0] * robot.nv)],
-                      joint_velocity_limits=None)
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,6 @@ envelope) leave room for a compiler that rounds otherwise, and no more.
 
 from __future__ import annotations
 
-import os
 import threading
 
 import numpy as np
@@ -18,7 +17,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import kinoreach as kr
+from helpers import native_or_skip
 from kinoreach import engine, tolerances
 from kinoreach.errors import InvalidInputError
 from kinoreach.model.dynamics import DynamicsCache
@@ -30,36 +29,10 @@ from kinoreach.xset.candidates import (
     torque_sq_envelope,
 )
 
-# an installed kinoreach must have its engine; a source checkout run with PYTHONPATH=src
-# has no compiled module and skips (KINOREACH_REQUIRE_NATIVE=1 makes that a failure too)
-_REQUIRED = "site-packages" in (kr.__file__ or "") or bool(os.environ.get("KINOREACH_REQUIRE_NATIVE"))
-if not engine.available():
-    if _REQUIRED:
-        raise ImportError("kinoreach is installed but kinoreach._core does not import")
-    pytest.skip("kinoreach._core is not built (source checkout)", allow_module_level=True)
+native_or_skip()
 
 VALUES_RTOL = 1e-13
 BOUNDS_RTOL = 1e-12
-
-UR5_Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
-
-
-@pytest.fixture(scope="module")
-def paper():
-    """The paper's UR5 JointLine (torque limits only)."""
-    return kr.Problem(kr.robots.ur5(), kr.JointLine(UR5_Q0, np.zeros(6)), joint_velocity_limits=None)
-
-
-@pytest.fixture(scope="module")
-def xarm_accel():
-    """A 7-joint xArm7 spline with joint acceleration limits (torque + acceleration rows)."""
-    robot = kr.robots.load("xarm7")
-    rng = np.random.default_rng(7)
-    lo, hi = robot.position_limits
-    wp = rng.uniform(0.4 * lo, 0.4 * hi, size=(6, robot.nv))
-    return kr.Problem(robot, kr.JointSpline(wp),
-                      extra_limits=[JointAccelerationLimit([5.0] * robot.nv, [-4.0] * robot.nv)],
-                      joint_velocity_limits=None)
 
 
 @pytest.fixture(params=["paper", "xarm_accel"])
