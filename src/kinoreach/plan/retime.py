@@ -23,7 +23,7 @@ from ..model.robot import Robot
 from ..motion.path_trajectory import PathTrajectory
 from ..motion.profiles import fastest
 from ..reachavoid import reach_avoid_set
-from ..xset.problem import Problem
+from ..xset.problem import Problem, known_accelerations
 from ..xset.target import Target
 from .chain import ChainTrajectory, chain
 
@@ -149,7 +149,7 @@ def retime(waypoints: ArrayLike | str | os.PathLike[str] | Path,
     acc = robot.acceleration_limits
     if lim is not None and lim.acceleration is not None:
         acc = lim.acceleration if acc is None else np.minimum(acc, lim.acceleration)
-    acc_rows = None if acc is None else _finite_or_none(acc * a_scale)
+    acc_rows = None if acc is None else known_accelerations(acc * a_scale)
     pieces, _ = rest_pieces(path, ALPHA0_RTOL)
     # Assumption 1 relative to the motion's own size: a joint moving 1e-7 rad is a path
     problems = [Problem(robot, p, alpha0=ALPHA0_RTOL * _speed_scale(p),
@@ -198,12 +198,6 @@ def _speed_scale(path: Path) -> float:
     return float(np.linalg.norm(dq, axis=1).max())
 
 
-def _finite_or_none(acc: np.ndarray) -> np.ndarray | None:
-    """Acceleration limits for :class:`Problem`: a joint without one gets a bound far
-    above any arm's (the rows need finite values), none at all gives None."""
-    if not np.isfinite(acc).any():
-        return None
-    return np.where(np.isfinite(acc), acc, 1e6)
 
 
 def _csv_joint_names(waypoints: object) -> list[str] | None:

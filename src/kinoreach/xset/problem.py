@@ -386,6 +386,14 @@ def _check_problem_args(robot: object, path: object, joint_velocity_limits: obje
 UNLIMITED_ACCELERATION = 1e6
 
 
+def known_accelerations(acc: Array) -> JointAccelerationLimit | None:
+    """The acceleration limit of ``acc`` (``inf`` where a joint has none:
+    :data:`UNLIMITED_ACCELERATION` there), or None if no joint has one."""
+    if not np.isfinite(acc).any():
+        return None
+    return JointAccelerationLimit(np.where(np.isfinite(acc), acc, UNLIMITED_ACCELERATION))
+
+
 def _gather_limits(robot: Robot, limits: Sequence[Limit], torque_limits: object,
                    joint_velocity_limits: object, joint_acceleration_limits: object,
                    extra_limits: Sequence[SpeedLimit | JointAccelerationLimit]
@@ -412,9 +420,9 @@ def _gather_limits(robot: Robot, limits: Sequence[Limit], torque_limits: object,
     kw_accel: list[JointAccelerationLimit] = []
     own = robot.acceleration_limits
     if isinstance(joint_acceleration_limits, str):  # "robot", as for the velocities
-        if own is not None and np.isfinite(own).any():
-            kw_accel.append(JointAccelerationLimit(np.where(np.isfinite(own), own,
-                                                            UNLIMITED_ACCELERATION)))
+        known = None if own is None else known_accelerations(own)
+        if known is not None:
+            kw_accel.append(known)
     elif joint_acceleration_limits is not None:
         kw_accel.append(joint_acceleration_limits
                         if isinstance(joint_acceleration_limits, JointAccelerationLimit)
