@@ -256,7 +256,8 @@ def build(spec: ProblemSpec) -> BuiltProblem:
     if r.payload is not None:
         pl = r.payload
         robot = _library(ck, "robot.payload", lambda: robot.with_payload(
-            pl.frame, pl.mass, com=pl.com or (0.0, 0.0, 0.0), inertia=pl.inertia))
+            pl.frame, (pl.mass[0], pl.mass[1]) if isinstance(pl.mass, list) else pl.mass,
+            com=pl.com or (0.0, 0.0, 0.0), inertia=pl.inertia))
     _check_joint_counts(ck, spec, robot, limits_given)
     if r.torque_limits is not None and not limits_given:  # the joints left after robot.lock
         tl = r.torque_limits

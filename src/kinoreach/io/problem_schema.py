@@ -223,12 +223,24 @@ class TorqueSpeedSpec:
     no_load_speed: list[float] = _key(_vec(positive=True))
 
 
+def _mass(ck: _Checker, value: Any, name: str) -> float | list[float]:
+    """A mass > 0, or a range ``[m_lo, m_hi]`` with 0 <= m_lo < m_hi (kg)."""
+    if not isinstance(value, list):
+        return ck.number(value, name, positive=True)
+    lo, hi = ck.vector(value, name, 2, nonnegative=True)
+    if not lo < hi:
+        raise ck.fail(name, f"expected [m_lo, m_hi] with m_lo < m_hi, got {value!r}")
+    return [lo, hi]
+
+
 @dataclass(frozen=True, kw_only=True)
 class PayloadSpec:
-    """``robot.payload``: a rigid payload fixed to a frame (kg, m, kg·m²)."""
+    """``robot.payload``: a rigid payload fixed to a frame (kg, m, kg·m²); ``mass =
+    [m_lo, m_hi]`` when only its range is known (``inertia`` then per kg, m²: every
+    result holds for every mass in the range, :mod:`kinoreach.model.payload`)."""
 
     frame: str = _key(_str())
-    mass: float = _key(_num(positive=True))
+    mass: float | list[float] = _key(_mass)
     com: list[float] | None = _key(_vec(3), None)  # absent: at the frame's origin
     inertia: list[list[float]] | None = _key(_mat(3, 3), None)
 

@@ -1,5 +1,5 @@
-"""Models derived from a robot's: joints locked (:meth:`kinoreach.Robot.lock`) and a
-rigid payload fixed to a frame (:meth:`kinoreach.Robot.with_payload`)."""
+"""Models derived from a robot's: joints locked (:meth:`kinoreach.Robot.lock`); a
+payload fixed to a frame is :mod:`kinoreach.model.payload`'s."""
 
 from __future__ import annotations
 
@@ -10,10 +10,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .._util.validation import as_scalar, as_vector
+from .._util.validation import as_scalar
 from ..errors import InvalidInputError
-from ..tolerances import PAYLOAD_INERTIA_ATOL
-from .check import check_rigid_body
 
 
 class Lockable(Protocol):
@@ -30,46 +28,6 @@ class Lockable(Protocol):
     @property
     def position_limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
     def configuration(self, q: ArrayLike) -> NDArray[np.float64]: ...
-
-
-def payload_model(model: pin.Model, frame: str, mass: float, com: ArrayLike,
-              inertia: ArrayLike | None, robot_name: str) -> pin.Model:
-    """A copy of ``model`` with a rigid payload fixed to ``frame`` (see
-    :meth:`kinoreach.Robot.with_payload`, whose arguments these are)."""
-    if not isinstance(frame, str) or not model.existFrame(frame):
-        names = [f.name for f in model.frames]
-        raise InvalidInputError(
-            f"robot.payload.frame: no frame {frame!r} in {robot_name!r}; frames: "
-            f"{', '.join(names[-8:])} ...", field="robot.payload.frame")
-    m = as_scalar(mass, "robot.payload.mass", nonnegative=True)
-    c = as_vector(com, "robot.payload.com", 3)
-    if inertia is None:
-        rot = np.zeros((3, 3))
-    else:
-        try:
-            rot = np.asarray(inertia, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError(
-                f"robot.payload.inertia: expected a 3x3 matrix, got {inertia!r}",
-                field="robot.payload.inertia") from exc
-        if rot.shape != (3, 3) or not np.all(np.isfinite(rot)) \
-                or np.abs(rot - rot.T).max() > PAYLOAD_INERTIA_ATOL \
-                or np.linalg.eigvalsh(0.5 * (rot + rot.T)).min() < -PAYLOAD_INERTIA_ATOL:
-            raise InvalidInputError(
-                "robot.payload.inertia: expected a finite symmetric positive "
-                f"semi-definite 3x3 matrix, got {rot.tolist()}", field="robot.payload.inertia")
-        rot = 0.5 * (rot + rot.T)
-    check_rigid_body(m, c, rot, what=f"the payload on {frame!r}",
-                     field="robot.payload.inertia")
-    model = pin.Model(model)
-    fr = model.frames[model.getFrameId(frame)]
-    joint = int(fr.parentJoint)
-    if joint == 0:
-        raise InvalidInputError(
-            f"robot.payload.frame: {frame!r} is fixed to the base (universe); a payload "
-            "there does not load any joint", field="robot.payload.frame")
-    model.inertias[joint] = model.inertias[joint] + fr.placement.act(pin.Inertia(m, c, rot))
-    return model
 
 
 def locked_model(robot: Lockable, values: Mapping[str, float]

@@ -51,6 +51,8 @@ from .robot import configuration
 Array = NDArray[np.float64]
 #: the two kinds of :class:`Limit`
 LimitKind = Literal["rows", "speed"]
+#: how a :class:`SpeedLimit` depends on a payload's mass (its rule 9)
+PayloadRule = Literal["independent", "affine"] | None
 
 
 # ------------------------------------------------------------------------ the contract
@@ -116,9 +118,15 @@ class SpeedLimit(Limit):
        ``data`` is a scratch buffer of ``model``.
     8. ``breakpoints()`` are the s where the limit itself has kinks (table points):
        the kink search adds those where the limit is active.
+    9. ``payload`` says how it meets a payload of uncertain mass
+       (:mod:`kinoreach.model.payload`): ``"independent"`` (a limit of the path
+       alone), ``"affine"`` (its bound on ṡ² holds at every mass of the range when
+       it holds at both ends: evaluated at both, the tighter kept) or None (unknown:
+       a problem with a payload range refuses it).
     """
 
     kind: ClassVar[LimitKind] = "speed"
+    payload: ClassVar[PayloadRule] = None
     #: number of candidate columns returned by :meth:`upper_sq` / :meth:`lower_sq`
     n_upper: int = 0
     n_lower: int = 0
@@ -286,6 +294,7 @@ class JointVelocityLimit(SpeedLimit):
     """|q̇_i| = |q'_i(s)| ṡ ≤ v_i for every joint (``inf`` disables a joint)."""
 
     name = "joint_velocity"
+    payload: ClassVar[PayloadRule] = "independent"
 
     def __init__(self, v_max: ArrayLike) -> None:
         v = as_vector(v_max, "limits.joint_velocity", finite=False, max_abs=MAX_MAGNITUDE)
@@ -314,6 +323,7 @@ class KineticEnergyLimit(SpeedLimit):
 
     name = "kinetic_energy"
     n_upper = 1
+    payload: ClassVar[PayloadRule] = "affine"  # ½ ṡ² q'ᵀ M_L q' is affine in the mass
 
     def __init__(self, e_max: float) -> None:
         self.e_max = as_scalar(e_max, "limits.kinetic_energy", positive=True, max_abs=MAX_MAGNITUDE)
@@ -337,6 +347,7 @@ class EndEffectorSpeedLimit(SpeedLimit):
     """
 
     name = "ee_speed"
+    payload: ClassVar[PayloadRule] = "independent"
     n_upper = 1
 
     def __init__(self, frame: str, v_max: float) -> None:
@@ -381,6 +392,7 @@ class VelocityCurve(SpeedLimit):
     """
 
     name = "velocity_curve"
+    payload: ClassVar[PayloadRule] = "independent"
 
     def __init__(self, curve: Callable[[Array], ArrayLike] | ArrayLike, side: str = "upper") -> None:
         if not isinstance(side, str) or side not in ("upper", "lower"):

@@ -13,8 +13,9 @@ from numpy.typing import ArrayLike, NDArray
 from .._util.validation import MAX_MAGNITUDE, as_vector
 from ..errors import InvalidInputError
 from .check import check_model
-from .derived import locked_model, payload_model
+from .derived import locked_model
 from .loading import model_limits, urdf_model
+from .payload import PayloadRange, payload_model, payload_range
 
 #: what ``gravity=`` accepts: on (the model's own, or -9.81 along z), off, or a vector
 Gravity = bool | ArrayLike
@@ -48,6 +49,9 @@ class Robot:
     locked
         The joints :meth:`lock` fixed, ``(name, value)`` pairs (the note of what a
         catalogue arm without its gripper left out).
+    payload
+        A payload of uncertain mass (:meth:`with_payload`), or None; ``model`` is then
+        the robot with the payload at its lightest.
     """
 
     model: pin.Model
@@ -57,53 +61,10 @@ class Robot:
     joint_names: tuple[str, ...] = field(default=())
     acceleration_limits: NDArray[np.float64] | None = None
     locked: tuple[tuple[str, float], ...] = ()
+    payload: PayloadRange | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.model, pin.Model):
-            raise InvalidInputError(
-                f"robot.model: expected a pinocchio.Model, got {type(self.model).__name__} "
-                f"{self.model!r:.60}", field="robot.model")
-        if not isinstance(self.name, str):
-            raise InvalidInputError(f"robot.name: expected a string, got {self.name!r:.60}",
-                                    field="robot.name")
-        check_model(self.model, source=f"robot {self.name!r}")
-        nv = self.model.nv
-        if isinstance(self.torque_limits, (str, bytes, dict)) or not _is_pair(self.torque_limits):
-            raise InvalidInputError(
-                f"torque_limits: expected a pair (tau_min, tau_max), got {self.torque_limits!r:.80}",
-                field="torque_limits")
-        tau_min = as_vector(self.torque_limits[0], "torque_limits.min", nv, max_abs=MAX_MAGNITUDE)
-        tau_max = as_vector(self.torque_limits[1], "torque_limits.max", nv, max_abs=MAX_MAGNITUDE)
-        if np.any(tau_min >= tau_max):
-            i = int(np.argmax(tau_min >= tau_max))
-            raise InvalidInputError(
-                f"torque_limits: joint {i} has min {tau_min[i]} >= max {tau_max[i]}", field="torque_limits"
-            )
-        vel = as_vector(self.velocity_limits, "velocity_limits", finite=False)
-        if vel.shape != (nv,) or np.any(np.isnan(vel)) or np.any(vel <= 0):
-            raise InvalidInputError(
-                f"velocity_limits: expected {nv} positive values, got {vel.tolist()}"
-            )
-        object.__setattr__(self, "torque_limits", (tau_min, tau_max))
-        object.__setattr__(self, "velocity_limits", vel)
-        if self.acceleration_limits is not None:
-            acc = as_vector(self.acceleration_limits, "robot.acceleration_limits", nv,
-                            finite=False)
-            if np.any(np.isnan(acc)) or np.any(acc <= 0):
-                raise InvalidInputError(f"robot.acceleration_limits: expected {nv} positive "
-                                        f"values, got {acc.tolist()}",
-                                        field="robot.acceleration_limits")
-            object.__setattr__(self, "acceleration_limits", acc)
-        if not isinstance(self.joint_names, (tuple, list)) or (
-                self.joint_names and (len(self.joint_names) != nv
-                                      or not all(isinstance(n, str) for n in self.joint_names))):
-            raise InvalidInputError(
-                f"robot.joint_names: expected {nv} strings, got {self.joint_names!r:.80}",
-                field="robot.joint_names")
-        object.__setattr__(self, "joint_names", tuple(self.joint_names))
-        if not self.joint_names:
-            names = tuple(self.model.names[1:])
-            object.__setattr__(self, "joint_names", names)
+        _check_fields(self)
 
     @property
     def nv(self) -> int:
@@ -121,6 +82,32 @@ class Robot:
         continuous joint's θ becomes (cos θ, sin θ). For any path q going to Pinocchio."""
         return configuration(self.model, q)
 
+    def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike
+                         ) -> NDArray[np.float64]:
+        """Joint torques τ = RNEA(q, q̇, q̈) of this robot's model at joint states (each
+        ``(n, nv)``, joint angles): any trajectory's torques, recomputed independently
+        of the path dynamics (with a payload range, the lightest end's).
+
+        Raises
+        ------
+        InvalidInputError
+            ``q``, ``dq``, ``ddq``: not finite, or not ``(n, nv)`` each.
+        """
+        arrays = []
+        for name, a in (("q", q), ("dq", dq), ("ddq", ddq)):
+            arr = np.atleast_2d(np.asarray(a, dtype=float))
+            if arr.ndim != 2 or arr.shape[1] != self.nv or not np.all(np.isfinite(arr)):
+                raise InvalidInputError(f"{name}: expected finite (n, {self.nv}) joint "
+                                        f"values, got shape {arr.shape}", field=name)
+            arrays.append(arr)
+        qc, v, a = self.configuration(arrays[0]), arrays[1], arrays[2]
+        if not qc.shape[0] == v.shape[0] == a.shape[0]:
+            raise InvalidInputError(f"dq, ddq: expected {qc.shape[0]} rows like q, got "
+                                    f"{v.shape[0]} and {a.shape[0]}", field="dq")
+        data = self.model.createData()
+        return np.array([pin.rnea(self.model, data, qc[k], v[k], a[k])
+                         for k in range(qc.shape[0])]).reshape(qc.shape[0], self.nv)
+
     def lock(self, values: Mapping[str, float]) -> Robot:
         """A new robot with the joints ``values`` (``{joint_name: value}``) fixed.
 
@@ -134,6 +121,9 @@ class Robot:
             ``robot.lock``: an unknown joint name, a value that is not finite or
             outside the joint's position limits, or every joint locked.
         """
+        if self.payload is not None:
+            raise InvalidInputError("robot.lock: lock joints before adding a payload range",
+                                    field="robot.lock")
         reduced, keep = locked_model(self, values)
         acc = self.acceleration_limits
         return replace(self, model=reduced,
@@ -143,36 +133,43 @@ class Robot:
                        acceleration_limits=None if acc is None else acc[keep],
                        locked=(*self.locked, *((n, float(v)) for n, v in values.items())))
 
-    def with_payload(self, frame: str, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
-                     inertia: ArrayLike | None = None) -> Robot:
-        """A new robot carrying a rigid payload fixed to ``frame``.
+    def with_payload(self, frame: str, mass: float | tuple[float, float],
+                     com: ArrayLike = (0.0, 0.0, 0.0), inertia: ArrayLike | None = None
+                     ) -> Robot:
+        """A new robot carrying a rigid payload fixed to ``frame`` (this one unchanged).
 
         Parameters
         ----------
         frame
             A frame of the model (e.g. ``"tool0"``); the payload is added to the body
-            of that frame's parent joint.
+            of its parent joint, moved there with the frame's placement.
         mass
-            Payload mass in kg (``>= 0``).
+            Its mass in kg (``>= 0``), or ``(m_lo, m_hi)`` when it is only known to lie
+            in that interval: every problem of the robot then holds for every mass in
+            it (both ends' torque rows, :mod:`kinoreach.model.payload` says why).
         com
             Centre of mass in the frame's coordinates (m).
         inertia
-            3×3 rotational inertia about the centre of mass, in the frame's axes
-            (kg·m²; symmetric positive semi-definite); a point mass if omitted.
-
-        Notes
-        -----
-        The spatial inertia is moved into the parent joint's frame with the frame's
-        placement (``placement.act``) and added to that joint's inertia; this robot and
-        the model it was built from are not changed.
+            3×3 rotational inertia about the centre of mass, in the frame's axes,
+            symmetric positive semi-definite: in kg·m² for one mass, per kg (m²) for a
+            range; a point mass if omitted.
 
         Raises
         ------
         InvalidInputError
-            ``robot.payload.*``: unknown frame, negative mass, bad com or inertia.
+            ``robot.payload.*``: unknown frame, negative mass or m_lo ≥ m_hi, bad com or
+            inertia, or a second range.
         """
-        return replace(self, model=payload_model(self.model, frame, mass, com, inertia,
-                                                 self.name))
+        if isinstance(mass, (tuple, list, np.ndarray)):
+            if self.payload is not None:
+                raise InvalidInputError("robot.payload.mass: the robot has a payload range "
+                                        "already; give one range", field="robot.payload.mass")
+            rng = payload_range(self.model, frame, mass, com, inertia, self.name)
+            return replace(self, model=rng.models[0], payload=rng)
+        fixed = [payload_model(m, frame, mass, com, inertia, self.name)
+                 for m in ((self.model,) if self.payload is None else self.payload.models)]
+        return replace(self, model=fixed[0], payload=None if self.payload is None
+                       else replace(self.payload, models=(fixed[0], fixed[1])))
 
     @property
     def position_limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -269,6 +266,55 @@ class Robot:
             as_vector(torque_limits[1], "torque_limits.max", max_abs=MAX_MAGNITUDE)),
                    velocity_limits=as_vector(velocity_limits, "velocity_limits", finite=False),
                    name=name)
+
+
+def _check_fields(robot: Robot) -> None:
+    """Check and normalise a :class:`Robot`'s fields (its ``__post_init__``)."""
+    if not isinstance(robot.model, pin.Model):
+        raise InvalidInputError(
+            f"robot.model: expected a pinocchio.Model, got {type(robot.model).__name__} "
+            f"{robot.model!r:.60}", field="robot.model")
+    if not isinstance(robot.name, str):
+        raise InvalidInputError(f"robot.name: expected a string, got {robot.name!r:.60}",
+                                field="robot.name")
+    check_model(robot.model, source=f"robot {robot.name!r}")
+    nv = robot.model.nv
+    if isinstance(robot.torque_limits, (str, bytes, dict)) or not _is_pair(robot.torque_limits):
+        raise InvalidInputError(
+            f"torque_limits: expected a pair (tau_min, tau_max), got {robot.torque_limits!r:.80}",
+            field="torque_limits")
+    tau_min = as_vector(robot.torque_limits[0], "torque_limits.min", nv, max_abs=MAX_MAGNITUDE)
+    tau_max = as_vector(robot.torque_limits[1], "torque_limits.max", nv, max_abs=MAX_MAGNITUDE)
+    if np.any(tau_min >= tau_max):
+        i = int(np.argmax(tau_min >= tau_max))
+        raise InvalidInputError(
+            f"torque_limits: joint {i} has min {tau_min[i]} >= max {tau_max[i]}", field="torque_limits"
+        )
+    vel = as_vector(robot.velocity_limits, "velocity_limits", finite=False)
+    if vel.shape != (nv,) or np.any(np.isnan(vel)) or np.any(vel <= 0):
+        raise InvalidInputError(
+            f"velocity_limits: expected {nv} positive values, got {vel.tolist()}"
+        )
+    object.__setattr__(robot, "torque_limits", (tau_min, tau_max))
+    object.__setattr__(robot, "velocity_limits", vel)
+    if robot.acceleration_limits is not None:
+        acc = as_vector(robot.acceleration_limits, "robot.acceleration_limits", nv,
+                        finite=False)
+        if np.any(np.isnan(acc)) or np.any(acc <= 0):
+            raise InvalidInputError(f"robot.acceleration_limits: expected {nv} positive "
+                                    f"values, got {acc.tolist()}",
+                                    field="robot.acceleration_limits")
+        object.__setattr__(robot, "acceleration_limits", acc)
+    if not isinstance(robot.joint_names, (tuple, list)) or (
+            robot.joint_names and (len(robot.joint_names) != nv
+                                  or not all(isinstance(n, str) for n in robot.joint_names))):
+        raise InvalidInputError(
+            f"robot.joint_names: expected {nv} strings, got {robot.joint_names!r:.80}",
+            field="robot.joint_names")
+    object.__setattr__(robot, "joint_names", tuple(robot.joint_names))
+    if not robot.joint_names:
+        names = tuple(robot.model.names[1:])
+        object.__setattr__(robot, "joint_names", names)
 
 
 def _is_pair(value: object) -> bool:

@@ -23,6 +23,7 @@ from ..flow.options import IntegrationOptions
 from ..flow.pieces import Piece, eval_pieces, slope_pieces_sq
 from ..motion import profiles as _profiles
 from ..tolerances import JUMP_WIDTH
+from ..xset.payload import binding_end, binding_shares
 from ..xset.problem import Problem, Side
 from ..xset.target import Target
 from .algorithm2 import Sweep
@@ -223,10 +224,30 @@ class ReachAvoidSet:
         (:func:`kinoreach.motion.profiles.duration_range`)."""
         return _profiles.duration_range(self, x0, options=options)
 
+    def payload_binding(self, n: int = 201) -> dict[str, dict[str, float]] | None:
+        """Which end of the robot's payload mass range bounds the set, or None without
+        a range: on ``n`` points of [s_min, c], the share of Z_u (it follows s̈ = D)
+        and of Z_l (s̈ = A) where each end's torque row attains that bound
+        (:func:`kinoreach.xset.payload.binding_end`; "joint acceleration" and "none"
+        where no torque row does)."""
+        payload = self.problem.robot.payload
+        if payload is None:
+            return None
+        s = np.linspace(self.s_min, self.target.s, n)
+        out = {}
+        for side, bound in (("upper", "D"), ("lower", "A")):
+            sd = np.maximum(self._boundary(side, s), 0.0)  # type: ignore[arg-type]
+            D_i, A_i = self.problem.accel_candidates_at(self.problem.sample(s), sd)
+            out[side] = binding_shares(binding_end(D_i, A_i, bound, self.problem.robot.nv,
+                                                   payload))
+        return out
+
     def summary(self) -> dict[str, object]:
-        """A JSON-ready summary of the set."""
+        """A JSON-ready summary of the set (with ``payload``, :meth:`payload_binding`,
+        for a payload mass range)."""
         counts = self.interval_counts()
-        return {
+        binding = self.payload_binding()
+        return {**({} if binding is None else {"payload": binding}),
             "target": {"s": self.target.s, "sd_min": self.target.sd_min,
                        "sd_max": self.target.sd_max},
             "eps": self.eps, "s_min": self.s_min, "situation": self.situation,

@@ -402,7 +402,8 @@ class ColumnLayout:
     column otherwise), then each state limit's ``n_upper`` columns. Lower side: "rest",
     "torque", then each state limit's ``n_lower`` columns. A pair is labelled
     ``torque[a|b]`` between torque rows and ``accel[a|b]`` when a row is a joint
-    acceleration row (named ``joint''``).
+    acceleration row (named ``joint''``); with a payload mass range a torque row names
+    its end too (``elbow_joint@5 kg``).
     """
 
     nv: int
@@ -413,15 +414,22 @@ class ColumnLayout:
     lower_labels: tuple[str, ...]
     #: number of rows K of :class:`AffineRows` (nv without acceleration limits)
     rows: int = 0
+    #: number of torque rows among them (nv; 2 nv with a payload mass range)
+    torque_rows: int = 0
 
     @classmethod
     def build(cls, joint_names: Sequence[str], constant_torque: bool,
-              limits: Sequence[StateLimit], accel_blocks: int = 0) -> ColumnLayout:
-        """The layout for these joints, torque limits, (bound) state limits and
-        ``accel_blocks`` joint acceleration limits."""
+              limits: Sequence[StateLimit], accel_blocks: int = 0,
+              ends: tuple[str, str] | None = None) -> ColumnLayout:
+        """The layout for these joints, torque limits, (bound) state limits,
+        ``accel_blocks`` joint acceleration limits and the ``ends`` of a payload mass
+        range (:meth:`~kinoreach.model.payload.PayloadRange.labels`)."""
         nv = len(joint_names)
-        names = list(joint_names) + [f"{a}''" for a in joint_names] * accel_blocks
-        up = [f"{'torque' if i < nv and j < nv else 'accel'}[{a}|{b}]"
+        torque_names = list(joint_names) if ends is None else \
+            [f"{a}@{end}" for end in ends for a in joint_names]
+        n_t = len(torque_names)
+        names = torque_names + [f"{a}''" for a in joint_names] * accel_blocks
+        up = [f"{'torque' if i < n_t and j < n_t else 'accel'}[{a}|{b}]"
               for i, a in enumerate(names) for j, b in enumerate(names)] \
             if constant_torque else ["torque"]
         low = ["rest", "torque"]
@@ -433,7 +441,7 @@ class ColumnLayout:
                    for k in range(lim.n_upper)]
             low += [lim.name] * lim.n_lower
         return cls(nv, constant_torque, tuple(up_sl), tuple(low_sl), tuple(up), tuple(low),
-                   len(names))
+                   len(names), n_t)
 
     @property
     def n_torque(self) -> int:
@@ -559,12 +567,12 @@ class Candidates:
         ``"torque"``, ``"joint_acceleration"`` (the pairs with an acceleration row, for
         constant limits) and the lowest candidate of each speed limit."""
         cols = self.columns(smp).upper
-        layout, nv = self.layout, self.layout.nv
+        layout, n_rows = self.layout, self.layout.torque_rows or self.layout.nv
         n_t = layout.limit_start("upper")
         out = {"torque": np.sqrt(cols[:, :n_t].min(axis=1))}
         if self.rows.accel and layout.pairs:
             i, j = layout.pair_joints(np.arange(n_t))
-            mixed = (i >= nv) | (j >= nv)
+            mixed = (i >= n_rows) | (j >= n_rows)
             out["torque"] = np.sqrt(cols[:, :n_t][:, ~mixed].min(axis=1))
             out["joint_acceleration"] = np.sqrt(cols[:, :n_t][:, mixed].min(axis=1))
         for lim, sl in zip(self.limits, layout.limit_slices("upper")):

@@ -43,6 +43,7 @@ from .candidates import (
 from .closed_form import ClosedForm, ClosedFormRows, Numeric
 from .evaluator import Evaluator
 from .kinks import find_kinks
+from .payload import PayloadEnd, robust_speed_limits
 from .rows import AffineRows
 from .table import BoundaryTable
 
@@ -96,28 +97,24 @@ class Problem:
         (tau_min, tau_max)`` (vectorised, Lipschitz); ``extra_limits``: speed and
         joint acceleration limits.
     joint_velocity_limits, joint_acceleration_limits
-        Safe by default: ``"robot"`` applies the robot's own limits (its URDF's
-        velocities; accelerations where it knows them,
-        :attr:`~kinoreach.Robot.acceleration_limits`); ``None`` applies none (the
-        paper's torque-only experiment says so explicitly); or ``v_i > 0`` /
-        ``a_max,i > 0`` (a_min = −a_max, or a
-        :class:`~kinoreach.model.limits.JointAccelerationLimit`) replace them.
+        Safe by default: ``"robot"``, the robot's own (its URDF's velocities;
+        accelerations where :attr:`~kinoreach.Robot.acceleration_limits` knows them);
+        ``None``: none (the paper's torque-only case); or ``v_i > 0`` / ``a_max,i > 0``
+        (a_min = −a_max, or a :class:`~kinoreach.model.limits.JointAccelerationLimit`).
     alpha0
         The constant of Assumption 1: ‖q'(s)‖ ≥ α0 is checked on a dense grid.
     check_position_limits
         Whether the path must stay within the robot's joint position limits.
     cache_tol
-        Relative interpolation error allowed for the cache of the path dynamics
-        (:class:`~kinoreach.model.dynamics.DynamicsCache`, measured at every grid
-        midpoint); ``None`` evaluates RNEA at every point instead.
+        Relative error allowed for the path dynamics' cache (measured:
+        :class:`~kinoreach.model.dynamics.DynamicsCache`); ``None``: RNEA everywhere.
 
     Attributes
     ----------
-    torque, accel_limits, rows
-        The torque limit, the joint acceleration limits, and all their affine rows
-        (:class:`~kinoreach.xset.rows.AffineRows`).
-    limits
-        The speed limits, in order.
+    torque, accel_limits, rows, limits
+        The torque limit, the joint acceleration limits, all their affine rows
+        (:class:`~kinoreach.xset.rows.AffineRows`: both ends' for a robot's payload mass
+        range, :mod:`kinoreach.xset.payload`) and the speed limits, in order.
     xset
         The :class:`~kinoreach.xset.evaluator.Evaluator` of X, chosen once here: the
         integrators' per-point queries are its methods.
@@ -154,11 +151,14 @@ class Problem:
         self.torque, speed, accel = _gather_limits(
             robot, limits, torque_limits, joint_velocity_limits, joint_acceleration_limits,
             extra_limits)
-        self.limits: tuple[SpeedLimit, ...] = tuple(speed)
+        #: a payload mass range's heavy end (:mod:`kinoreach.xset.payload`), or None
+        self.payload_end, self.limits = _payload_parts(robot, path, cache_tol, speed)
         #: the joint acceleration limits (rows of eq. (1) beside the torque rows)
         self.accel_limits: tuple[JointAccelerationLimit, ...] = tuple(accel)
-        #: the affine s̈ rows: torque rows, then nv rows per acceleration limit
-        self.rows = AffineRows(self.torque, self.accel_limits, robot.nv)
+        #: the affine s̈ rows: torque rows (of both ends of a payload range), then nv
+        #: rows per acceleration limit
+        self.rows = AffineRows(self.torque, self.accel_limits, robot.nv,
+                               None if self.payload_end is None else self.payload_end.sample)
         self.alpha0 = path.check_assumption1(alpha0)
         if check_position_limits:
             path.check_position_limits(*robot.position_limits, robot.joint_names)
@@ -168,7 +168,9 @@ class Problem:
         self._tables: dict[int, BoundaryTable] = {}
         candidates = Candidates(self.model, self.data, self.torque, self.limits,
                                 ColumnLayout.build(robot.joint_names, self.torque.is_constant,
-                                                   self.limits, len(self.accel_limits)),
+                                                   self.limits, len(self.accel_limits),
+                                                   None if robot.payload is None
+                                                   else robot.payload.labels()),
                                 lambda: self.beta_floor, self.rows)
         self.xset: Evaluator = _evaluator(candidates, self.dynamics, lambda: self.beta_floor)
 
@@ -186,8 +188,10 @@ class Problem:
 
     @property
     def n_evaluations(self) -> int:
-        """Number of path points at which the dynamics were evaluated (3 RNEA each)."""
-        return self.dynamics.n_evaluations
+        """Number of path points at which the dynamics were evaluated (3 RNEA each; at
+        both ends of a payload range)."""
+        end = self.payload_end
+        return self.dynamics.n_evaluations + (0 if end is None else end.dynamics.n_evaluations)
 
     @property
     def beta_floor(self) -> float:
@@ -323,10 +327,28 @@ class Problem:
 
     def describe(self) -> dict[str, object]:
         """A JSON-ready description of the problem's limits."""
-        return {"robot": self.robot.name, "nv": self.robot.nv,
-                "torque_limits": self.torque.describe(),
-                "limits": [*(lim.describe() for lim in self.limits),
-                           *(acc.describe() for acc in self.accel_limits)]}
+        return _describe(self)
+
+
+def _describe(problem: Problem) -> dict[str, object]:
+    """:meth:`Problem.describe`."""
+    pl = problem.robot.payload
+    return {"robot": problem.robot.name, "nv": problem.robot.nv,
+            "torque_limits": problem.torque.describe(),
+            "limits": [*(lim.describe() for lim in problem.limits),
+                       *(acc.describe() for acc in problem.accel_limits)],
+            **({} if pl is None else {"payload": pl.describe()})}
+
+
+def _payload_parts(robot: Robot, path: Path, cache_tol: float | None,
+                   speed: Sequence[SpeedLimit]
+                   ) -> tuple[PayloadEnd | None, tuple[SpeedLimit, ...]]:
+    """The heavy end of the robot's payload mass range (None without one) and the speed
+    limits as that range needs them (:func:`~kinoreach.xset.payload.robust_speed_limits`)."""
+    if robot.payload is None:
+        return None, tuple(speed)
+    end = PayloadEnd(robot.payload, path, cache_tol)
+    return end, tuple(robust_speed_limits(speed, end))
 
 
 def enforced_joint_velocity(limits: Sequence[SpeedLimit], nv: int) -> Array:
@@ -444,7 +466,8 @@ def _evaluator(candidates: Candidates, dynamics: PathDynamics,
     """How X is evaluated (:mod:`kinoreach.xset.closed_form`), chosen once per problem:
     the closed form needs constant limits and a dynamics cache that met its tolerance
     (built now for that reason; an unconverged one is never used)."""
-    cache = dynamics.cache if isinstance(candidates.torque, ConstantTorqueLimit) else None
+    cache = (dynamics.cache if isinstance(candidates.torque, ConstantTorqueLimit)
+             and candidates.rows.other is None else None)  # a payload range: numeric
     if cache is None:
         return Numeric(candidates, dynamics.sample, dynamics.path.breakpoints())
     closed = ClosedFormRows if candidates.rows.accel else ClosedForm

@@ -1,8 +1,9 @@
 """The affine rows of eq. (1): lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k, k = 0 … K − 1.
 
-The torque rows come first (the path dynamics, bounded by the torque limits); joint
-acceleration limits add the rows (M, C, g) = (q'_i, q''_i, 0) with bounds
-[a_min,i, a_max,i] (q̈ = q' s̈ + q'' ṡ²). Every formula of
+The torque rows come first (the path dynamics, bounded by the torque limits; with a
+payload of uncertain mass, :mod:`kinoreach.model.payload`, the rows of both ends of its
+mass range, m_lo's then m_hi's); joint acceleration limits add the rows
+(M, C, g) = (q'_i, q''_i, 0) with bounds [a_min,i, a_max,i] (q̈ = q' s̈ + q'' ṡ²). Every formula of
 :mod:`~kinoreach.xset.candidates` is written for these rows; this module holds the
 rows themselves (:class:`AffineRows`), the scale of their zero-inertia test and their
 per-row affine form in y = ṡ² (:func:`affine_coefficients`).
@@ -10,7 +11,7 @@ per-row affine form in y = ṡ² (:func:`affine_coefficients`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,7 +28,9 @@ Array = NDArray[np.float64]
 class AffineRows(TorqueLimit):
     """The rows lo_k ≤ M_k s̈ + C_k ṡ² + g_k ≤ hi_k of eq. (1), k = 0 … K − 1.
 
-    Rows 0 … nv − 1 are the torque rows (the path dynamics and ``torque``); each
+    Rows 0 … nv − 1 are the torque rows (the path dynamics and ``torque``), followed,
+    with a payload of uncertain mass, by nv rows of the dynamics at its heaviest
+    (``other``, bounded by the same ``torque``: :attr:`n_torque` rows in all); each
     :class:`~kinoreach.model.limits.JointAccelerationLimit` of ``accel`` adds nv rows
     (q'_i, q''_i, 0) with bounds [a_min,i, a_max,i]. :meth:`sample` gives the K rows
     of a path sample (its ``M``, ``C``, ``g`` are ``(n, K)``; ``q``, ``dq`` stay the
@@ -49,42 +52,59 @@ class AffineRows(TorqueLimit):
         The joint acceleration limits (each of nv joints).
     nv
         Number of joints.
+    other
+        ``other(s)``: the path sample of the robot with the payload at its heaviest
+        (:class:`kinoreach.xset.payload.PayloadEnd`), or None without a payload range.
     """
 
     def __init__(self, torque: TorqueLimit, accel: Sequence[JointAccelerationLimit],
-                 nv: int) -> None:
+                 nv: int, other: Callable[[Array], PathSample] | None = None) -> None:
         self.torque = torque
         self.accel = tuple(accel)
         self.nv = nv
+        self.other = other
         self.n_blocks = len(self.accel)
-        self.n_rows = nv * (1 + self.n_blocks)
+        #: number of torque rows: nv, or 2 nv with a payload range (both ends)
+        self.n_torque = nv * (1 if other is None else 2)
+        self.n_rows = self.n_torque + nv * self.n_blocks
         self.is_constant = torque.is_constant
         #: ``(start, stop)`` of each group of rows, or None for the torque rows alone
         self.groups: tuple[tuple[int, int], ...] | None = (
-            tuple((k * nv, (k + 1) * nv) for k in range(1 + self.n_blocks))
-            if self.accel else None)
+            tuple((k, k + nv) for k in range(0, self.n_rows, nv))
+            if self.n_rows > nv else None)
         self.a_min = (np.concatenate([a.a_min for a in self.accel]) if self.accel
                       else np.empty(0))
         self.a_max = (np.concatenate([a.a_max for a in self.accel]) if self.accel
                       else np.empty(0))
         if isinstance(torque, ConstantTorqueLimit):
-            self.tau_min = np.concatenate([torque.tau_min, self.a_min]) if self.accel \
-                else torque.tau_min
-            self.tau_max = np.concatenate([torque.tau_max, self.a_max]) if self.accel \
-                else torque.tau_max
+            ends = self.n_torque // nv
+            self.tau_min = np.concatenate([torque.tau_min] * ends + [self.a_min]) \
+                if self.n_rows > nv else torque.tau_min
+            self.tau_max = np.concatenate([torque.tau_max] * ends + [self.a_max]) \
+                if self.n_rows > nv else torque.tau_max
 
     def sample(self, smp: PathSample) -> PathSample:
-        """The K rows of ``smp``: M = [M, q', …], C = [C, q'', …], g = [g, 0, …]."""
-        if not self.accel:
+        """The K rows of ``smp``: M = [M, (M at m_hi), q', …], C = [C, (C at m_hi),
+        q'', …], g = [g, (g at m_hi), 0, …]."""
+        if self.n_rows == self.nv:
             return smp
         b = self.n_blocks
+        M, C, g = [smp.M], [smp.C], [smp.g]
+        if self.other is not None:
+            heavy = self.other(smp.s)
+            M.append(heavy.M)
+            C.append(heavy.C)
+            g.append(heavy.g)
         return PathSample(s=smp.s, q=smp.q, dq=smp.dq, ddq=smp.ddq,
-                          M=np.concatenate([smp.M] + [smp.dq] * b, axis=1),
-                          C=np.concatenate([smp.C] + [smp.ddq] * b, axis=1),
-                          g=np.concatenate([smp.g, np.zeros((len(smp), self.nv * b))], axis=1))
+                          M=np.concatenate(M + [smp.dq] * b, axis=1),
+                          C=np.concatenate(C + [smp.ddq] * b, axis=1),
+                          g=np.concatenate(g + [np.zeros((len(smp), self.nv * b))], axis=1))
 
     def slope(self, smp: PathSample, d_smp: DynamicsSlope, dddq: Array) -> DynamicsSlope:
-        """d/ds of the rows of :meth:`sample` from d/ds of M, C, g and ``dddq`` = q'''."""
+        """d/ds of the rows of :meth:`sample` from d/ds of M, C, g and ``dddq`` = q'''
+        (the closed form's; a payload range is evaluated numerically, never here)."""
+        if self.other is not None:
+            raise NotImplementedError("AffineRows.slope with a payload range")
         if not self.accel:
             return d_smp
         b = self.n_blocks
@@ -95,17 +115,20 @@ class AffineRows(TorqueLimit):
 
     def bounds(self, q: Array, dq: Array) -> tuple[Array, Array]:
         lo, hi = self.torque.bounds(q, dq)
-        if not self.accel:
+        if self.n_rows == self.nv:
             return lo, hi
+        ends = self.n_torque // self.nv
         shape = (q.shape[0], self.a_min.shape[0])
-        return (np.concatenate([np.broadcast_to(lo, q.shape),
-                                np.broadcast_to(self.a_min, shape)], axis=1),
-                np.concatenate([np.broadcast_to(hi, q.shape),
-                                np.broadcast_to(self.a_max, shape)], axis=1))
+        return (np.concatenate([np.broadcast_to(lo, q.shape)] * ends
+                               + [np.broadcast_to(self.a_min, shape)], axis=1),
+                np.concatenate([np.broadcast_to(hi, q.shape)] * ends
+                               + [np.broadcast_to(self.a_max, shape)], axis=1))
 
     def nominal(self) -> tuple[Array, Array]:
         lo, hi = self.torque.nominal()
-        return np.concatenate([lo, self.a_min]), np.concatenate([hi, self.a_max])
+        ends = self.n_torque // self.nv
+        return (np.concatenate([lo] * ends + [self.a_min]),
+                np.concatenate([hi] * ends + [self.a_max]))
 
 
 
