@@ -147,3 +147,13 @@ def test_a_prefix_must_be_a_c_identifier(tmp_path):
     with pytest.raises(kr.InvalidInputError) as err:
         export_c(ras, tmp_path / "x.h", prefix="1bad-name")
     assert err.value.field == "prefix"
+
+
+def test_a_payload_mass_range_is_refused_not_exported_wrong(tmp_path):
+    """The header's D and A would hold for one mass only: a range is refused."""
+    robot = kr.robots.ur5().with_payload("tool0", mass=(0.0, 5.0))
+    problem = kr.Problem(robot, kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
+    ras = kr.reach_avoid_set(problem, kr.Target(0.9, 0.5, 1.0), eps=0.01)
+    with pytest.raises(kr.InvalidInputError, match="payload mass range") as err:
+        export_c(ras, tmp_path / "x.h")
+    assert err.value.field == "ras" and not (tmp_path / "x.h").exists()

@@ -228,6 +228,10 @@ def export_c(ras: ReachAvoidSet, path: str | os.PathLike[str], prefix: str = "kr
                                 field="prefix")
     problem = ras.problem
     cache = problem.dynamics_cache
+    if problem.robot.payload is not None:
+        raise InvalidInputError("ras: the C controller of a payload mass range is not written "
+                                "yet (its D and A need the heavy end's dynamics too); export "
+                                "the set of one mass, or use the Python controller", field="ras")
     if cache is None or not problem.xset.closed_form:
         raise InvalidInputError("ras: the C controller needs the certified dynamics cache and "
                                 "constant limits", field="ras")
