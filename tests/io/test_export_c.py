@@ -30,11 +30,15 @@ def _build(header: Path, out: Path, *flags: str) -> Path:
     return out
 
 
-@pytest.fixture(scope="module", params=["ur5_line", "xarm7_accel"])
+@pytest.fixture(scope="module", params=["ur5_line", "xarm7_accel", "ur5_payload_range"])
 def case(request, tmp_path_factory):
     if request.param == "ur5_line":
         problem = kr.Problem(kr.robots.ur5(), kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
         target = kr.Target(0.9, 2.0, 4.0)
+    elif request.param == "ur5_payload_range":  # both ends' torque rows in D and A
+        robot = kr.robots.ur5().with_payload("tool0", mass=(0.0, 5.0), com=(0.0, 0.1, 0.05))
+        problem = kr.Problem(robot, kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
+        target = kr.Target(0.9, 0.5, 1.4)
     else:  # a spline with joint acceleration rows beside the torque rows
         robot = kr.robots.load("xarm7")
         lo, hi = (np.clip(b, -2.0, 2.0) for b in robot.position_limits)
@@ -120,13 +124,16 @@ def test_a_closed_loop_in_c_reaches_the_target_within_the_limits(case):
     # to the resolution of a fixed 1e-4 s step (a rest target is met as sd -> 0)
     tol = 1e-4 * float(rows[:, 2].max())
     assert ras.target.sd_min - tol <= sd_c <= ras.target.sd_max + tol
-    data = robot.model.createData()
     lo, hi = problem.torque.nominal()
     scale = np.maximum(np.abs(lo), np.abs(hi))
-    for r in rows[:: max(1, rows.shape[0] // 400)]:
-        q, qd, qdd = r[4:4 + nv], r[4 + nv:4 + 2 * nv], r[4 + 2 * nv:]
-        tau = pin.rnea(robot.model, data, robot.configuration(q), qd, qdd)
-        assert np.all(tau <= hi + 1e-6 * scale) and np.all(tau >= lo - 1e-6 * scale)
+    # every model the controller must hold for: both ends of a payload mass range
+    models = (robot.model,) if robot.payload is None else robot.payload.models
+    for model in models:
+        data = model.createData()
+        for r in rows[:: max(1, rows.shape[0] // 400)]:
+            q, qd, qdd = r[4:4 + nv], r[4 + nv:4 + 2 * nv], r[4 + 2 * nv:]
+            tau = pin.rnea(model, data, robot.configuration(q), qd, qdd)
+            assert np.all(tau <= hi + 1e-6 * scale) and np.all(tau >= lo - 1e-6 * scale)
     assert np.all(ras.contains(rows[:, 1], rows[:, 2]) | (np.abs(rows[:, 2] - ras.upper(rows[:, 1])) < 1e-6))
 
 
@@ -148,12 +155,3 @@ def test_a_prefix_must_be_a_c_identifier(tmp_path):
         export_c(ras, tmp_path / "x.h", prefix="1bad-name")
     assert err.value.field == "prefix"
 
-
-def test_a_payload_mass_range_is_refused_not_exported_wrong(tmp_path):
-    """The header's D and A would hold for one mass only: a range is refused."""
-    robot = kr.robots.ur5().with_payload("tool0", mass=(0.0, 5.0))
-    problem = kr.Problem(robot, kr.JointLine(Q0, np.zeros(6)), joint_velocity_limits=None)
-    ras = kr.reach_avoid_set(problem, kr.Target(0.9, 0.5, 1.0), eps=0.01)
-    with pytest.raises(kr.InvalidInputError, match="payload mass range") as err:
-        export_c(ras, tmp_path / "x.h")
-    assert err.value.field == "ras" and not (tmp_path / "x.h").exists()

@@ -9,7 +9,10 @@ literals, the tables Python evaluates:
   that ``inside`` is exact to that), evaluated as Python evaluates them;
 - the certified path-dynamics cache's panel polynomials (:class:`~kinoreach.model.
   dynamics.DynamicsCache`: q, q', q'', M, C, g per panel) and the bounds of the rows
-  of eq. (1) (torques and joint accelerations), for D and A (eqs. (2)–(3)).
+  of eq. (1) (torques and joint accelerations), for D and A (eqs. (2)–(3)); for a
+  robot with a payload mass range, the heavy end's cache too (``P_h_*``, its M, C, g
+  rows beside the light end's: D and A hold for every mass in the range,
+  :mod:`kinoreach.model.payload`).
 
 Its functions, for a state (s, ṡ):
 
@@ -74,8 +77,13 @@ def _rows(problem: object) -> tuple[np.ndarray, np.ndarray, int]:
     return np.asarray(rows.tau_min, float), np.asarray(rows.tau_max, float), rows.n_blocks
 
 
-def _body(p: str, nv: int, blocks: int) -> str:
+def _body(p: str, nv: int) -> str:
     """The functions, with P the prefix (see the module docstring)."""
+    return _cache_body(p) + _accel_body(p, nv) + _command_body(p, nv)
+
+
+def _cache_body(p: str) -> str:
+    """The look-ups: the controller's knots, a cache's panels, the law's tables."""
     return f"""
 static inline int {p}_knot(double s) {{ /* the largest k with knots[k] <= s, in [0, n - 2] */
     int lo = 0, hi = {p}_NK - 1;
@@ -84,12 +92,15 @@ static inline int {p}_knot(double s) {{ /* the largest k with knots[k] <= s, in 
     return lo > {p}_NK - 2 ? {p}_NK - 2 : lo;
 }}
 
-static inline int {p}_panel(double s) {{ /* the cache panel of s (clamped to the first and last) */
-    int lo = 0, hi = {p}_NP;
-    if (!(s >= {p}_starts[0])) return 0;
-    while (hi - lo > 1) {{ int mid = lo + (hi - lo) / 2; if ({p}_starts[mid] <= s) lo = mid; else hi = mid; }}
+static inline int {p}_panel_in(const double *starts, int np, double s) {{
+    /* the panel of s among a cache's np panels (clamped to the first and last) */
+    int lo = 0, hi = np;
+    if (!(s >= starts[0])) return 0;
+    while (hi - lo > 1) {{ int mid = lo + (hi - lo) / 2; if (starts[mid] <= s) lo = mid; else hi = mid; }}
     return lo;
 }}
+
+static inline int {p}_panel(double s) {{ return {p}_panel_in({p}_starts, {p}_NP, s); }}
 
 static inline double {p}_t(double s, int k) {{
     double t = (s - {p}_knots[k]) * {p}_inv_h[k];
@@ -132,36 +143,59 @@ static inline double {p}_lambda(double s, double sd) {{ /* Theorem 1 */
     return lam < 0.0 ? 0.0 : (lam > 1.0 ? 1.0 : lam);
 }}
 
-/* the cache's column j at s: the panel's polynomial in u = (s - centre) / half */
-static inline double {p}_column(int k, double u, int j) {{
-    const double *c = {p}_cache + ((size_t)k * {p}_NCOL + (size_t)j) * ({p}_DEG + 1);
+/* a cache's column j at s: the panel's polynomial in u = (s - centre) / half */
+static inline double {p}_column_in(const double *cache, int k, double u, int j) {{
+    const double *c = cache + ((size_t)k * {p}_NCOL + (size_t)j) * ({p}_DEG + 1);
     double y = c[0];
     int d;
     for (d = 1; d <= {p}_DEG; ++d) y = y * u + c[d];
     return y;
 }}
 
+static inline double {p}_column(int k, double u, int j) {{ return {p}_column_in({p}_cache, k, u, j); }}
+"""
+
+
+def _accel_body(p: str, nv: int) -> str:
+    """D and A of eqs. (2)–(3) from the rows of the cache (and the heavy end's)."""
+    return f"""
+/* the rows M, C, g of a cache at s (the heavy end's M, C, g for a payload mass range) */
+static inline void {p}_mcg(const double *cache, const double *starts, const double *centres,
+                           const double *half, int np, double s, double *M, double *C, double *g) {{
+    int k = {p}_panel_in(starts, np, s), i;
+    double u = (s - centres[k]) / half[k];
+    for (i = 0; i < {p}_NV; ++i) {{
+        M[i] = {p}_column_in(cache, k, u, {3 * nv} + i);
+        C[i] = {p}_column_in(cache, k, u, {4 * nv} + i);
+        g[i] = {p}_column_in(cache, k, u, {5 * nv} + i);
+    }}
+}}
+
 /* D and A of eqs. (2)-(3): each row lo <= M s'' + C y + g <= hi solved for s'';
-   rows of (near) zero inertia, within their group, bound nothing */
+   rows of (near) zero inertia, within their group, bound nothing. Groups: the torque
+   rows (of each end of a payload mass range), then each joint acceleration block. */
 static inline void {p}_accel_bounds(double s, double sd, double *D, double *A) {{
     int k = {p}_panel(s), i, b;
     double u = (s - {p}_centres[k]) / {p}_half[k], y = sd * sd;
     double M[{p}_NV], C[{p}_NV], g[{p}_NV], dq[{p}_NV], ddq[{p}_NV], m_max = 0.0, thresh;
+    double Mh[{p}_NV] = {{0.0}}, Ch[{p}_NV] = {{0.0}}, gh[{p}_NV] = {{0.0}};
     *D = -INFINITY; *A = INFINITY;
     for (i = 0; i < {p}_NV; ++i) {{
         dq[i] = {p}_column(k, u, {nv} + i); ddq[i] = {p}_column(k, u, {2 * nv} + i);
-        M[i] = {p}_column(k, u, {3 * nv} + i); C[i] = {p}_column(k, u, {4 * nv} + i);
-        g[i] = {p}_column(k, u, {5 * nv} + i);
     }}
-    for (b = 0; b <= {p}_BLOCKS; ++b) {{
+    {p}_mcg({p}_cache, {p}_starts, {p}_centres, {p}_half, {p}_NP, s, M, C, g);
+#if {p.upper()}_HEAVY
+    {p}_mcg({p}_h_cache, {p}_h_starts, {p}_h_centres, {p}_h_half, {p}_NPH, s, Mh, Ch, gh);
+#endif
+    for (b = 0; b <= {p}_BLOCKS + {p.upper()}_HEAVY; ++b) {{
+        const double *mm = b == 0 ? M : (b <= {p.upper()}_HEAVY ? Mh : dq);
+        const double *cc = b == 0 ? C : (b <= {p.upper()}_HEAVY ? Ch : ddq);
+        int torque = b <= {p.upper()}_HEAVY;
         m_max = 0.0;
-        for (i = 0; i < {p}_NV; ++i) {{
-            double m = b == 0 ? M[i] : dq[i];
-            if (fabs(m) > m_max) m_max = fabs(m);
-        }}
+        for (i = 0; i < {p}_NV; ++i) if (fabs(mm[i]) > m_max) m_max = fabs(mm[i]);
         thresh = {p}_ZERO_INERTIA_RTOL * m_max;
         for (i = 0; i < {p}_NV; ++i) {{
-            double m = b == 0 ? M[i] : dq[i], c = b == 0 ? C[i] : ddq[i], gg = b == 0 ? g[i] : 0.0;
+            double m = mm[i], c = cc[i], gg = torque ? (b == 0 ? g[i] : gh[i]) : 0.0;
             double lo = {p}_row_lo[b * {p}_NV + i], hi = {p}_row_hi[b * {p}_NV + i];
             double rest = gg + c * y, a, d;
             if (fabs(m) <= thresh) continue;
@@ -172,7 +206,12 @@ static inline void {p}_accel_bounds(double s, double sd, double *D, double *A) {
         }}
     }}
 }}
+"""
 
+
+def _command_body(p: str, nv: int) -> str:
+    """s̈ of eq. (10) and the joint command."""
+    return f"""
 static inline double {p}_sdd(double s, double sd) {{ /* eq. (10) */
     double D, A, lam;
     if (!{p}_finite(s) || !{p}_finite(sd)) return 0.0;
@@ -228,13 +267,12 @@ def export_c(ras: ReachAvoidSet, path: str | os.PathLike[str], prefix: str = "kr
                                 field="prefix")
     problem = ras.problem
     cache = problem.dynamics_cache
-    if problem.robot.payload is not None:
-        raise InvalidInputError("ras: the C controller of a payload mass range is not written "
-                                "yet (its D and A need the heavy end's dynamics too); export "
-                                "the set of one mass, or use the Python controller", field="ras")
-    if cache is None or not problem.xset.closed_form:
-        raise InvalidInputError("ras: the C controller needs the certified dynamics cache and "
-                                "constant limits", field="ras")
+    heavy = None if problem.payload_end is None else problem.payload_end.dynamics.cache
+    if cache is None or (problem.payload_end is None and not problem.xset.closed_form) \
+            or (problem.payload_end is not None and heavy is None):
+        raise InvalidInputError("ras: the C controller needs the certified dynamics cache (at "
+                                "both ends of a payload mass range) and constant limits",
+                                field="ras")
     ctrl = controller or ActuationController.from_set(ras, tol=TABLE_RTOL)
     lo, hi, blocks = _rows(problem)
     nv = problem.robot.nv
@@ -247,9 +285,10 @@ def export_c(ras: ReachAvoidSet, path: str | os.PathLike[str], prefix: str = "kr
             f" eps = {ras.eps:.17g}.\n   See kinoreach.io.export_c for the functions' contract. "
             f"*/\n#ifndef {guard}\n#define {guard}\n#include <math.h>\n#include <stddef.h>\n\n"
             f"#define {p.upper()}_OK 0\n#define {p.upper()}_OUTSIDE 1\n"
-            f"#define {p.upper()}_BAD_INPUT 2\n")
+            f"#define {p.upper()}_BAD_INPUT 2\n#define {p.upper()}_HEAVY {int(heavy is not None)}\n")
     consts = (f"enum {{ {p}_NV = {nv}, {p}_NK = {ctrl.s.size}, {p}_NP = {cache.starts.size}, "
-              f"{p}_NCOL = {6 * nv}, {p}_DEG = {cache.degree}, {p}_BLOCKS = {blocks} }};\n"
+              f"{p}_NCOL = {6 * nv}, {p}_DEG = {cache.degree}, {p}_BLOCKS = {blocks}, "
+              f"{p}_NPH = {0 if heavy is None else heavy.starts.size} }};\n"
               f"static const double {p}_S_MIN = {float(ras.s_min).hex()};\n"
               f"static const double {p}_S_MAX = {float(ras.target.s).hex()};\n"
               f"static const double {p}_PATH_LO = {0.0.hex()};\n"
@@ -261,6 +300,11 @@ def export_c(ras: ReachAvoidSet, path: str | os.PathLike[str], prefix: str = "kr
         _array(f"{p}_starts", cache.starts), _array(f"{p}_centres", cache.centres),
         _array(f"{p}_half", cache.half), _array(f"{p}_cache", coef),
         _array(f"{p}_row_lo", lo), _array(f"{p}_row_hi", hi)])
-    text = head + consts + tables + _body(p, nv, blocks) + f"\n#endif /* {guard} */\n"
+    if heavy is not None:  # the payload's heavy end: its own panels
+        tables += "".join([
+            _array(f"{p}_h_starts", heavy.starts), _array(f"{p}_h_centres", heavy.centres),
+            _array(f"{p}_h_half", heavy.half),
+            _array(f"{p}_h_cache", np.ascontiguousarray(heavy.coef.transpose(1, 2, 0)))])
+    text = head + consts + tables + _body(p, nv) + f"\n#endif /* {guard} */\n"
     atomic_write(os.fspath(path), text.encode())
     return ctrl
