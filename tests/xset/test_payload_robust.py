@@ -145,3 +145,19 @@ def test_robust_time_optimal_holds_for_20_masses(case):
     assert excess(case["base"], case["frame"], hi_m, d_lo["q"], d_lo["qd"], d_lo["qdd"]) > 1e-2
     T = {k: t.duration for k, t in traj.items()}
     assert T["rob"] >= max(T["lo"], T["hi"]) * (1 - 1e-6)
+
+
+def test_both_ends_matter_the_heavy_nominal_breaks_at_the_light_end():
+    """On this UR5 spline the fastest trajectory planned for the heaviest payload
+    breaks the torque limits when the gripper is empty (the payload's gravity helped a
+    joint); the robust one holds at both ends and in between."""
+    frame, (lo_m, hi_m) = ARMS["ur5"]
+    base = kr.robots.load("ur5")
+    path = planner_path(base, 5)
+    heavy = kr.time_optimal(kr.Problem(base.with_payload(frame, hi_m, com=COM), path))
+    robust = kr.time_optimal(kr.Problem(base.with_payload(frame, (lo_m, hi_m), com=COM), path))
+    d_h, d_r = heavy.sample(2e-3), robust.sample(2e-3)
+    assert excess(base, frame, lo_m, d_h["q"], d_h["qd"], d_h["qdd"]) > 1e-2
+    for m in np.linspace(lo_m, hi_m, 6):
+        assert excess(base, frame, m, d_r["q"], d_r["qd"], d_r["qdd"]) <= RNEA_RTOL
+    assert robust.duration >= heavy.duration * (1 - 1e-9)
