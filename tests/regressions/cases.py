@@ -41,6 +41,12 @@ _TEETH = "test_sawtooth_growth::"
 _PANDA = "test_panda_soundness::"
 
 CASES: tuple[Case, ...] = (
+    Case("ur10-tangent-exit", "ur10_tangent_exit_10_waypoints.csv (10 kg at tool0)",
+         "fastest from rest leaves the wrist_3 velocity limit near s = 0.3434 and reaches "
+         "the target inside R_eps and X, torques within the limits by RNEA",
+         ("test_tangent_exit::test_fastest_leaves_a_velocity_limit_stretch_tangentially",),
+         "the flight of maximum acceleration leaving V^u starts tangent to it; its first step "
+         "rounded a hair above C_u and the sweep stopped with an IntegrationError"),
     Case("ur5-narrow-excursion",
          "helpers.stress_case(777, 1, 'ur5/uniform/m=46/path0/target0', 0.01)",
          "Z_u <= C_u across the near-tangency at s = 0.0462; fastest((0, 0)) verifies",

@@ -269,9 +269,14 @@ def _sweep(ras: SetView, side: Side, x0: Array,
             continue
         # free flight to the end of these arcs of Z_u and Z_l, or where it meets one
         s_to = min(z.s_hi, oz.s_hi, c)
+        # leaving Z where it can no longer be followed (it turns away faster than the
+        # flow), the flight starts tangent to Z: rounding puts its first step a hair
+        # beyond Z, so there it meets Z only once ON_BOUNDARY_RTOL beyond it
+        margin = (ON_BOUNDARY_RTOL * max(zy, 1.0)
+                  if sign * (y - zy) >= -ON_BOUNDARY_RTOL * max(zy, 1.0) else 0.0)
 
-        def meet(x: float, yv: Array, z: _Arc = z) -> float:
-            return sign * (float(yv[0]) - float(z.y(np.array([x]))[0]))
+        def meet(x: float, yv: Array, z: _Arc = z, margin: float = margin) -> float:
+            return sign * (float(yv[0]) - float(z.y(np.array([x]))[0])) - margin
 
         def cross(x: float, yv: Array, oz: _Arc = oz) -> float:
             return sign * (float(oz.y(np.array([x]))[0]) - float(yv[0]))
