@@ -68,6 +68,7 @@ nav:
       - 04 Start from a moving state: guides/04_moving_start.md
       - 05 Chains and roadmaps: guides/05_chain_and_roadmap.md
       - 06 Batch runs on Dask: guides/06_batch_on_dask.md
+      - 07 A payload you do not know exactly: guides/07_uncertain_payload.md
   - Command line: cli.md
   - How it works: how_it_works.md
   - The paper map: paper_map.md

@@ -44,7 +44,7 @@ def run_example(name: str, tmp_path: Path, *args: str) -> tuple[str, Path]:
 def test_every_example_is_tested():
     scripts = sorted(p.name for p in EXAMPLES.glob("*.py"))
     tested = sorted(name for name in globals() if name.startswith("test_0"))
-    assert len(scripts) == len(tested) == 6
+    assert len(scripts) == len(tested) == 7
     assert all(script.startswith(f"{k:02d}_") for k, script in enumerate(scripts, 1))
 
 
@@ -127,3 +127,13 @@ def test_06_batch_on_dask(tmp_path):
     assert sorted(r.table["target"]["sd_max"] for r in results.values()) == [3.0, 4.0]
     assert {r.status for r in results.values()} == {"ok"}
     assert all(r.situation.startswith("6 (Fig. 2f)") for r in results.values())
+
+
+def test_07_uncertain_payload(tmp_path):
+    stdout, out = run_example("07_uncertain_payload.py", tmp_path)
+    worst = {line.split(":")[0].split("for")[1].strip(): float(line.split("masses")[1].split("%")[0])
+             for line in stdout.splitlines() if line.startswith("planned for")}
+    assert worst["empty"] > 10 and worst["5 kg"] > 1  # each end's plan breaks at the other
+    assert worst["0-5 kg"] <= 1e-4                     # the robust one holds for all
+    assert "which end binds the set:" in stdout
+    assert "#define UR5_HEAVY 1" in (out / "ur5_any_payload.h").read_text()
