@@ -29,7 +29,8 @@ if(KINOREACH_SANITIZE)
 endif()
 
 add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp
-            cpp/src/closed_form.cpp cpp/src/extreme.cpp)
+            cpp/src/closed_form.cpp cpp/src/extreme.cpp
+            cpp/src/controller.cpp cpp/src/closed_loop.cpp)
 target_include_directories(kinoreach_kernels PUBLIC cpp/include)
 kinoreach_strict(kinoreach_kernels)
 
@@ -37,7 +38,7 @@ if(SKBUILD)
   find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module
                ${SKBUILD_SABI_COMPONENT})
   find_package(nanobind CONFIG REQUIRED)
-  nanobind_add_module(_core NOMINSIZE cpp/bindings.cpp)
+  nanobind_add_module(_core NOMINSIZE cpp/bindings.cpp cpp/bind_control.cpp)
   target_link_libraries(_core PRIVATE kinoreach_kernels)
   kinoreach_strict(_core)
   install(TARGETS _core LIBRARY DESTINATION kinoreach)
@@ -53,4 +54,8 @@ if(KINOREACH_TESTS)
   target_link_libraries(test_extreme PRIVATE kinoreach_kernels)
   kinoreach_strict(test_extreme)
   add_test(NAME extreme COMMAND test_extreme)
+  add_executable(test_control cpp/tests/test_control.cpp)
+  target_link_libraries(test_control PRIVATE kinoreach_kernels)
+  kinoreach_strict(test_control)
+  add_test(NAME control COMMAND test_control)
 endif()

@@ -182,6 +182,8 @@ nb::dict backward_extreme(const kinoreach::ClosedFormSet& x, double s0, double s
 
 }  // namespace
 
+void bind_control(nb::module_& m);  // bind_control.cpp
+
 NB_MODULE(_core, m) {
   m.doc() = "The compiled engine of kinoreach (use it through kinoreach.engine).";
 
@@ -413,4 +415,6 @@ NB_MODULE(_core, m) {
       },
       "ends"_a, "s_old"_a, "h"_a, "y_old"_a, "F"_a, "s"_a,
       "y at s on the dense output of a trajectory's steps (DenseStep of dopri.hpp).");
+
+  bind_control(m);
 }

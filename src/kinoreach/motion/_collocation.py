@@ -393,10 +393,11 @@ class Outcome:
 
 
 def run(problem, controller, loop, t0: float, s0: float, sd0: float, s_end: float,
-        t_max: float, leave_tol: float) -> tuple[SPhase | None, Outcome]:
+        t_max: float, leave_tol: float, native: bool = False) -> tuple[SPhase | None, Outcome]:
     """Integrate from (s0, ṡ0) at t0 in s up to ``s_end`` (or an earlier end, see
-    :class:`Outcome`). The phase is None if it ended before its first interval."""
-    field = _Field(problem, controller, loop)
+    :class:`Outcome`). The phase is None if it ended before its first interval.
+    ``native``: the right-hand side by the compiled engine (the same values)."""
+    field = _Field(problem, controller, loop, native)
     grid = _grid(field, s0, s_end)
     parts: list[_Solution] = []
     y0 = sd0 * sd0

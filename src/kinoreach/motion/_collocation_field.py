@@ -17,6 +17,7 @@ from ..model.dynamics import _horner
 from ..tolerances import ZERO_INERTIA_RTOL
 from ..xset.blend import blend_field
 from ..xset.candidates import affine_coefficients, inertia_scale
+from . import _native
 
 Array = NDArray[np.float64]
 
@@ -51,11 +52,15 @@ class _Rows:
 class _Field:
     """F(s, y), dF/dy and the mode (active rows, λ clipped) at stage points."""
 
-    def __init__(self, problem, controller, loop) -> None:
+    def __init__(self, problem, controller, loop, native: bool = False) -> None:
         self.problem = problem
         self.controller = controller
         self.loop = loop
         self.constant = getattr(controller, "level", None) is not None
+        #: F, dF/dy and the mode by the compiled engine (closed_loop.hpp), bit for bit
+        self._native = native
+        #: the cache's native copy, for the rows' coefficients (closed form only)
+        self._dyn = None
         #: the cache's polynomials the rows are made of (M, C, g; and q', q'' for
         #: acceleration rows), for problems whose limits are constant (closed form)
         self._mcg: Array | None = None
@@ -68,11 +73,16 @@ class _Field:
             first = nv if self._blocks else 3 * nv
             self._mcg = np.ascontiguousarray(cache.coef[:, :, first:6 * nv])
             self._tau = (rows.tau_min[:, None], rows.tau_max[:, None])
+            if native:
+                self._dyn = _native.dynamics(cache)
 
     def _coefficients(self, s: Array) -> tuple[Array, Array, Array, Array]:
         """``(aD, bD, aA, bA)``: D_i = aD + bD y and A_i = aA + bA y of every row at s."""
         p = self.problem
         cache = p.dynamics_cache
+        if self._dyn is not None and cache.covers(s):
+            lo, hi = self._tau
+            return _native.affine_rows(self._dyn, s, lo[:, 0], hi[:, 0], self._blocks)
         if self._mcg is not None and cache.covers(s):
             # the rows from the cache's polynomials alone (eqs. (2)–(3); acceleration
             # rows: M = q', C = q'', g = 0, as AffineRows.sample stacks them)
@@ -122,6 +132,9 @@ class _Field:
 
     def evaluate(self, r: _Rows, Y: Array) -> tuple[Array, Array, Array, Array, Array]:
         """``(F, dF/dy, mode, D, A)`` at stage values ``Y`` (same shape as r.zu)."""
+        if self._native:
+            return _native.field(r.aD, r.bD, r.aA, r.bA, r.zu, r.zl, Y,  # type: ignore[return-value]
+                                 float(self.controller.level) if self.constant else None)
         K, n = r.aD.shape
         base = np.arange(n)
         Di = r.bD * Y

@@ -46,6 +46,7 @@ from ..xset.blend import blend_field
 from ..xset.problem import Problem
 from ..xset.target import Target
 from . import _collocation
+from ._native import use_native
 from .control import Controller
 from .path_trajectory import PathTrajectory
 
@@ -340,8 +341,8 @@ def _check_start(loop: _ClosedLoop, x0: Array, c: float, leave_tol: float) -> No
 def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Target, *,
              dt: float = 1e-3, t_max: float = 60.0, rtol: float = 1e-10, atol: float = 1e-12,
              leave_tol: float = 1e-6, max_step: float = 0.02,
-             max_evaluations: int = MAX_EVALUATIONS, method: str = "collocation"
-             ) -> ClosedLoopTrajectory:
+             max_evaluations: int = MAX_EVALUATIONS, method: str = "collocation",
+             engine: str = "auto") -> ClosedLoopTrajectory:
     """Run the closed loop from ``x0 = (s0, sd0)`` towards the target.
 
     Parameters
@@ -397,6 +398,12 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         It agrees with DOP853 at rtol 1e-13 to ~6e-13 in t_final on the README's UR5
         run (and to ~1e-10 relative on the corpus's planner splines), where ``"time"``
         at its default rtol is ~5e-9 off.
+    engine
+        Who evaluates the collocation's right-hand side (the rows' coefficients from
+        the dynamics cache, F, dF/dy and the mode): ``"auto"`` (the compiled engine,
+        cpp/include/kinoreach/closed_loop.hpp, where ``kinoreach._core`` imports),
+        ``"native"`` or ``"python"`` (the NumPy reference). Both give the same values
+        bit for bit, so the run is the same.
 
     Returns
     -------
@@ -437,6 +444,7 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         raise InvalidInputError(f"method: expected one of {', '.join(METHODS)}, got "
                                 f"{method!r}", field="method")
     fast = method == "collocation" and _collocation.applies(problem, controller)
+    native = use_native(engine)
     t0, s0, sd0 = 0.0, float(x0[0]), float(x0[1])
     # a time phase that ended at ṡ = 2 SD_FLOOR hands over to s even where its event
     # located the crossing a rounding below that (else the next time phase stops at once)
@@ -448,7 +456,7 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         if fast and (handed_over or sd0 >= 2.0 * _collocation.SD_FLOOR):
             handed_over = False
             phase, end = _collocation.run(problem, controller, loop, t0, s0, sd0, s_arc,
-                                          t_max, leave_tol)
+                                          t_max, leave_tol, native)
             if phase is not None:
                 phases.append(phase)
             t0, s0, sd0 = end.t, end.s, end.sd

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._util.validation import SPACING_MIN, as_int, as_scalar, as_vector
 from ..errors import InvalidInputError
 from ..tolerances import JUMP_WIDTH
+from . import _native
 
 if TYPE_CHECKING:
     from ..xset.problem import Side
@@ -123,6 +124,11 @@ class ActuationController:
     ``tabulated`` tells the closed loop that λ comes from these tables alone (its
     collocation reads them, :meth:`inner_boundaries`); a subclass that changes the
     law must set it False.
+
+    ``engine`` evaluates the table: ``"auto"`` (the compiled engine,
+    cpp/include/kinoreach/controller.hpp, where ``kinoreach._core`` imports, else the
+    NumPy reference), ``"native"`` or ``"python"`` (the reference). Both give the same
+    λ bit for bit (the same operations in the same order).
     """
 
     tabulated: ClassVar[bool] = True
@@ -134,6 +140,7 @@ class ActuationController:
     band: Array
     upper_slope: Array | None = None
     lower_slope: Array | None = None
+    engine: str = field(default="auto", compare=False)
     #: (n − 1, 10): on each interval the cubics of Z_u² and Z_l² (:func:`_hermite`)
     #: and the band's line, in t = (x − s_k) / h_k
     coefficients: Array = field(init=False, repr=False)
@@ -144,6 +151,8 @@ class ActuationController:
     #: the scalar path's rows of ``coefficients``, made on first use (a run in s
     #: evaluates the table on arrays and needs few or none of them)
     _rows: dict[int, list[float]] = field(init=False, repr=False)
+    #: the compiled table (controller.hpp), or None for the reference
+    _native: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         s = as_vector(self.s, "controller.s")
@@ -181,10 +190,19 @@ class ActuationController:
                             ("_inv_h", inv_h), ("_knots", s.tolist()),
                             ("_inv_h_list", inv_h.tolist()), ("_rows", {})):
             object.__setattr__(self, name, value)
+        native = (_native.controller_table(s, coef, inv_h)
+                  if _native.use_native(self.engine) else None)
+        object.__setattr__(self, "_native", native)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # rebuilt from the table's arguments: the compiled table is no Python object
+        return (_rebuild, (self.s, self.upper_sq, self.lower_sq, self.band,
+                           self.upper_slope, self.lower_slope, self.engine))
 
     @classmethod
     def from_set(cls, ras: SetView, spacing: float = 2e-4, tol: float | None = None,
-                 max_refinements: int = 12, band_rtol: float = 1e-6) -> ActuationController:
+                 max_refinements: int = 12, band_rtol: float = 1e-6,
+                 engine: str = "auto") -> ActuationController:
         if not all(callable(getattr(ras, a, None))
                    for a in ("knots", "breaks", "upper", "lower", "slope_sq")):
             raise InvalidInputError(f"ras: expected a kinoreach.ReachAvoidSet, got "
@@ -216,8 +234,7 @@ class ActuationController:
         mb = [np.append(v[1:], 0.0) for v in ma]
         for v, w in zip(mb, left_b):
             v[at_break] = w
-        # accepted intervals: (a, b, slopes (upper, lower), error)
-        done: list[tuple[Array, Array, list[Array], list[Array], Array]] = []
+        done: list[_Accepted] = []
         new_s, new_y = [s], [y]
         for _ in range(max_refinements + 1):
             narrow = (b - a) <= 2.5 * JUMP_WIDTH  # such pairs bracket a jump: linear there
@@ -260,28 +277,9 @@ class ActuationController:
             yb = [np.concatenate([w, v[bad]]) for v, w in zip(yb, ym)]
             ma = [np.concatenate([v[bad], w]) for v, w in zip(ma, right)]
             mb = [np.concatenate([w, v[bad]]) for v, w in zip(mb, left)]
-        s = np.concatenate(new_s)
-        up = np.concatenate([v[0] for v in new_y])
-        lo = np.concatenate([v[1] for v in new_y])
-        order = np.argsort(s, kind="stable")
-        s, up, lo = s[order], up[order], lo[order]
-        # every interval of the final table is one of the accepted ones: place their
-        # slopes by their left end (duplicate knots give zero-width, linear intervals)
-        slope_u = np.full((s.size - 1, 2), np.nan)
-        slope_l = np.full((s.size - 1, 2), np.nan)
-        err = np.zeros(s.size)
-        for ia, ib, left_end, right_end, ie in done:
-            k = np.clip(np.searchsorted(s, ia, side="right") - 1, 0, s.size - 2)
-            fits = s[k + 1] == ib
-            slope_u[k[fits]] = np.stack([left_end[0][fits], right_end[0][fits]], axis=1)
-            slope_l[k[fits]] = np.stack([left_end[1][fits], right_end[1][fits]], axis=1)
-            # per-knot band: twice the interpolation error left next to it
-            for ends in (ia, ib):
-                kk = np.clip(np.searchsorted(s, ends), 0, s.size - 1)
-                np.maximum.at(err, kk, ie)
-        band = np.maximum(2.0 * err, band_rtol * np.sqrt(np.maximum(up, 0.0)))
+        s, up, lo, slope_u, slope_l, band = _assemble(new_s, new_y, done, band_rtol)
         return cls(s=s, upper_sq=up, lower_sq=lo, band=band, upper_slope=slope_u,
-                   lower_slope=slope_l)
+                   lower_slope=slope_l, engine=engine)
 
     def _locate(self, x: Array) -> tuple[NDArray[np.intp], Array]:
         """Interval index and t ∈ [0, 1] of each point (end values held outside)."""
@@ -296,6 +294,9 @@ class ActuationController:
         Theorem 1 uses, from the table's cubics and the band interpolated linearly."""
         shape = np.shape(s)
         x = np.atleast_1d(np.asarray(s, dtype=float))
+        if self._native is not None:
+            zu, zl = self._native.inner(np.ascontiguousarray(x.ravel()))
+            return zu.reshape(shape), zl.reshape(shape)
         k, t = self._locate(x.ravel())
         c = self._columns
         zu_sq = c[0][k] + t * (c[1][k] + t * (c[2][k] + t * c[3][k]))
@@ -323,6 +324,11 @@ class ActuationController:
 
     def __call__(self, s: ArrayLike, sd: ArrayLike) -> Array | float:
         """λ(s, sd) ∈ [0, 1]; a float for scalar input, else an array."""
+        native = self._native
+        if native is not None:
+            if type(s) is float and type(sd) is float:  # the closed loop's call: first
+                return native(s, sd)
+            return _native_lambda(native, s, sd)
         if isinstance(s, float | int) and isinstance(sd, float | int) and not (
                 isinstance(s, bool) or isinstance(sd, bool)):
             if math.isfinite(s) and math.isfinite(sd):
@@ -336,3 +342,59 @@ class ActuationController:
         if np.ndim(s) == 0 and np.ndim(sd) == 0:
             return float(lam)
         return lam
+
+
+def _rebuild(s: Array, upper_sq: Array, lower_sq: Array, band: Array,
+             upper_slope: Array | None, lower_slope: Array | None,
+             engine: str) -> ActuationController:
+    """An ActuationController from its arguments (unpickling)."""
+    return ActuationController(s=s, upper_sq=upper_sq, lower_sq=lower_sq, band=band,
+                               upper_slope=upper_slope, lower_slope=lower_slope, engine=engine)
+
+
+#: an accepted interval of the table: ends a, b, end slopes (upper, lower), error
+_Accepted = tuple[Array, Array, list[Array], list[Array], Array]
+
+
+def _assemble(new_s: list[Array], new_y: list[list[Array]], done: list[_Accepted],
+              band_rtol: float) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """The table of :meth:`ActuationController.from_set` from its knots (in the order
+    they were made), the values there and the accepted intervals: ``(s, Z_u², Z_l²,
+    slopes of Z_u², slopes of Z_l², band)``."""
+    s = np.concatenate(new_s)
+    up = np.concatenate([v[0] for v in new_y])
+    lo = np.concatenate([v[1] for v in new_y])
+    order = np.argsort(s, kind="stable")
+    s, up, lo = s[order], up[order], lo[order]
+    # every interval of the final table is one of the accepted ones: place their
+    # slopes by their left end (duplicate knots give zero-width, linear intervals)
+    slope_u = np.full((s.size - 1, 2), np.nan)
+    slope_l = np.full((s.size - 1, 2), np.nan)
+    err = np.zeros(s.size)
+    for ia, ib, left_end, right_end, ie in done:
+        k = np.clip(np.searchsorted(s, ia, side="right") - 1, 0, s.size - 2)
+        fits = s[k + 1] == ib
+        slope_u[k[fits]] = np.stack([left_end[0][fits], right_end[0][fits]], axis=1)
+        slope_l[k[fits]] = np.stack([left_end[1][fits], right_end[1][fits]], axis=1)
+        # per-knot band: twice the interpolation error left next to it
+        for ends in (ia, ib):
+            kk = np.clip(np.searchsorted(s, ends), 0, s.size - 1)
+            np.maximum.at(err, kk, ie)
+    band = np.maximum(2.0 * err, band_rtol * np.sqrt(np.maximum(up, 0.0)))
+    return s, up, lo, slope_u, slope_l, band
+
+
+def _native_lambda(native: Any, s: ArrayLike, sd: ArrayLike) -> Array | float:
+    """:meth:`ActuationController.__call__` on the compiled table: numbers one at a
+    time (a non-finite one gives what the reference's arrays give), else arrays."""
+    if isinstance(s, float | int) and isinstance(sd, float | int) and not (
+            isinstance(s, bool) or isinstance(sd, bool)):
+        return float(native(float(s), float(sd)))
+    try:
+        x, v = np.broadcast_arrays(np.asarray(s, dtype=float), np.asarray(sd, dtype=float))
+    except (TypeError, ValueError) as exc:  # not numbers, or shapes that do not broadcast
+        raise _bad_state(s, sd) from exc
+    lam = native.batch(np.ascontiguousarray(x).ravel(), np.ascontiguousarray(v).ravel())
+    if x.ndim == 0:
+        return float(lam[0])
+    return lam.reshape(x.shape)

@@ -1,0 +1,87 @@
+#include "kinoreach/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <utility>
+
+#include "kinoreach/errors.hpp"
+
+namespace kinoreach {
+
+ControllerTable::ControllerTable(std::vector<double> knots, std::vector<double> coef,
+                                 std::vector<double> inv_h)
+    : knots_(std::move(knots)), coef_(std::move(coef)), inv_h_(std::move(inv_h)) {
+  const std::size_t n = knots_.size();
+  KINOREACH_REQUIRE(n >= 2, "controller.s",
+                    "expected at least 2 knots, got " + std::to_string(n));
+  require_finite(knots_.data(), n, "controller.s");
+  for (std::size_t i = 1; i < n; ++i) {
+    KINOREACH_REQUIRE(knots_[i] >= knots_[i - 1], "controller.s",
+                      "knots must not decrease, got " + repr(knots_[i]) + " after " +
+                          repr(knots_[i - 1]) + " (index " + std::to_string(i) + ")");
+  }
+  KINOREACH_REQUIRE(coef_.size() == (n - 1) * kControllerColumns, "controller.coefficients",
+                    "expected (" + std::to_string(n - 1) + ", 10) values, got " +
+                        std::to_string(coef_.size()));
+  require_finite(coef_.data(), coef_.size(), "controller.coefficients");
+  KINOREACH_REQUIRE(inv_h_.size() == n - 1, "controller.inv_h",
+                    "expected " + std::to_string(n - 1) + " values (one per interval), got " +
+                        std::to_string(inv_h_.size()));
+  require_finite(inv_h_.data(), n - 1, "controller.inv_h");
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    KINOREACH_REQUIRE(inv_h_[i] >= 0.0, "controller.inv_h",
+                      "must be >= 0, got " + repr(inv_h_[i]) + " at index " + std::to_string(i));
+  }
+}
+
+std::size_t ControllerTable::interval(double s, std::size_t hint) const noexcept {
+  const std::size_t last = knots_.size() - 2;
+  // the hint's interval holds s when knots[hint] <= s < knots[hint + 1]: then it is the
+  // answer of the search (the last knot <= s); at hint = last only s < knots[last + 1]
+  // cannot be asked (s >= the last knot clamps to last as well)
+  if (hint <= last && knots_[hint] <= s && (hint == last || s < knots_[hint + 1])) {
+    return hint;
+  }
+  const auto it = std::upper_bound(knots_.begin(), knots_.end(), s);  // NaN: end
+  const auto k = static_cast<std::size_t>(it - knots_.begin());
+  return k == 0 ? 0 : std::min(k - 1, last);
+}
+
+void ControllerTable::inner(double s, std::size_t k, double& zu, double& zl) const noexcept {
+  const double* c = coef_.data() + k * kControllerColumns;
+  // t = (s − s_k) / h_k in [0, 1] (end values held outside the table)
+  const double t = std::min(std::max((s - knots_[k]) * inv_h_[k], 0.0), 1.0);
+  const double zu_sq = c[0] + t * (c[1] + t * (c[2] + t * c[3]));
+  const double zl_sq = c[4] + t * (c[5] + t * (c[6] + t * c[7]));
+  const double band = c[8] + t * c[9];
+  zu = std::max(std::sqrt(std::max(zu_sq, 0.0)) - band, 0.0);
+  zl = std::sqrt(std::max(zl_sq, 0.0)) + band;
+}
+
+double ControllerTable::lambda(double s, double sd, std::size_t k) const noexcept {
+  double zu, zl;
+  inner(s, k, zu, zl);
+  const double lam = (sd - zu) / std::min(zl - zu, -1e-12);  // Theorem 1: 0 on Z_u, 1 on Z_l
+  return std::min(std::max(lam, 0.0), 1.0);
+}
+
+void ControllerTable::lambda_batch(const double* s, const double* sd, std::size_t n,
+                                   double* out) const noexcept {
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    k = interval(s[i], k);
+    out[i] = lambda(s[i], sd[i], k);
+  }
+}
+
+void ControllerTable::inner_batch(const double* s, std::size_t n, double* zu,
+                                  double* zl) const noexcept {
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    k = interval(s[i], k);
+    inner(s[i], k, zu[i], zl[i]);
+  }
+}
+
+}  // namespace kinoreach
