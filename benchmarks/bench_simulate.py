@@ -3,8 +3,10 @@
 Prints, for the README's UR5 run (``kinoreach demo``: x0 = (0.1, 2), target
 {0.9} × [2, 4], ε = 0.01) and the corpus's 50-waypoint UR10 spline with uniform knots
 (torque limits, {1} × [0, 0.01], ε = 1e-3, from rest), the time of ``simulate`` with
-``method="time"`` (DOP853) and ``method="collocation"`` (best of ``--repeat``), the
-controller's knots, the evaluations and the final state of both; then the wall time of
+``method="time"`` (DOP853) and ``method="collocation"`` on each engine (``"python"``,
+the NumPy reference, and ``"native"`` where ``kinoreach._core`` is built; best of
+``--repeat``), that time over one Python ``pin.rnea`` call per output sample (issue
+#23's goal: <= 5x), the controller's knots, the evaluations and the final state of both; then the wall time of
 ``kinoreach solve benchmarks/cli/ur10_uniform.toml`` with and without figures (fresh
 interpreters, imports included) and the phases result.json records. ``--corpus`` runs
 every corpus case from rest (ε = 1e-3) instead of the UR10 one alone. The machine's
@@ -46,20 +48,52 @@ def _cases(all_corpus: bool) -> list[tuple[str, kr.Problem, kr.ReachAvoidSet, li
     return out
 
 
+def _rnea_call(problem: kr.Problem) -> float:
+    """Seconds of one Python ``pin.rnea`` call on the problem's robot (best of 7)."""
+    import timeit
+
+    import numpy as np
+    import pinocchio as pin
+
+    model = problem.robot.model
+    data = model.createData()
+    q, v, a = (np.full(model.nv, 0.3) for _ in range(3))
+    return min(timeit.repeat(lambda: pin.rnea(model, data, q, v, a), number=20_000,
+                             repeat=7)) / 20_000
+
+
+def _on_engine(ctrl, engine: str):
+    """The same controller table evaluated by ``engine``."""
+    from kinoreach.motion.control import ActuationController
+
+    return ActuationController(s=ctrl.s, upper_sq=ctrl.upper_sq, lower_sq=ctrl.lower_sq,
+                               band=ctrl.band, upper_slope=ctrl.upper_slope,
+                               lower_slope=ctrl.lower_slope, engine=engine)
+
+
 def closed_loop(repeat: int, all_corpus: bool) -> None:
-    print(f"load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
-    print(f"{'case':14s} {'method':12s} {'time s':>8s} {'knots':>7s} "
-          f"{'status':8s} {'t_final':>19s} {'sd(c)':>19s}")
+    from kinoreach import engine
+
+    engines = ["python"] + (["native"] if engine.available() else [])
+    print(f"load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores); engines "
+          f"{', '.join(engines)}; 'x rnea': the time over one Python pin.rnea call per "
+          "output sample (1 kHz)")
+    print(f"{'case':14s} {'method':12s} {'engine':7s} {'time s':>8s} {'x rnea':>7s} "
+          f"{'knots':>7s} {'status':8s} {'t_final':>19s} {'sd(c)':>19s}")
     for name, problem, ras, x0 in _cases(all_corpus):
-        ctrl = ras.controller()
-        for method in ("time", "collocation"):
+        table = ras.controller()
+        rnea = _rnea_call(problem)
+        for method, eng in [("time", "auto")] + [("collocation", e) for e in engines]:
+            ctrl = _on_engine(table, eng)  # the reference's run: its controller too
             best = float("inf")
             for _ in range(repeat):
                 t0 = time.perf_counter()
-                run = kr.simulate(problem, ctrl, x0, ras.target, method=method)
+                run = kr.simulate(problem, ctrl, x0, ras.target, method=method, engine=eng)
                 best = min(best, time.perf_counter() - t0)
-            print(f"{name:14s} {method:12s} {best:8.3f} {ctrl.s.size:7d} "
-                  f"{run.status:8s} {run.t_final!r:>19} {float(run.sd[-1])!r:>19}")
+            ratio = best / (rnea * run.t.size)
+            print(f"{name:14s} {method:12s} {eng:7s} {best:8.3f} {ratio:7.0f} "
+                  f"{ctrl.s.size:7d} {run.status:8s} {run.t_final!r:>19} "
+                  f"{float(run.sd[-1])!r:>19}")
 
 
 def cli(repeat: int) -> None:

@@ -45,7 +45,11 @@ void affine_rows_batch(const PathDynamics& dyn, const ConstantRows& rows, const 
   std::vector<double> cols(5 * nv);  // [q', q'', M, C, g]
   RowValues v(rows.rows());
   for (std::size_t j = 0; j < n; ++j) {
-    dyn.values(s[j], Side::right, nv, 6 * nv, cols.data());
+    if (rows.n_blocks == 0) {  // the torque rows alone: M, C, g (no q', q'')
+      dyn.values(s[j], Side::right, 3 * nv, 6 * nv, cols.data() + 2 * nv);
+    } else {
+      dyn.values(s[j], Side::right, nv, 6 * nv, cols.data());
+    }
     v.fill(cols.data(), nv, rows.n_blocks);
     affine_rows(rows, v, aD + j, bD + j, aA + j, bA + j, n);
   }
@@ -53,22 +57,15 @@ void affine_rows_batch(const PathDynamics& dyn, const ConstantRows& rows, const 
 
 namespace {
 
-/// Index of the largest (`larger`) or smallest value of x[0], x[stride], ...: the first
-/// one, or the first NaN (NumPy's argmax / argmin).
+/// Folds row i's value w of one stage into the running extreme (v, best): NumPy's argmax
+/// (`larger`) or argmin, i.e. the first extreme row, or the first NaN.
 template <bool larger>
-std::size_t extreme_row(const double* x, std::size_t K, std::size_t stride) noexcept {
-  std::size_t best = 0;
-  double v = x[0];
-  if (std::isnan(v)) return 0;
-  for (std::size_t i = 1; i < K; ++i) {
-    const double w = x[i * stride];
-    if (std::isnan(w)) return i;
-    if (larger ? w > v : w < v) {
-      best = i;
-      v = w;
-    }
+inline void fold(double w, std::size_t i, double& v, std::size_t& best) noexcept {
+  if (std::isnan(v)) return;
+  if (std::isnan(w) || (larger ? w > v : w < v)) {
+    v = w;
+    best = i;
   }
-  return best;
 }
 
 }  // namespace
@@ -76,17 +73,25 @@ std::size_t extreme_row(const double* x, std::size_t K, std::size_t stride) noex
 void collocation_field(const StageRows& r, bool constant, double level, const double* Y,
                        double* F, double* J, std::int64_t* mode, double* D,
                        double* A) noexcept {
-  const std::size_t K = r.K, st = r.row_stride;
-  std::vector<double> Di(K), Ai(K);
-  for (std::size_t j = 0; j < r.n; ++j) {
-    const double y = Y[j];
-    for (std::size_t i = 0; i < K; ++i) {
-      Di[i] = r.bD[i * st + j] * y + r.aD[i * st + j];
-      Ai[i] = r.bA[i * st + j] * y + r.aA[i * st + j];
+  const std::size_t K = r.K, n = r.n, st = r.row_stride;
+  // D = max_i D_i (3) and A = min_i A_i (2), a row at a time over all stages (the
+  // coefficients are read in their order)
+  std::vector<std::size_t> row_d(n, 0), row_a(n, 0);
+  for (std::size_t j = 0; j < n; ++j) {
+    D[j] = r.bD[j] * Y[j] + r.aD[j];
+    A[j] = r.bA[j] * Y[j] + r.aA[j];
+  }
+  for (std::size_t i = 1; i < K; ++i) {
+    const double *aD = r.aD + i * st, *bD = r.bD + i * st;
+    const double *aA = r.aA + i * st, *bA = r.bA + i * st;
+    for (std::size_t j = 0; j < n; ++j) {
+      fold<true>(bD[j] * Y[j] + aD[j], i, D[j], row_d[j]);
+      fold<false>(bA[j] * Y[j] + aA[j], i, A[j], row_a[j]);
     }
-    const std::size_t rd = extreme_row<true>(Di.data(), K, 1);
-    const std::size_t ra = extreme_row<false>(Ai.data(), K, 1);
-    const double d = Di[rd], a = Ai[ra];
+  }
+  for (std::size_t j = 0; j < n; ++j) {
+    const double y = Y[j], d = D[j], a = A[j];
+    const std::size_t rd = row_d[j], ra = row_a[j];
     const double dD = r.bD[rd * st + j], dA = r.bA[ra * st + j];
     const double sd = std::sqrt(std::max(y, 0.0));
     double lam, dlam = 0.0;
@@ -103,8 +108,6 @@ void collocation_field(const StageRows& r, bool constant, double level, const do
     F[j] = 2.0 * (d + lam * (a - d));  // (10), doubled: dy/ds = 2 s̈
     J[j] = 2.0 * (dD + lam * (dA - dD)) + (dlam != 0.0 ? (a - d) * dlam / sd : 0.0);
     mode[j] = clip + 3 * static_cast<std::int64_t>(rd + K * ra);
-    D[j] = d;
-    A[j] = a;
   }
 }
 

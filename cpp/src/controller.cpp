@@ -40,8 +40,10 @@ std::size_t ControllerTable::interval(double s, std::size_t hint) const noexcept
   // the hint's interval holds s when knots[hint] <= s < knots[hint + 1]: then it is the
   // answer of the search (the last knot <= s); at hint = last only s < knots[last + 1]
   // cannot be asked (s >= the last knot clamps to last as well)
-  if (hint <= last && knots_[hint] <= s && (hint == last || s < knots_[hint + 1])) {
-    return hint;
+  if (hint <= last && knots_[hint] <= s) {
+    if (hint == last || s < knots_[hint + 1]) return hint;
+    // the next interval: points sorted in s mostly move on by one
+    if (hint + 1 == last || (hint + 1 < last && s < knots_[hint + 2])) return hint + 1;
   }
   const auto it = std::upper_bound(knots_.begin(), knots_.end(), s);  // NaN: end
   const auto k = static_cast<std::size_t>(it - knots_.begin());
