@@ -45,15 +45,26 @@ std::size_t ControllerTable::interval(double s, std::size_t hint) const noexcept
     // the next interval: points sorted in s mostly move on by one
     if (hint + 1 == last || (hint + 1 < last && s < knots_[hint + 2])) return hint + 1;
   }
-  const auto it = std::upper_bound(knots_.begin(), knots_.end(), s);  // NaN: end
-  const auto k = static_cast<std::size_t>(it - knots_.begin());
-  return k == 0 ? 0 : std::min(k - 1, last);
+  if (std::isnan(s)) return last;  // NumPy sorts NaN after every number
+  // the last knot <= s (0 if there is none), by a search without branches on the
+  // data: scattered points do not stall on mispredicted comparisons
+  const double* base = knots_.data();
+  std::size_t len = knots_.size();
+  while (len > 1) {
+    const std::size_t half = len / 2;
+    base = base[half] <= s ? base + half : base;
+    len -= half;
+  }
+  return std::min(static_cast<std::size_t>(base - knots_.data()), last);
 }
 
-void ControllerTable::inner(double s, std::size_t k, double& zu, double& zl) const noexcept {
-  const double* c = coef_.data() + k * kControllerColumns;
+double ControllerTable::local(double s, std::size_t k) const noexcept {
   // t = (s − s_k) / h_k in [0, 1] (end values held outside the table)
-  const double t = std::min(std::max((s - knots_[k]) * inv_h_[k], 0.0), 1.0);
+  return std::min(std::max((s - knots_[k]) * inv_h_[k], 0.0), 1.0);
+}
+
+void ControllerTable::inner_at(std::size_t k, double t, double& zu, double& zl) const noexcept {
+  const double* c = coef_.data() + k * kControllerColumns;
   const double zu_sq = c[0] + t * (c[1] + t * (c[2] + t * c[3]));
   const double zl_sq = c[4] + t * (c[5] + t * (c[6] + t * c[7]));
   const double band = c[8] + t * c[9];
@@ -61,19 +72,36 @@ void ControllerTable::inner(double s, std::size_t k, double& zu, double& zl) con
   zl = std::sqrt(std::max(zl_sq, 0.0)) + band;
 }
 
-double ControllerTable::lambda(double s, double sd, std::size_t k) const noexcept {
+double ControllerTable::lambda_at(std::size_t k, double t, double sd) const noexcept {
   double zu, zl;
-  inner(s, k, zu, zl);
+  inner_at(k, t, zu, zl);
   const double lam = (sd - zu) / std::min(zl - zu, -1e-12);  // Theorem 1: 0 on Z_u, 1 on Z_l
   return std::min(std::max(lam, 0.0), 1.0);
 }
 
+void ControllerTable::inner(double s, std::size_t k, double& zu, double& zl) const noexcept {
+  inner_at(k, local(s, k), zu, zl);
+}
+
+double ControllerTable::lambda(double s, double sd, std::size_t k) const noexcept {
+  return lambda_at(k, local(s, k), sd);
+}
+
 void ControllerTable::lambda_batch(const double* s, const double* sd, std::size_t n,
                                    double* out) const noexcept {
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    k = interval(s[i], k);
-    out[i] = lambda(s[i], sd[i], k);
+  // in blocks: first every point's interval and t, then the cubics, square roots and
+  // the quotient of the block with no search in the way (they pipeline, and vectorise)
+  constexpr std::size_t kBlock = 256;
+  std::size_t k[kBlock];
+  double t[kBlock];
+  std::size_t hint = 0;
+  for (std::size_t a = 0; a < n; a += kBlock) {
+    const std::size_t m = std::min(kBlock, n - a);
+    for (std::size_t i = 0; i < m; ++i) {
+      hint = k[i] = interval(s[a + i], hint);
+      t[i] = local(s[a + i], hint);
+    }
+    for (std::size_t i = 0; i < m; ++i) out[a + i] = lambda_at(k[i], t[i], sd[a + i]);
   }
 }
 

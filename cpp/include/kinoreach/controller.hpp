@@ -46,6 +46,11 @@ class ControllerTable {
   void inner_batch(const double* s, std::size_t n, double* zu, double* zl) const noexcept;
 
  private:
+  /// t = (s − s_k) / h_k clamped to [0, 1]: the place of s in interval k.
+  double local(double s, std::size_t k) const noexcept;
+  void inner_at(std::size_t k, double t, double& zu, double& zl) const noexcept;
+  double lambda_at(std::size_t k, double t, double sd) const noexcept;
+
   std::vector<double> knots_, coef_, inv_h_;
 };
 
