@@ -179,6 +179,51 @@ std::tuple<Out, Out, OutInt, Out, Out> field(const Strided& aD, const Strided& b
   return {FF, JJ, MM, DD, AA};
 }
 
+nb::tuple newton(const Strided& aD, const Strided& bD, const Strided& aA, const Strided& bA,
+                 const In& zu, const In& zl, const In& h, double y0, const In& guess,
+                 bool constant, double level, long sweeps, long min_span, double rtol) {
+  const std::size_t n = vector_size(h, "h");
+  const std::size_t K = aD.shape(0);
+  KINOREACH_REQUIRE(n > 0, "h", "expected at least one interval, got none");
+  KINOREACH_REQUIRE(K > 0 && aD.shape(1) == 2 * n, "rows.aD",
+                    "expected shape (K, " + std::to_string(2 * n) + "): two stages per interval");
+  const std::size_t st = row_stride(aD, K, 2 * n, "rows.aD");
+  KINOREACH_REQUIRE(row_stride(bD, K, 2 * n, "rows.bD") == st &&
+                        row_stride(aA, K, 2 * n, "rows.aA") == st &&
+                        row_stride(bA, K, 2 * n, "rows.bA") == st,
+                    "rows", "expected the four coefficient arrays laid out alike");
+  KINOREACH_REQUIRE(guess.ndim() == 2 && guess.shape(0) == n && guess.shape(1) == 2, "guess",
+                    "expected shape (" + std::to_string(n) + ", 2)");
+  if (constant) {
+    KINOREACH_REQUIRE(level >= 0.0 && level <= 1.0, "level",
+                      "must be in [0, 1], got " + kinoreach::repr(level));
+  } else {
+    KINOREACH_REQUIRE(vector_size(zu, "rows.zu") == 2 * n && vector_size(zl, "rows.zl") == 2 * n,
+                      "rows.zu", "expected one inner boundary per stage");
+  }
+  KINOREACH_REQUIRE(sweeps > 0 && min_span > 0, "sweeps", "expected positive sweep limits");
+  kinoreach::require_finite(h.data(), n, "h");
+  double *Y, *y, *F, *D, *A;
+  std::int64_t* mode;
+  Out YY = new_array<double>({n, 2}, Y), yy = new_array<double>({n + 1}, y),
+      FF = new_array<double>({n, 2}, F), DD = new_array<double>({n, 2}, D),
+      AA = new_array<double>({n, 2}, A);
+  OutInt MM = new_array<std::int64_t>({n, 2}, mode);
+  std::copy(guess.data(), guess.data() + 2 * n, Y);
+  const kinoreach::StageRows r{aD.data(), bD.data(), aA.data(), bA.data(), K, 2 * n, st,
+                               zu.data(), zl.data()};
+  kinoreach::NewtonOptions opt;
+  opt.sweeps = static_cast<std::size_t>(sweeps);
+  opt.min_span = static_cast<std::size_t>(min_span);
+  opt.rtol = rtol;
+  std::size_t done;
+  {
+    nb::gil_scoped_release release;  // a window: milliseconds
+    done = kinoreach::gauss_newton(r, constant, level, h.data(), y0, opt, Y, y, F, mode, D, A);
+  }
+  return nb::make_tuple(done, yy, YY, FF, MM, DD, AA);
+}
+
 }  // namespace
 
 void bind_control(nb::module_& m) {
@@ -201,4 +246,8 @@ void bind_control(nb::module_& m) {
   m.def("collocation_field", &field, "aD"_a, "bD"_a, "aA"_a, "bA"_a, "zu"_a, "zl"_a, "Y"_a,
         "constant"_a, "level"_a,
         "(F, dF/dy, mode, D, A) at stage values Y (closed_loop.hpp).");
+  m.def("collocation_newton", &newton, "aD"_a, "bD"_a, "aA"_a, "bA"_a, "zu"_a, "zl"_a, "h"_a,
+        "y0"_a, "guess"_a, "constant"_a, "level"_a, "sweeps"_a, "min_span"_a, "rtol"_a,
+        "(done, y, Y, F, mode, D, A): the Newton solve of the Gauss collocation "
+        "(closed_loop.hpp).");
 }

@@ -111,4 +111,107 @@ void collocation_field(const StageRows& r, bool constant, double level, const do
   }
 }
 
+void linear_scan(const double* phi, const double* psi, std::size_t n, double y0, double* y) {
+  constexpr std::size_t B = 64;
+  y[0] = y0;
+  double start = y0;
+  double a[B], b[B];
+  for (std::size_t lo = 0; lo < n; lo += B) {
+    for (std::size_t i = 0; i < B; ++i) {  // the last block padded with the identity
+      a[i] = lo + i < n ? phi[lo + i] : 1.0;
+      b[i] = lo + i < n ? psi[lo + i] : 0.0;
+    }
+    // (a, b)_i ∘ (a, b)_{i−k}: every i at once from the old values (downwards here)
+    for (std::size_t k = 1; k < B; k *= 2) {
+      for (std::size_t i = B - 1; i >= k; --i) b[i] = a[i] * b[i - k] + b[i];
+      for (std::size_t i = B - 1; i >= k; --i) a[i] = a[i] * a[i - k];
+    }
+    for (std::size_t i = 0; i < B && lo + i < n; ++i) y[lo + i + 1] = a[i] * start + b[i];
+    start = a[B - 1] * start + b[B - 1];
+  }
+}
+
+namespace {
+
+/// NumPy's maximum: NaN if either is NaN.
+inline double np_max(double x, double v) noexcept {
+  return std::isnan(x) || std::isnan(v) ? std::numeric_limits<double>::quiet_NaN()
+                                        : std::max(x, v);
+}
+
+}  // namespace
+
+std::size_t gauss_newton(const StageRows& rows, bool constant, double level, const double* h_all,
+                         double y0, const NewtonOptions& opt, double* Y, double* y_all,
+                         double* F_all, std::int64_t* mode_all, double* D_all, double* A_all) {
+  const std::size_t n = rows.n / 2;
+  // the Butcher tableau of the 2-stage Gauss method (_collocation_grid._A)
+  const double r3 = std::sqrt(3.0);
+  const double a00 = 0.25, a01 = 0.25 - r3 / 6.0, a10 = 0.25 + r3 / 6.0, a11 = 0.25;
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> last(n, inf), J(2 * n), g(2 * n), p1(n), p2(n), q1(n), q2(n), phi(n),
+      psi(n), y(n + 1), nw(2 * n), change(n);
+  y_all[0] = y0;
+  std::size_t done = 0, hi = n;
+  std::vector<std::size_t> advances{n, n};
+  for (std::size_t sweep = 0; sweep < opt.sweeps; ++sweep) {
+    const std::size_t lo = done;
+    if (sweep >= 2) {
+      const std::size_t adv = std::max(advances[advances.size() - 1],
+                                       advances[advances.size() - 2]);
+      hi = std::min(n, lo + std::max(opt.min_span, 4 * adv));
+    }
+    const std::size_t m = hi - lo;
+    StageRows r = rows;  // the stages of intervals lo .. hi − 1
+    r.aD += 2 * lo, r.bD += 2 * lo, r.aA += 2 * lo, r.bA += 2 * lo;
+    r.zu += 2 * lo, r.zl += 2 * lo;
+    r.n = 2 * m;
+    double* Yw = Y + 2 * lo;
+    collocation_field(r, constant, level, Yw, F_all + 2 * lo, J.data(), mode_all + 2 * lo,
+                      D_all + 2 * lo, A_all + 2 * lo);
+    const double* F = F_all + 2 * lo;
+    for (std::size_t k = 0; k < m; ++k) {
+      const double h = h_all[lo + k], J0 = J[2 * k], J1 = J[2 * k + 1];
+      const double g0 = F[2 * k] - J0 * Yw[2 * k], g1 = F[2 * k + 1] - J1 * Yw[2 * k + 1];
+      // (I − h A diag J) Y = y_k e + h A g, a 2×2 system per interval
+      const double m11 = 1.0 - h * a00 * J0, m12 = -h * a01 * J1;
+      const double m21 = -h * a10 * J0, m22 = 1.0 - h * a11 * J1;
+      const double det = m11 * m22 - m12 * m21;
+      const double r1 = h * (a00 * g0 + a01 * g1), r2 = h * (a10 * g0 + a11 * g1);
+      p1[k] = (m22 - m12) / det;
+      p2[k] = (m11 - m21) / det;
+      q1[k] = (m22 * r1 - m12 * r2) / det;
+      q2[k] = (m11 * r2 - m21 * r1) / det;
+      phi[k] = 1.0 + 0.5 * h * (J0 * p1[k] + J1 * p2[k]);
+      psi[k] = 0.5 * h * (g0 + g1 + J0 * q1[k] + J1 * q2[k]);
+    }
+    linear_scan(phi.data(), psi.data(), m, y_all[lo], y.data());
+    std::size_t first_bad = m;
+    for (std::size_t k = 0; k < m; ++k) {
+      const double n0 = y[k] * p1[k] + q1[k], n1 = y[k] * p2[k] + q2[k];
+      nw[2 * k] = n0;
+      nw[2 * k + 1] = n1;
+      const double ch = np_max(std::fabs(n0 - Yw[2 * k]), std::fabs(n1 - Yw[2 * k + 1]));
+      change[k] = ch;
+      // the error left after this sweep: the change itself, or change² / last once
+      // Newton converges fast (from the contraction of the last two)
+      const double prev = last[lo + k];
+      const double rho = (prev > 0.0 && prev < inf) ? ch / prev : 1.0;
+      const double left = rho < 0.5 ? ch * rho / (1.0 - rho) : ch;
+      const bool ok = left <= opt.rtol * np_max(std::fabs(n0), std::fabs(n1));
+      if (!ok && first_bad == m) first_bad = k;
+    }
+    for (std::size_t k = 0; k < m; ++k) y_all[lo + k + 1] = y[k + 1];
+    done = lo + first_bad;
+    advances.push_back(done - lo);
+    // where the iterate is not finite or not positive, keep the last one
+    for (std::size_t j = 0; j < 2 * m; ++j) {
+      if (std::isfinite(nw[j]) && nw[j] > 0.0) Yw[j] = nw[j];
+    }
+    for (std::size_t k = 0; k < m; ++k) last[lo + k] = change[k];
+    if (done == n) break;
+  }
+  return done;
+}
+
 }  // namespace kinoreach

@@ -107,10 +107,17 @@ void ControllerTable::lambda_batch(const double* s, const double* sd, std::size_
 
 void ControllerTable::inner_batch(const double* s, std::size_t n, double* zu,
                                   double* zl) const noexcept {
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    k = interval(s[i], k);
-    inner(s[i], k, zu[i], zl[i]);
+  constexpr std::size_t kBlock = 256;  // as lambda_batch
+  std::size_t k[kBlock];
+  double t[kBlock];
+  std::size_t hint = 0;
+  for (std::size_t a = 0; a < n; a += kBlock) {
+    const std::size_t m = std::min(kBlock, n - a);
+    for (std::size_t i = 0; i < m; ++i) {
+      hint = k[i] = interval(s[a + i], hint);
+      t[i] = local(s[a + i], hint);
+    }
+    for (std::size_t i = 0; i < m; ++i) inner_at(k[i], t[i], zu[a + i], zl[a + i]);
   }
 }
 

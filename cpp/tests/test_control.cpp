@@ -157,6 +157,44 @@ void test_field() {
   CHECK(std::isnan(F[1]) && mode[1] / 3 == 0);
 }
 
+void test_scan_and_newton() {
+  // the scan equals the plain recurrence (to rounding) across several blocks of 64
+  const std::size_t n = 150;
+  std::vector<double> phi(n), psi(n), y(n + 1);
+  for (std::size_t k = 0; k < n; ++k) {
+    phi[k] = 1.0 + 0.001 * static_cast<double>(k % 7);
+    psi[k] = 0.01 * static_cast<double>(k % 5) - 0.02;
+  }
+  kinoreach::linear_scan(phi.data(), psi.data(), n, 0.5, y.data());
+  double ref = 0.5;
+  CHECK(y[0] == 0.5);
+  for (std::size_t k = 0; k < n; ++k) {
+    ref = phi[k] * ref + psi[k];
+    CHECK(std::fabs(y[k + 1] - ref) <= 1e-13 * std::fabs(ref) + 1e-15);
+  }
+  // one row with D = A = 1 (aD = 1, aA = 1): F = 2 whatever λ, so y = y0 + 2 s exactly
+  // after one sweep (Gauss collocation integrates constants exactly)
+  const std::size_t m = 10;
+  std::vector<double> aD(2 * m, 1.0), bD(2 * m, 0.0), aA(2 * m, 1.0), bA(2 * m, 0.0);
+  std::vector<double> zu(2 * m, 2.0), zl(2 * m, 1.0), h(m, 0.1), Y(2 * m, 1.0), yy(m + 1),
+      F(2 * m), D(2 * m), A(2 * m);
+  std::vector<std::int64_t> mode(2 * m);
+  const kinoreach::StageRows r{aD.data(), bD.data(), aA.data(), bA.data(), 1, 2 * m, 2 * m,
+                               zu.data(), zl.data()};
+  const std::size_t done = kinoreach::gauss_newton(r, false, 0.0, h.data(), 1.0, {}, Y.data(),
+                                                   yy.data(), F.data(), mode.data(), D.data(),
+                                                   A.data());
+  CHECK(done == m);
+  for (std::size_t k = 0; k <= m; ++k) {
+    CHECK(std::fabs(yy[k] - (1.0 + 0.2 * static_cast<double>(k))) <= 1e-13);
+  }
+  for (std::size_t j = 0; j < 2 * m; ++j) CHECK(F[j] == 2.0 && D[j] == 1.0 && A[j] == 1.0);
+  // stage values that are not numbers converge nowhere: no prefix
+  std::vector<double> bad(2 * m, kNaN);
+  CHECK(kinoreach::gauss_newton(r, true, 0.5, h.data(), kNaN, {}, bad.data(), yy.data(),
+                                F.data(), mode.data(), D.data(), A.data()) == 0);
+}
+
 }  // namespace
 
 int main() {
@@ -164,6 +202,7 @@ int main() {
   test_table_checks();
   test_affine_rows();
   test_field();
+  test_scan_and_newton();
   if (failures) {
     std::fprintf(stderr, "%d failure(s)\n", failures);
     return 1;

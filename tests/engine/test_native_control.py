@@ -289,3 +289,32 @@ def test_the_engine_of_simulate_is_validated(ur10):
     with pytest.raises(InvalidInputError) as err:
         kr.simulate(problem, ras.controller(), [0.0, 0.0], ras.target, engine="numba")
     assert err.value.field == "engine"
+
+
+@pytest.mark.parametrize("guess_kind", ["band", "flat", "nan"])
+def test_the_newton_solve_is_the_reference_bit_for_bit(ur10, guess_kind):
+    """One window of the UR10 run from several first guesses: the same converged
+    prefix (all of it, part of it or none) with the same stages, nodes and field."""
+    from kinoreach.motion import _collocation as col
+    from kinoreach.motion._collocation_grid import _grid
+
+    problem, ras = ur10
+    ctrl = ras.controller()
+    py, nat = _field_pair(problem, ctrl)
+    s = _grid(py, 0.3, 0.4)[:3001]
+    st = _stages(s)
+    rows = py.rows(st)
+    y0 = float(ras.lower([0.3])[0] + 0.5 * (ras.upper([0.3])[0] - ras.lower([0.3])[0])) ** 2
+    guess = {"band": col._band_guess(py, st.reshape(-1, 2), 0.3, y0, 0.0),
+             "flat": np.full((s.size - 1, 2), 4.0 * y0),
+             "nan": np.full((s.size - 1, 2), np.nan)}[guess_kind]
+    with np.errstate(all="ignore"):
+        want = col._newton(py, s, rows, y0, guess)
+    got = col._newton(nat, s, rows, y0, guess)
+    if guess_kind == "nan":
+        assert want is None and got is None
+        return
+    assert want is not None and got is not None
+    for name in ("s", "y", "Y", "F", "mode", "D", "A"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+    assert want.s.size > 100

@@ -9,6 +9,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include "kinoreach/candidates.hpp"
 #include "kinoreach/path_dynamics.hpp"
@@ -42,5 +43,28 @@ struct StageRows {
 void collocation_field(const StageRows& r, bool constant, double level, const double* Y,
                        double* F, double* J, std::int64_t* mode, double* D,
                        double* A) noexcept;
+
+/// y_0 = y0, y_{k+1} = φ_k y_k + ψ_k (k < n) into y[0..n]: the blocked prefix scan of
+/// the reference (_collocation._scan: Hillis–Steele inside blocks of 64, the blocks
+/// chained in order), with its rounding.
+void linear_scan(const double* phi, const double* psi, std::size_t n, double y0, double* y);
+
+/// Parameters of the Newton solve of the 2-stage Gauss collocation equations.
+struct NewtonOptions {
+  std::size_t sweeps = 12;     // sweeps before giving up on the rest
+  std::size_t min_span = 512;  // after two sweeps, a sweep covers at least this many ...
+  double rtol = 1e-14;         // ... and its stages converge to this relative change
+};
+
+/// The solve of _collocation._newton on a grid of n intervals (widths h) from
+/// y(s_0) = y0: `rows` holds the 2n stages' coefficients, `Y` (2n, the first guess)
+/// is overwritten with the iterate, y (n + 1) the node values and F, mode, D, A (2n)
+/// the field at the previous iterate. Returns the converged prefix: the number of
+/// intervals (0 if not even the first converged). Each sweep linearises the field at
+/// the current stages, solves each interval's 2×2 system and chains the intervals by
+/// linear_scan (y_{k+1} = Φ_k y_k + ψ_k), exactly as the reference.
+std::size_t gauss_newton(const StageRows& rows, bool constant, double level, const double* h,
+                         double y0, const NewtonOptions& opt, double* Y, double* y, double* F,
+                         std::int64_t* mode, double* D, double* A);
 
 }  // namespace kinoreach

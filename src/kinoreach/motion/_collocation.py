@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 
 from ..flow import _exact as frozen
 from ..tolerances import COLLOCATION_NEWTON_RTOL as NEWTON_RTOL
+from . import _native
 from ._collocation_field import _Field, _Rows
 from ._collocation_grid import (
     _A,
@@ -141,6 +142,8 @@ def _newton(field: _Field, s: Array, rows: _Rows, y0: float, guess: Array
     start on: the result covers the longest prefix of intervals that converged (all
     of them, or fewer after NEWTON_SWEEPS sweeps); None if not even the first did."""
     h_all = np.diff(s)
+    if field.native:
+        return _native_newton(field, s, h_all, rows, y0, guess)
     n = h_all.size
     Y = guess.copy()
     last = np.full(n, np.inf)
@@ -207,6 +210,18 @@ def _newton(field: _Field, s: Array, rows: _Rows, y0: float, guess: Array
     k = done
     return _Solution(s[:k + 1], y_all[:k + 1], Y[:k], F_all[:k], mode_all[:k], D_all[:k],
                      A_all[:k])
+
+
+def _native_newton(field: _Field, s: Array, h: Array, rows: _Rows, y0: float, guess: Array
+                   ) -> _Solution | None:
+    """:func:`_newton` by the compiled engine (closed_loop.hpp: the same operations)."""
+    level = float(field.controller.level) if field.constant else None
+    done, y, Y, F, mode, D, A = _native.newton(rows, h, y0, guess, level, NEWTON_SWEEPS,
+                                               MIN_SPAN, NEWTON_RTOL)
+    if done == 0:
+        return None
+    k = done
+    return _Solution(s[:k + 1], y[:k + 1], Y[:k], F[:k], mode[:k], D[:k], A[:k])
 
 
 def _collocation_y(sol: _Solution, k: NDArray[np.intp], theta: Array) -> Array:

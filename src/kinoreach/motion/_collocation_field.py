@@ -58,7 +58,7 @@ class _Field:
         self.loop = loop
         self.constant = getattr(controller, "level", None) is not None
         #: F, dF/dy and the mode by the compiled engine (closed_loop.hpp), bit for bit
-        self._native = native
+        self.native = native
         #: the cache's native copy, for the rows' coefficients (closed form only)
         self._dyn = None
         #: the cache's polynomials the rows are made of (M, C, g; and q', q'' for
@@ -132,7 +132,7 @@ class _Field:
 
     def evaluate(self, r: _Rows, Y: Array) -> tuple[Array, Array, Array, Array, Array]:
         """``(F, dF/dy, mode, D, A)`` at stage values ``Y`` (same shape as r.zu)."""
-        if self._native:
+        if self.native:
             return _native.field(r.aD, r.bD, r.aA, r.bA, r.zu, r.zl, Y,  # type: ignore[return-value]
                                  float(self.controller.level) if self.constant else None)
         K, n = r.aD.shape

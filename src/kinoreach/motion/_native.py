@@ -79,3 +79,16 @@ def field(aD: Array, bD: Array, aA: Array, bA: Array, zu: Array, zl: Array, Y: A
     return _call(native().collocation_field, aD, bD, aA, bA, _array(zu, "rows.zu"),
                  _array(zl, "rows.zl"), _array(Y, "Y"), level is not None,
                  0.0 if level is None else float(level))
+
+
+def newton(rows: Any, h: Array, y0: float, guess: Array, level: float | None, sweeps: int,
+           min_span: int, rtol: float) -> tuple[int, Array, Array, Array, NDArray[np.int64],
+                                                 Array, Array]:
+    """The Newton solve of the Gauss collocation on a grid of widths ``h``
+    (:func:`kinoreach.motion._collocation._newton`, bit for bit): ``(done, y, Y, F,
+    mode, D, A)``, ``done`` intervals converged; ``rows`` the stages' coefficients."""
+    return _call(native().collocation_newton, rows.aD, rows.bD, rows.aA, rows.bA,
+                 _array(rows.zu, "rows.zu"), _array(rows.zl, "rows.zl"), _array(h, "h"),
+                 float(y0), _array(guess, "guess"), level is not None,
+                 0.0 if level is None else float(level), int(sweeps), int(min_span),
+                 float(rtol))
