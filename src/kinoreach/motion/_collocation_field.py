@@ -60,7 +60,7 @@ class _Field:
         #: F, dF/dy and the mode by the compiled engine (closed_loop.hpp), bit for bit
         self.native = native
         #: the cache's native copy, for the rows' coefficients (closed form only)
-        self._dyn = None
+        self._dyn: _native.NativeDynamics | None = None
         #: the cache's polynomials the rows are made of (M, C, g; and q', q'' for
         #: acceleration rows), for problems whose limits are constant (closed form)
         self._mcg: Array | None = None

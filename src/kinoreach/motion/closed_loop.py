@@ -400,7 +400,7 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         at its default rtol is ~5e-9 off.
     engine
         Who evaluates the collocation's right-hand side (the rows' coefficients from
-        the dynamics cache, F, dF/dy and the mode): ``"auto"`` (the compiled engine,
+        the dynamics cache, F, dF/dy and the mode) and runs its Newton solve: ``"auto"`` (the compiled engine,
         cpp/include/kinoreach/closed_loop.hpp, where ``kinoreach._core`` imports),
         ``"native"`` or ``"python"`` (the NumPy reference). Both give the same values
         bit for bit, so the run is the same.
@@ -423,6 +423,7 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
     """
     dt, t_max, rtol, atol, leave_tol, max_step, max_evaluations = _validate(
         problem, controller, target, dt, t_max, rtol, atol, leave_tol, max_step, max_evaluations)
+    native = use_native(engine)
     x0 = as_vector(x0, "x0", 2)
     c = target.s
     loop = _ClosedLoop(problem, controller, max_evaluations)
@@ -444,7 +445,6 @@ def simulate(problem: Problem, controller: Controller, x0: ArrayLike, target: Ta
         raise InvalidInputError(f"method: expected one of {', '.join(METHODS)}, got "
                                 f"{method!r}", field="method")
     fast = method == "collocation" and _collocation.applies(problem, controller)
-    native = use_native(engine)
     t0, s0, sd0 = 0.0, float(x0[0]), float(x0[1])
     # a time phase that ended at ṡ = 2 SD_FLOOR hands over to s even where its event
     # located the crossing a rounding below that (else the next time phase stops at once)

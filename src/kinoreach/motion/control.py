@@ -196,7 +196,7 @@ class ActuationController:
 
     def __reduce__(self) -> tuple[Any, ...]:
         # rebuilt from the table's arguments: the compiled table is no Python object
-        return (_rebuild, (self.s, self.upper_sq, self.lower_sq, self.band,
+        return (_rebuild, (type(self), self.s, self.upper_sq, self.lower_sq, self.band,
                            self.upper_slope, self.lower_slope, self.engine))
 
     @classmethod
@@ -344,12 +344,12 @@ class ActuationController:
         return lam
 
 
-def _rebuild(s: Array, upper_sq: Array, lower_sq: Array, band: Array,
-             upper_slope: Array | None, lower_slope: Array | None,
+def _rebuild(cls: type[ActuationController], s: Array, upper_sq: Array, lower_sq: Array,
+             band: Array, upper_slope: Array | None, lower_slope: Array | None,
              engine: str) -> ActuationController:
-    """An ActuationController from its arguments (unpickling)."""
-    return ActuationController(s=s, upper_sq=upper_sq, lower_sq=lower_sq, band=band,
-                               upper_slope=upper_slope, lower_slope=lower_slope, engine=engine)
+    """An ActuationController (or subclass) from its arguments (unpickling)."""
+    return cls(s=s, upper_sq=upper_sq, lower_sq=lower_sq, band=band,
+               upper_slope=upper_slope, lower_slope=lower_slope, engine=engine)
 
 
 #: an accepted interval of the table: ends a, b, end slopes (upper, lower), error
