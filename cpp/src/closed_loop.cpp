@@ -44,11 +44,19 @@ void affine_rows_batch(const PathDynamics& dyn, const ConstantRows& rows, const 
   const std::size_t nv = dyn.nv();
   std::vector<double> cols(5 * nv);  // [q', q'', M, C, g]
   RowValues v(rows.rows());
+  const std::size_t last = dyn.n_panels() - 1;
+  std::size_t k = 0;
   for (std::size_t j = 0; j < n; ++j) {
+    // the panel of s (side "right"): the last one's if it holds s (the stages come in
+    // order), else the cache's search
+    const double x = s[j];
+    if (!(dyn.start(k) <= x && (k == last || x < dyn.start(k + 1)))) {
+      k = dyn.panel(x, Side::right);
+    }
     if (rows.n_blocks == 0) {  // the torque rows alone: M, C, g (no q', q'')
-      dyn.values(s[j], Side::right, 3 * nv, 6 * nv, cols.data() + 2 * nv);
+      dyn.values_in(k, x, 3 * nv, 6 * nv, cols.data() + 2 * nv);
     } else {
-      dyn.values(s[j], Side::right, nv, 6 * nv, cols.data());
+      dyn.values_in(k, x, nv, 6 * nv, cols.data());
     }
     v.fill(cols.data(), nv, rows.n_blocks);
     affine_rows(rows, v, aD + j, bD + j, aA + j, bA + j, n);

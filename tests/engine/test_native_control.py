@@ -215,6 +215,9 @@ def _assert_fields_equal(problem, ctrl, s_lo: float, s_hi: float, seed: int) -> 
     r_py, r_nat = py.rows(st), nat.rows(st)
     for a, b in zip(r_py.fields(), r_nat.fields()):
         np.testing.assert_array_equal(a, b)
+    scattered = rng.permutation(st)  # each point's own panel, not the last one's
+    for a, b in zip(py.rows(scattered).fields(), nat.rows(scattered).fields()):
+        np.testing.assert_array_equal(a, b)
     zu, zl = r_py.zu, r_py.zl
     Y = (zl + rng.uniform(-0.3, 1.3, st.size) * (zu - zl)) ** 2 if not py.constant \
         else rng.uniform(0.0, 4.0, st.size)
