@@ -321,3 +321,21 @@ def test_the_newton_solve_is_the_reference_bit_for_bit(ur10, guess_kind):
     for name in ("s", "y", "Y", "F", "mode", "D", "A"):
         np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
     assert want.s.size > 100
+
+
+def test_without_the_engine_auto_is_the_reference_and_native_is_refused(ur10, monkeypatch):
+    from kinoreach import engine
+
+    problem, ras = ur10
+    table = ras.controller()
+    monkeypatch.setattr(engine, "_CORE", None)  # as in a source checkout without a build
+    kw = dict(s=table.s, upper_sq=table.upper_sq, lower_sq=table.lower_sq, band=table.band,
+              upper_slope=table.upper_slope, lower_slope=table.lower_slope)
+    assert ActuationController(**kw)._native is None
+    with pytest.raises(InvalidInputError) as err:
+        ActuationController(**kw, engine="native")
+    assert err.value.field == "engine"
+    ctrl = ActuationController(**kw, engine="python")
+    with pytest.raises(InvalidInputError) as err:
+        kr.simulate(problem, ctrl, [0.0, 0.0], ras.target, engine="native")
+    assert err.value.field == "engine"
