@@ -29,7 +29,8 @@ if(KINOREACH_SANITIZE)
 endif()
 
 add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp
-            cpp/src/closed_form.cpp cpp/src/extreme.cpp)
+            cpp/src/closed_form.cpp cpp/src/extreme.cpp cpp/src/columns.cpp
+            cpp/src/condition.cpp)
 target_include_directories(kinoreach_kernels PUBLIC cpp/include)
 kinoreach_strict(kinoreach_kernels)
 
@@ -37,7 +38,7 @@ if(SKBUILD)
   find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module
                ${SKBUILD_SABI_COMPONENT})
   find_package(nanobind CONFIG REQUIRED)
-  nanobind_add_module(_core NOMINSIZE cpp/bindings.cpp)
+  nanobind_add_module(_core NOMINSIZE cpp/bindings.cpp cpp/bind_sets.cpp)
   target_link_libraries(_core PRIVATE kinoreach_kernels)
   kinoreach_strict(_core)
   install(TARGETS _core LIBRARY DESTINATION kinoreach)

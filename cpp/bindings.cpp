@@ -30,6 +30,9 @@
 namespace nb = nanobind;
 using namespace nb::literals;
 
+// the reach-avoid set kernels (bind_sets.cpp)
+void kinoreach_bind_sets(nb::module_& m);
+
 namespace {
 
 using kinoreach::InvalidInput;
@@ -368,6 +371,8 @@ NB_MODULE(_core, m) {
           },
           "dyn"_a, "tau_min"_a, "tau_max"_a, "n_blocks"_a, "beta_floor"_a, "v_max"_a)
       .def_prop_ro("n_rows", &kinoreach::ClosedFormSet::n_rows);
+
+  kinoreach_bind_sets(m);
 
   m.def("backward_extreme", &backward_extreme, "xset"_a, "s0"_a, "sd0"_a, "lam"_a, "s_stop"_a,
         "rtol"_a, "atol"_a, "max_step"_a, "max_steps"_a, "grid"_a, "tangents"_a,

@@ -63,10 +63,10 @@ PathDynamics::PathDynamics(std::vector<double> coef, std::vector<double> starts,
               ", got " + repr(s_hi_));
 
   // panel-major copies; the derivative coefficients as the reference forms them:
-  // coef[d] * (degree − d) / half, for the M, C, g columns
-  const std::size_t w3 = 3 * nv_;
+  // coef[d] * (degree − d) / half, for the q'', M, C, g columns
+  const std::size_t w4 = 4 * nv_;
   coef_.resize(n_panels_ * terms * width_);
-  dcoef_.resize(n_panels_ * degree_ * w3);
+  dcoef_.resize(n_panels_ * degree_ * w4);
   for (std::size_t d = 0; d < terms; ++d) {
     for (std::size_t k = 0; k < n_panels_; ++k) {
       const double* src = coef.data() + (d * n_panels_ + k) * width_;
@@ -74,8 +74,8 @@ PathDynamics::PathDynamics(std::vector<double> coef, std::vector<double> starts,
                                                        (k * terms + d) * width_));
       if (d < degree_) {
         const double power = static_cast<double>(degree_ - d);
-        double* dst = dcoef_.data() + (k * degree_ + d) * w3;
-        for (std::size_t c = 0; c < w3; ++c) dst[c] = src[kM * nv_ + c] * power / half_[k];
+        double* dst = dcoef_.data() + (k * degree_ + d) * w4;
+        for (std::size_t c = 0; c < w4; ++c) dst[c] = src[kDdq * nv_ + c] * power / half_[k];
       }
     }
   }
@@ -116,20 +116,29 @@ void PathDynamics::values_in(std::size_t k, double s, std::size_t first, std::si
   }
 }
 
-void PathDynamics::derivatives(double s, Side side, double* out) const noexcept {
+void PathDynamics::slopes(double s, Side side, std::size_t first, std::size_t last,
+                          double* out) const noexcept {
   const std::size_t k = panel(s, side);
   const double u = (s - centres_[k]) / half_[k];
-  const std::size_t w3 = 3 * nv_;
+  const std::size_t w4 = 4 * nv_;
   if (degree_ == 0) {  // constant panels: zero slopes
-    std::fill(out, out + w3, 0.0);
+    std::fill(out, out + (last - first), 0.0);
     return;
   }
-  const double* c = dcoef_.data() + k * degree_ * w3;
-  std::copy(c, c + w3, out);
+  const double* c = dcoef_.data() + k * degree_ * w4;
+  for (std::size_t j = first; j < last; ++j) out[j - first] = c[j];
   for (std::size_t d = 1; d < degree_; ++d) {
-    const double* cd = c + d * w3;
-    for (std::size_t j = 0; j < w3; ++j) out[j] = out[j] * u + cd[j];
+    const double* cd = c + d * w4;
+    for (std::size_t j = first; j < last; ++j) out[j - first] = out[j - first] * u + cd[j];
   }
+}
+
+void PathDynamics::derivatives(double s, Side side, double* out) const noexcept {
+  slopes(s, side, nv_, 4 * nv_, out);
+}
+
+void PathDynamics::third(double s, Side side, double* out) const noexcept {
+  slopes(s, side, 0, nv_, out);
 }
 
 }  // namespace kinoreach

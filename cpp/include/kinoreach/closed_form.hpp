@@ -30,6 +30,7 @@ class ClosedFormSet {
   const ConstantRows& rows() const noexcept { return rows_; }
   std::size_t nv() const noexcept { return rows_.nv; }
   std::size_t n_rows() const noexcept { return rows_.rows(); }
+  double beta_floor() const noexcept { return beta_floor_; }
   /// number of row groups whose "inertia" can vanish: M (torque) and q' (acceleration)
   std::size_t n_groups() const noexcept { return rows_.n_blocks > 0 ? 2 : 1; }
 

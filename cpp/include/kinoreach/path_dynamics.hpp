@@ -73,13 +73,21 @@ class PathDynamics {
   /// polynomials, one-sided at a panel boundary as `side` says).
   void derivatives(double s, Side side, double* out) const noexcept;
 
+  /// q‴ at s: d/ds of q'' (nv values, one-sided at a panel boundary as `side` says),
+  /// the slope of the C of a joint acceleration row.
+  void third(double s, Side side, double* out) const noexcept;
+
  private:
   std::size_t nv_, width_, degree_, n_panels_;
   double s_lo_, s_hi_;
   std::vector<double> starts_, half_, centres_;
+  /// Columns [first, last) of d/ds of [q'', M, C, g] at s.
+  void slopes(double s, Side side, std::size_t first, std::size_t last,
+              double* out) const noexcept;
+
   // panel-major copies of the polynomials: (n_panels, degree + 1, width) for the values,
-  // (n_panels, degree, 3 nv) for d/ds of M, C, g with coefficient (c · power) / half,
-  // computed once as the reference computes it
+  // (n_panels, degree, 4 nv) for d/ds of q'', M, C, g with coefficient (c · power) /
+  // half, computed once as the reference computes it
   std::vector<double> coef_, dcoef_;
 };
 

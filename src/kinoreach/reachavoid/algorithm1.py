@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from .._util.validation import EPS_MIN, MAX_MAGNITUDE, N_SCAN_MAX, N_SCAN_MIN, as_int, as_scalar
+from ..engine.sets import scope as engine_scope
 from ..errors import InfeasibleError, IntegrationError, InvalidInputError
 from ..flow.backward import integrate_backward
 from ..flow.extreme import ExtremeTrajectory
@@ -144,6 +145,14 @@ def reach_avoid_set(problem: Problem, target: Target, eps: float = 0.01, *,
             f"{options!r:.60}", field="options")
     n_scan = as_int(n_scan, "n_scan", N_SCAN_MIN, N_SCAN_MAX)
     options = options or IntegrationOptions()
+    # the set kernels (boundary table, kinks, condition (21)) follow options.engine too
+    with engine_scope(options.engine):
+        return _reach_avoid_set(problem, target, eps, options, n_scan)
+
+
+def _reach_avoid_set(problem: Problem, target: Target, eps: float,
+                     options: IntegrationOptions, n_scan: int) -> ReachAvoidSet:
+    """:func:`reach_avoid_set` on checked arguments."""
     t0 = time.perf_counter()
     target.check_inside(problem)  # X_T ⊂ X (16)
     c = target.s

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._util.roots import illinois
 from .._util.validation import as_s_array
+from ..engine.sets import columns_for
 from ..model.dynamics import PathSample
 from ..tolerances import END_PROBE, ZERO_INERTIA_RTOL
 from ..xset.candidates import accel_bound, active, inertia_scale
@@ -200,8 +201,11 @@ def _inside(problem: Problem, end: Array, ref: Array) -> Array:
     over the band |M_i| ≤ ZERO_INERTIA_RTOL · max_j |M_j| about it: D jumps there);
     at most half-way to ``ref``."""
     rows = problem.rows
+    nat = columns_for(problem.xset)
 
     def zero_rows(s: Array) -> NDArray[np.bool_]:  # as in the D of condition (21)
+        if nat is not None and nat.covers(s):
+            return nat.zero_rows(s)
         absM = np.abs(rows.sample(problem.sample(s)).M)
         return absM <= ZERO_INERTIA_RTOL * inertia_scale(absM, rows.groups)
 
@@ -226,8 +230,12 @@ def _condition_with(problem: Problem, side: Side, s: Array, cand: NDArray[np.int
     out = np.empty(s.size)
     known = cand >= 0
     if known.any() and problem.xset.knows_candidate(side, s[known], cand[known]):
-        out[known] = _condition(problem, side, *problem.xset.known_candidate_with_slope(
-            side, s[known], cand[known], direction))
+        nat = columns_for(problem.xset)
+        if nat is not None and nat.covers(s[known]):  # the same values, natively
+            out[known] = nat.condition_known(s[known], cand[known], side, direction)
+        else:
+            out[known] = _condition(problem, side, *problem.xset.known_candidate_with_slope(
+                side, s[known], cand[known], direction))
     else:
         known[:] = False
     if not known.all():

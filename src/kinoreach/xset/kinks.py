@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._util.roots import illinois
+from ..engine.sets import NativeColumns, columns_for
 from ..model.limits import StateLimit
 from ..tolerances import KINK_XTOL
 from .candidates import Side, active
@@ -33,6 +34,49 @@ _KINK_PROBE = 4 * KINK_XTOL
 _MAX_CHAIN = 64
 
 
+class KinkSource:
+    """The evaluations the kink search makes at points off the table: the candidate
+    columns of one side, their active candidate, the difference of two pair candidates
+    and the inertia of a row. From the native kernels (:mod:`kinoreach.engine.sets`,
+    the same values bit for bit) where the evaluator has them and the cache covers the
+    points, else from the evaluator itself."""
+
+    def __init__(self, xset: Evaluator, native: NativeColumns | None = None) -> None:
+        self.xset = xset
+        self.native = native
+        self.layout = xset.layout
+
+    def _nat(self, s: Array) -> NativeColumns | None:
+        return self.native if self.native is not None and self.native.covers(s) else None
+
+    def columns(self, side: Side, s: Array) -> Array:
+        nat = self._nat(s)
+        if nat is not None:
+            return nat.columns(s, side)
+        return self.xset.candidates.side(side, self.xset.sample(s))
+
+    def active(self, side: Side, s: Array) -> NDArray[np.intp]:
+        nat = self._nat(s)
+        if nat is not None:
+            return nat.active(s, side)
+        return active(self.xset.candidates.side(side, self.xset.sample(s)), side)
+
+    def pair_difference(self, side: Side, s: Array, ka: NDArray[np.intp],
+                        kb: NDArray[np.intp]) -> Array:
+        nat = self._nat(s)
+        if nat is not None and side == "upper" and self.layout.is_pair(side, ka).all() \
+                and self.layout.is_pair(side, kb).all():
+            return nat.pair_difference(s, ka, kb)
+        return self.xset.pair_difference(side, s, ka, kb)
+
+    def row_inertia(self, s: Array, rows: NDArray[np.intp]) -> Array:
+        """M of row ``rows[i]`` at ``s[i]`` (:class:`~kinoreach.xset.rows.AffineRows`)."""
+        nat = self._nat(s)
+        if nat is not None:
+            return nat.row_inertia(s, rows)
+        return self.xset.candidates.rows.sample(self.xset.sample(s)).M[np.arange(s.size), rows]
+
+
 def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimit], side: Side,
                lo: float, hi: float) -> Array:
     """s-values in (lo, hi) where the active candidate of C_u (or C_l) changes.
@@ -50,6 +94,7 @@ def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimi
     """
     if not hi > lo:
         return np.empty(0)
+    src = KinkSource(xset, columns_for(xset))
     inner, rows = table.scan_points(lo, hi)
     grid = np.concatenate([[lo], inner, [hi]])
     inertia = xset.candidates.rows.sample  # M of every row: torques, then accelerations
@@ -74,9 +119,9 @@ def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimi
 
         def cols(i: NDArray[np.intp]) -> Array:
             return cols_all[i]
-    out = _switch_kinks(xset, side, grid, act, cols)
-    out += hidden_zero_inertia(xset, side, grid, act, M_grid).tolist()
-    out += _missed_switches(xset, side, grid, act, out)
+    out = _switch_kinks(src, side, grid, act, cols)
+    out += hidden_zero_inertia(src, side, grid, act, M_grid).tolist()
+    out += _missed_switches(src, side, grid, act, out)
     for index, lim in enumerate(limits):
         bps = lim.breakpoints()
         if bps.size == 0:
@@ -85,12 +130,12 @@ def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimi
         if col is None:
             continue
         for b in bps[(bps > lo) & (bps < hi)]:
-            if active(xset.candidates.side(side, xset.sample(np.array([b]))), side)[0] == col:
+            if src.active(side, np.array([b]))[0] == col:
                 out.append(float(b))
     return np.unique(np.asarray(out, dtype=float))
 
 
-def _switch_kinks(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp],
+def _switch_kinks(src: KinkSource, side: Side, grid: Array, act: NDArray[np.intp],
                   cols: Callable[[NDArray[np.intp]], Array], depth: int = 0) -> list[float]:
     """The changes of the active candidate ``act`` between the points of ``grid``
     (``cols(i)``: the candidates at grid points ``i``), each cell with a change checked
@@ -100,7 +145,7 @@ def _switch_kinks(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp
     if switch.size and depth < _CELL_DEPTH:
         a, b = grid[switch], grid[switch + 1]
         sub = a[:, None] + (b - a)[:, None] * _CELL_FRACTIONS[None, :]
-        sub_cols = xset.candidates.side(side, xset.sample(sub.ravel()))
+        sub_cols = src.columns(side, sub.ravel())
         m = _CELL_FRACTIONS.size
         seq = np.column_stack([act[switch], active(sub_cols, side).reshape(-1, m),
                                act[switch + 1]])
@@ -108,7 +153,7 @@ def _switch_kinks(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp
         for c in np.flatnonzero(multi).tolist():
             k = switch[c:c + 1]
             cell = np.concatenate([cols(k), sub_cols[c * m:(c + 1) * m], cols(k + 1)])
-            out += _switch_kinks(xset, side, np.concatenate([a[c:c + 1], sub[c], b[c:c + 1]]),
+            out += _switch_kinks(src, side, np.concatenate([a[c:c + 1], sub[c], b[c:c + 1]]),
                                  seq[c], cell.__getitem__, depth + 1)
         switch = switch[~multi]
     if switch.size:
@@ -122,23 +167,23 @@ def _switch_kinks(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp
         idx = np.flatnonzero(crossing)
         if idx.size:
             ka_c, kb_c = ka[idx], kb[idx]
-            out += illinois(lambda x, k: xset.pair_difference(side, x, ka_c[k], kb_c[k]),
+            out += illinois(lambda x, k: src.pair_difference(side, x, ka_c[k], kb_c[k]),
                             grid[switch[idx]], grid[switch[idx] + 1], fa[idx], fb[idx],
                             xtol=KINK_XTOL).tolist()
         other = np.flatnonzero(~crossing)
         if other.size:
             a_o, b_o = grid[switch[other]], grid[switch[other] + 1]
             # the active pair is relabelled where a joint they share loses its inertia
-            zero = xset.shared_zero_inertia(side, a_o, b_o, ka[other], kb[other])
+            zero = src.xset.shared_zero_inertia(side, a_o, b_o, ka[other], kb[other])
             out += zero[np.isfinite(zero)].tolist()
             rest = ~np.isfinite(zero)
             # the switch went through a third candidate: bisect on "still ka active"
             if rest.any():
-                out += bisect_switch(xset, side, a_o[rest], b_o[rest], ka[other][rest]).tolist()
+                out += bisect_switch(src, side, a_o[rest], b_o[rest], ka[other][rest]).tolist()
     return out
 
 
-def _missed_switches(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp],
+def _missed_switches(src: KinkSource, side: Side, grid: Array, act: NDArray[np.intp],
                      kinks: Sequence[float]) -> list[float]:
     """Switches of the active candidate that the search of :func:`_switch_kinks` left
     out: the candidate just right of each kink found (:data:`_KINK_PROBE` away) must
@@ -162,30 +207,29 @@ def _missed_switches(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.i
         pts = np.concatenate([grid, probe])
         order = np.argsort(pts, kind="stable")
         pts = pts[order]
-        acts = np.concatenate([act, active(xset.candidates.side(side, xset.sample(probe)),
-                                           side)])[order]
+        acts = np.concatenate([act, src.active(side, probe)])[order]
         change = np.flatnonzero(acts[1:] != acts[:-1])
         inside = np.searchsorted(found, pts[change + 1], "left") - \
             np.searchsorted(found, pts[change], "right")
         miss = change[inside == 0]
         if not miss.size:
             break
-        new = _chain(xset, side, pts[miss], pts[miss + 1], acts[miss], acts[miss + 1])
+        new = _chain(src, side, pts[miss], pts[miss + 1], acts[miss], acts[miss + 1])
         out += new
         found = np.unique(np.concatenate([found, new]))
     return out
 
 
-def _chain(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def _chain(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
            kb: NDArray[np.intp]) -> list[float]:
     """The switches from ``ka`` (active at a) to ``kb`` (active at b) in each [a, b]:
     where ka stops being active (:func:`bisect_switch`), then where the candidate
     after it stops, and so on until kb is reached."""
     out: list[float] = []
     for _ in range(_MAX_CHAIN):
-        x, right = bisect_switch(xset, side, a, b, ka, bracket=True)
+        x, right = bisect_switch(src, side, a, b, ka, bracket=True)
         out += x.tolist()
-        after = active(xset.candidates.side(side, xset.sample(right)), side)
+        after = src.active(side, right)
         more = (after != kb) & (after != ka) & (right < b)
         if not more.any():
             break
@@ -193,7 +237,7 @@ def _chain(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp]
     return out
 
 
-def hidden_zero_inertia(xset: Evaluator, side: Side, grid: Array, act: NDArray[np.intp],
+def hidden_zero_inertia(src: KinkSource, side: Side, grid: Array, act: NDArray[np.intp],
                         M_grid: Array) -> Array:
     """Zeros of M_i or M_j inside grid cells whose ends have the same active torque
     pair (i, j) of C_u (rows i, j of :class:`~kinoreach.xset.rows.AffineRows`:
@@ -205,10 +249,10 @@ def hidden_zero_inertia(xset: Evaluator, side: Side, grid: Array, act: NDArray[n
     if side != "upper" or grid.size < 2:
         return np.empty(0)
     same = np.flatnonzero(act[1:] == act[:-1])
-    same = same[xset.layout.is_pair(side, act[same])]
+    same = same[src.layout.is_pair(side, act[same])]
     if not same.size:
         return np.empty(0)
-    i, j = xset.layout.pair_joints(act[same])
+    i, j = src.layout.pair_joints(act[same])
     cells, joints = [], []
     for m in (i, j):
         flip = M_grid[same, m] * M_grid[same + 1, m] < 0.0
@@ -217,19 +261,18 @@ def hidden_zero_inertia(xset: Evaluator, side: Side, grid: Array, act: NDArray[n
     cell, joint = np.concatenate(cells), np.concatenate(joints)
     if not cell.size:
         return np.empty(0)
-    rows = xset.candidates.rows
-    return illinois(lambda x, k: rows.sample(xset.sample(x)).M[np.arange(x.size), joint[k]],
+    return illinois(lambda x, k: src.row_inertia(x, joint[k]),
                     grid[cell], grid[cell + 1], M_grid[cell, joint], M_grid[cell + 1, joint],
                     xtol=KINK_XTOL)
 
 
 @overload
-def bisect_switch(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def bisect_switch(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
                   bracket: Literal[False] = ...) -> Array: ...
 @overload
-def bisect_switch(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def bisect_switch(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
                   bracket: Literal[True]) -> tuple[Array, Array]: ...
-def bisect_switch(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+def bisect_switch(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
                   bracket: bool = False) -> Array | tuple[Array, Array]:
     """Where candidate ``ka`` stops being the active one in each [a, b] (vectorised):
     rounds of 65-point sub-grids, each shrinking the bracket 64-fold, to :data:`KINK_XTOL`;
@@ -240,7 +283,7 @@ def bisect_switch(xset: Evaluator, side: Side, a: Array, b: Array, ka: NDArray[n
     rows = np.arange(a.size)
     while np.max(b - a) > KINK_XTOL:
         pts = a[:, None] + (b - a)[:, None] * frac[None, :]
-        act = active(xset.candidates.side(side, xset.sample(pts.ravel())), side)
+        act = src.active(side, pts.ravel())
         still = act.reshape(pts.shape) == ka[:, None]
         first = np.where(still.all(axis=1), frac.size, np.argmin(still, axis=1))
         new_a = np.where(first > 0, pts[rows, np.maximum(first - 1, 0)], a)

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._util.rows import row_max, row_min
+from ..engine.sets import NativeColumns, columns_for
 from ..model.dynamics import DynamicsSlope, PathSample
 from ..tolerances import SCAN_GAP_RTOL
 from .candidates import BoundaryColumns, Candidates, Side, active
@@ -52,15 +53,35 @@ class BoundaryTable:
     def __init__(self, xset: TableSource, n: int) -> None:
         self.xset = xset
         self.n = n
-        #: the path sample at the table's points
-        self.sample: PathSample = xset.sample(np.linspace(0.0, 1.0, n))
-        #: the candidate columns there
-        self.columns: BoundaryColumns = xset.candidates.columns(self.sample)
+        s = np.linspace(0.0, 1.0, n)
+        #: the native candidate columns of X (:mod:`kinoreach.engine.sets`), or None
+        #: where the reference evaluates them (its results are the same bit for bit)
+        self.native: NativeColumns | None = columns_for(xset)
+        if self.native is not None and not self.native.covers(s):
+            self.native = None
         #: d/ds of M, C, g there (set by the closed-form strategy when it needs them)
         self.derivatives: DynamicsSlope | None = None
         self._envelopes: tuple[Array, Array, Array] | None = None
         self._slopes: dict[str, tuple[PathSample, Array, Array]] = {}
         self._active: dict[str, NDArray[np.intp]] = {}
+        if self.native is None:
+            #: the path sample at the table's points
+            self.sample: PathSample = xset.sample(s)
+            #: the candidate columns there
+            self.columns: BoundaryColumns = xset.candidates.columns(self.sample)
+            return
+        # one native call: the cache's values and slopes, the columns, C_l², C_u² and
+        # the active columns at every point
+        tab = self.native.table(s)
+        self.sample = PathSample.from_stacked(s, tab["values"])
+        self.columns = BoundaryColumns(upper=tab["upper"], lower=tab["lower"])
+        nv = tab["derivatives"].shape[1] // 3
+        d = tab["derivatives"]
+        self.derivatives = DynamicsSlope(M=d[:, :nv], C=d[:, nv:2 * nv], g=d[:, 2 * nv:])
+        self._envelopes = (_read_only(s.copy()), _read_only(tab["lo_sq"]),
+                           _read_only(tab["up_sq"]))
+        self._active = {side: _read_only(np.asarray(tab[f"active_{side}"], dtype=np.intp))
+                        for side in ("upper", "lower")}
 
     def envelopes(self) -> tuple[Array, Array, Array]:
         """``(s, C_l², C_u²)`` at the table's points (read-only)."""
