@@ -9,6 +9,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <initializer_list>
@@ -21,6 +22,7 @@
 #include "kinoreach/condition.hpp"
 #include "kinoreach/errors.hpp"
 #include "kinoreach/path_dynamics.hpp"
+#include "kinoreach/roots.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -233,6 +235,101 @@ OutFlag zero_rows(const SetColumns& c, const In& s) {
   return res;
 }
 
+/// (C_l², C_u²) at s from the cache's panel on the side `direction` (ClosedFormSet::bounds_sq:
+/// the rows' envelope (7) and the tightest joint velocity limits).
+std::pair<Out, Out> bounds_sq(const SetColumns& c, const In& s, const std::string& direction) {
+  const Side dir = direction_of(direction);
+  const std::size_t n = points(c, s);
+  double *lo, *up;
+  Out LO = new_array({n}, lo), UP = new_array({n}, up);
+  {
+    nb::gil_scoped_release release;
+    const ClosedFormSet& x = c.xset();
+    ClosedFormSet::Point p(x);
+    for (std::size_t i = 0; i < n; ++i) {
+      x.at(s.data()[i], x.dyn().panel(s.data()[i], dir), p);
+      x.bounds_sq(p, lo[i], up[i]);
+    }
+  }
+  return std::make_pair(LO, UP);
+}
+
+/// The brackets [a_k, b_k] with their end values: n of each, a and b in the cache's range.
+std::size_t brackets(const SetColumns& c, const In& a, const In& b, const In& fa, const In& fb,
+                     double xtol) {
+  const std::size_t n = points(c, a);
+  KINOREACH_REQUIRE(b.ndim() == 1 && b.shape(0) == n, "b", "expected one value per bracket");
+  KINOREACH_REQUIRE(fa.ndim() == 1 && fa.shape(0) == n, "fa", "expected one value per bracket");
+  KINOREACH_REQUIRE(fb.ndim() == 1 && fb.shape(0) == n, "fb", "expected one value per bracket");
+  kinoreach::require_finite(b.data(), n, "b");
+  c.xset().dyn().check_points(b.data(), n, "b");
+  KINOREACH_REQUIRE(std::isfinite(xtol) && xtol > 0.0, "xtol",
+                    "must be finite and > 0, got " + kinoreach::repr(xtol));
+  return n;
+}
+
+/// Roots of f_k in each bracket (kinoreach.roots.illinois), the GIL released.
+template <class Make>
+Out roots_of(std::size_t n, const In& a, const In& b, const In& fa, const In& fb, double xtol,
+             Make make) {
+  double* out;
+  Out res = new_array({n}, out);
+  nb::gil_scoped_release release;
+  for (std::size_t k = 0; k < n; ++k) {
+    out[k] = kinoreach::illinois(make(k), a.data()[k], b.data()[k], fa.data()[k],
+                                 fb.data()[k], xtol);
+  }
+  return res;
+}
+
+Out pair_difference_roots(const SetColumns& c, const In& a, const In& b, const In& fa,
+                          const In& fb, const InIdx& ka, const InIdx& kb, double xtol) {
+  const std::size_t n = brackets(c, a, b, fa, fb, xtol), pairs = c.n_rows() * c.n_rows();
+  check_index(ka, n, pairs, "ka");
+  check_index(kb, n, pairs, "kb");
+  SetColumns::Work work(c);
+  return roots_of(n, a, b, fa, fb, xtol, [&](std::size_t k) {
+    const auto i = static_cast<std::size_t>(ka.data()[k]);
+    const auto j = static_cast<std::size_t>(kb.data()[k]);
+    return [&c, &work, i, j](double s) {
+      c.at(s, Side::right, work);
+      return c.pair_value(work, i) - c.pair_value(work, j);
+    };
+  });
+}
+
+Out row_inertia_roots(const SetColumns& c, const In& a, const In& b, const In& fa,
+                      const In& fb, const InIdx& rows, double xtol) {
+  const std::size_t n = brackets(c, a, b, fa, fb, xtol);
+  check_index(rows, n, c.n_rows(), "rows");
+  SetColumns::Work work(c);
+  return roots_of(n, a, b, fa, fb, xtol, [&](std::size_t k) {
+    const auto r = static_cast<std::size_t>(rows.data()[k]);
+    return [&c, &work, r](double s) {
+      c.at(s, Side::right, work);
+      return c.row_inertia(work, r);
+    };
+  });
+}
+
+Out condition_roots(const SetColumns& c, const In& a, const In& b, const In& fa, const In& fb,
+                    const InIdx& cand, const std::string& side, double big, double xtol) {
+  const bool upper = upper_side(side);
+  const std::size_t n = brackets(c, a, b, fa, fb, xtol);
+  check_index(cand, n, upper ? c.n_rows() * c.n_rows() : 1, "cand");
+  KINOREACH_REQUIRE(std::isfinite(big) && big > 0.0, "big",
+                    "must be finite and > 0, got " + kinoreach::repr(big));
+  kinoreach::ConditionWork work(c);
+  return roots_of(n, a, b, fa, fb, xtol, [&](std::size_t k) {
+    const auto kk = static_cast<std::size_t>(cand.data()[k]);
+    return [&c, &work, upper, kk, big](double s) {
+      // ±inf (unbounded stretches) would stall the secant: clipped to a finite proxy
+      const double S = kinoreach::condition_known(c, work, upper, s, kk, Side::right);
+      return kinoreach::roots::np_min(kinoreach::roots::np_max(S, -10.0 * big), 10.0 * big);
+    };
+  });
+}
+
 }  // namespace
 
 void kinoreach_bind_sets(nb::module_& m) {
@@ -253,6 +350,16 @@ void kinoreach_bind_sets(nb::module_& m) {
       .def("row_inertia", &row_inertia, "s"_a, "rows"_a, "M of row rows[i] at s[i].")
       .def("condition_known", &condition_known, "s"_a, "cand"_a, "side"_a, "direction"_a,
            "S of condition (21) on V^u (pair cand) or V^l (cand 0) at s (condition.hpp).")
+      .def("pair_difference_roots", &pair_difference_roots, "a"_a, "b"_a, "fa"_a, "fb"_a,
+           "ka"_a, "kb"_a, "xtol"_a,
+           "Where pair candidate ka crosses pair candidate kb in each bracket (roots.hpp).")
+      .def("row_inertia_roots", &row_inertia_roots, "a"_a, "b"_a, "fa"_a, "fb"_a, "rows"_a,
+           "xtol"_a, "The zero of M of row rows[k] in each bracket (roots.hpp).")
+      .def("condition_roots", &condition_roots, "a"_a, "b"_a, "fa"_a, "fb"_a, "cand"_a,
+           "side"_a, "big"_a, "xtol"_a,
+           "The roots of S (condition_known, clipped to ±10 big) in each bracket.")
+      .def("bounds_sq", &bounds_sq, "s"_a, "direction"_a = "right",
+           "(C_l², C_u²) at s, each (n,), from the panel on the side direction.")
       .def("zero_rows", &zero_rows, "s"_a,
            "Zero-inertia flags of the K rows at s, (n, K) (1: zero inertia).");
 }

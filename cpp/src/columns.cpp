@@ -107,19 +107,34 @@ double SetColumns::pair_value(const Work& w, std::size_t k) const noexcept {
 }
 
 std::size_t first_min(const double* x, std::size_t n) noexcept {
+  // the running best in a register; NaN (v != v) ends the search at once, as in argmin
+  double best_v = x[0];
+  if (best_v != best_v) return 0;
   std::size_t best = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (std::isnan(x[i])) return i;
-    if (x[i] < x[best]) best = i;
+  for (std::size_t i = 1; i < n; ++i) {
+    const double v = x[i];
+    if (v < best_v) {
+      best_v = v;
+      best = i;
+    } else if (v != v) {
+      return i;
+    }
   }
   return best;
 }
 
 std::size_t first_max(const double* x, std::size_t n) noexcept {
+  double best_v = x[0];
+  if (best_v != best_v) return 0;
   std::size_t best = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (std::isnan(x[i])) return i;
-    if (x[i] > x[best]) best = i;
+  for (std::size_t i = 1; i < n; ++i) {
+    const double v = x[i];
+    if (v > best_v) {
+      best_v = v;
+      best = i;
+    } else if (v != v) {
+      return i;
+    }
   }
   return best;
 }

@@ -56,7 +56,7 @@ class SetColumns {
 };
 
 /// Index of the first smallest (upper) or largest (lower) of x[0..n), as NumPy's
-/// argmin / argmax give it (the first NaN, if any).
+/// argmin / argmax give it (the first NaN, if any); n > 0.
 std::size_t first_min(const double* x, std::size_t n) noexcept;
 std::size_t first_max(const double* x, std::size_t n) noexcept;
 

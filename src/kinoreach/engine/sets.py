@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidInputError
+from ..errors import IntegrationError, InvalidInputError
 from . import NativeDynamics, _array, _call, available, load_dynamics, native
 
 Array = NDArray[np.float64]
@@ -137,9 +137,48 @@ class NativeColumns:
         return _call(self.handle.condition_known, _array(s, "s"),
                      _index(cand, s.size, "cand"), side, direction)
 
+    def bounds_sq(self, s: Array, direction: str = "right") -> tuple[Array, Array]:
+        """``(C_l², C_u²)`` at ``s`` (from the cache's panel on the side ``direction``
+        of a panel boundary), as :meth:`kinoreach.xset.candidates.Candidates.bounds_sq`
+        gives them; unchecked (the caller checks X is not empty)."""
+        lo, up = _call(self.handle.bounds_sq, _array(s, "s"), direction)
+        return lo, up
+
     def zero_rows(self, s: Array) -> NDArray[np.bool_]:
         """Which rows have zero inertia at each ``s`` (``(n, K)``)."""
         return _call(self.handle.zero_rows, _array(s, "s")).view(np.bool_)
+
+
+    # ------------------------------------------------------------- root finding
+    # kinoreach._util.roots.illinois on the functions above, natively: the same
+    # iteration on the same values, so the same roots bit for bit
+
+    def pair_difference_roots(self, a: Array, b: Array, fa: Array, fb: Array, ka: Index,
+                              kb: Index, xtol: float) -> Array:
+        """Where pair candidate ``ka`` crosses ``kb`` in each bracket ``[a, b]``."""
+        return self._roots(self.handle.pair_difference_roots, a, b, fa, fb,
+                           _index(ka, a.size, "ka"), _index(kb, a.size, "kb"), float(xtol))
+
+    def row_inertia_roots(self, a: Array, b: Array, fa: Array, fb: Array, rows: Index,
+                          xtol: float) -> Array:
+        """The zero of M of row ``rows[k]`` in each bracket."""
+        return self._roots(self.handle.row_inertia_roots, a, b, fa, fb,
+                           _index(rows, a.size, "rows"), float(xtol))
+
+    def condition_roots(self, a: Array, b: Array, fa: Array, fb: Array, cand: Index,
+                        side: str, big: float, xtol: float) -> Array:
+        """The roots of S (:meth:`condition_known`, slopes from the right, clipped to
+        ±10 ``big``) in each bracket."""
+        return self._roots(self.handle.condition_roots, a, b, fa, fb,
+                           _index(cand, a.size, "cand"), side, float(big), float(xtol))
+
+    def _roots(self, fn: Any, a: Array, b: Array, fa: Array, fb: Array, *rest: Any) -> Array:
+        core = native()
+        try:
+            return _call(fn, _array(a, "a"), _array(b, "b"), _array(fa, "fa"),
+                         _array(fb, "fb"), *rest)
+        except core.IntegrationError as exc:
+            raise IntegrationError(str(exc)) from None
 
 
 def _index(k: Index, n: int, field: str) -> NDArray[np.int64]:

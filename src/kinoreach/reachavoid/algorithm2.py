@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..engine.sets import columns_for
 from ..errors import IntegrationError
 from ..flow.backward import integrate_backward
 from ..flow.extreme import ExtremeTrajectory
@@ -199,7 +200,12 @@ def _start_off_boundary(problem: Problem, side: Side, q: float, eps: float
     C(q) is the limit from the left where q is a path breakpoint (the end of an I_out
     there, Definition 5 being split at them)."""
     at = np.array([q, q - LEFT_LIMIT_STEP]) if q - LEFT_LIMIT_STEP >= 0.0 else np.array([q])
-    lo_sq, up_sq = problem.bounds_sq_at(problem.xset.one_sided_sample(at, "left"))
+    nat = columns_for(problem.xset)
+    if nat is not None and nat.covers(at):  # the same values, natively
+        lo_sq, up_sq = nat.bounds_sq(at, "left")
+        problem.check_nonempty(at, lo_sq, up_sq)
+    else:
+        lo_sq, up_sq = problem.bounds_sq_at(problem.xset.one_sided_sample(at, "left"))
     c_lo, c_up = np.sqrt(lo_sq), np.sqrt(up_sq)
     delta = min(eps, 0.5 * float(c_up[0] - c_lo[0]))  # |δ|, at most half the slice width
     if at.size > 1:

@@ -10,6 +10,7 @@ boundary curve. S ≤ 0: (21) holds (I_in); S > 0: it fails (I_out).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -20,7 +21,7 @@ from .._util.roots import illinois
 from .._util.validation import as_s_array
 from ..engine.sets import columns_for
 from ..model.dynamics import PathSample
-from ..tolerances import END_PROBE, ZERO_INERTIA_RTOL
+from ..tolerances import END_PROBE, ROOT_XTOL, ZERO_INERTIA_RTOL
 from ..xset.candidates import accel_bound, active, inertia_scale
 from ..xset.problem import SCAN_POINTS, Problem, Side
 
@@ -178,8 +179,7 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
 
         fa, fb = clipped(fa), clipped(fb)
         cand = np.array([first[k] for k, _ in brackets])
-        found = illinois(lambda x, idx: clipped(_condition_with(problem, side, x, cand[idx])),
-                         a, b, fa, fb)
+        found = _roots_of_s(problem, side, a, b, fa, fb, cand, big, clipped)
         roots = {key: float(r) for key, r in zip(brackets, found)}
     out: list[BoundaryInterval] = []
     for k, ((a0, b0), S) in enumerate(zip(segs, values)):
@@ -190,6 +190,22 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
                 out.append(BoundaryInterval(side, float(lo_), float(hi_), "out" if state else "in"))
             state = not state
     return out
+
+
+def _roots_of_s(problem: Problem, side: Side, a: Array, b: Array, fa: Array, fb: Array,
+                cand: NDArray[np.intp], big: float, clipped: Callable[[Array], Array]
+                ) -> Array:
+    """The roots of S (clipped to ±10 ``big``) in the brackets [a, b] of pieces whose
+    active candidates are ``cand``: natively where every candidate is known in closed
+    form (the same iteration on the same values), else by
+    :func:`~kinoreach._util.roots.illinois` on :func:`_condition_with`."""
+    nat = columns_for(problem.xset)
+    ends = np.concatenate([a, b])
+    if nat is not None and nat.covers(ends) and cand.min() >= 0 \
+            and problem.xset.knows_candidate(side, ends, np.concatenate([cand, cand])):
+        return nat.condition_roots(a, b, fa, fb, cand, side, big, ROOT_XTOL)
+    return illinois(lambda x, idx: clipped(_condition_with(problem, side, x, cand[idx])),
+                    a, b, fa, fb)
 
 
 def _inside(problem: Problem, end: Array, ref: Array) -> Array:

@@ -69,6 +69,57 @@ class KinkSource:
             return nat.pair_difference(s, ka, kb)
         return self.xset.pair_difference(side, s, ka, kb)
 
+    def crossings(self, side: Side, a: Array, b: Array, fa: Array, fb: Array,
+                  ka: NDArray[np.intp], kb: NDArray[np.intp]) -> Array:
+        """Where candidate ``ka`` crosses ``kb`` in each bracket (to KINK_XTOL)."""
+        nat = self._nat(np.concatenate([a, b]))
+        if nat is not None and side == "upper" and self.layout.is_pair(side, ka).all() \
+                and self.layout.is_pair(side, kb).all():
+            return nat.pair_difference_roots(a, b, fa, fb, ka, kb, KINK_XTOL)
+        return illinois(lambda x, k: self.pair_difference(side, x, ka[k], kb[k]), a, b, fa, fb,
+                        xtol=KINK_XTOL)
+
+    def inertia_zeros(self, a: Array, b: Array, fa: Array, fb: Array,
+                      rows: NDArray[np.intp]) -> Array:
+        """The zero of M of row ``rows[k]`` in each bracket (to KINK_XTOL)."""
+        nat = self._nat(np.concatenate([a, b]))
+        if nat is not None:
+            return nat.row_inertia_roots(a, b, fa, fb, rows, KINK_XTOL)
+        return illinois(lambda x, k: self.row_inertia(x, rows[k]), a, b, fa, fb,
+                        xtol=KINK_XTOL)
+
+    def shared_zero_inertia(self, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
+                            kb: NDArray[np.intp]) -> Array:
+        """:meth:`kinoreach.xset.closed_form.ClosedForm.shared_zero_inertia` (where the
+        torque pairs ``ka`` → ``kb`` of C_u switch at a zero of M_m of a joint m they
+        share; nan elsewhere), the inertia from the native kernels."""
+        nat = self._nat(np.concatenate([a, b]))
+        if nat is None or side != "upper":
+            return self.xset.shared_zero_inertia(side, a, b, ka, kb)
+        out = np.full(a.size, np.nan)
+        both = self.layout.is_pair(side, ka) & self.layout.is_pair(side, kb)
+        ia, ja = self.layout.pair_joints(ka)
+        ib, jb = self.layout.pair_joints(kb)
+        # each bracket's shared rows in increasing order: the first whose M changes
+        # sign between the ends is the joint
+        pairs = [(k, m) for k in np.flatnonzero(both).tolist()
+                 for m in sorted({int(ia[k]), int(ja[k])} & {int(ib[k]), int(jb[k])})]
+        if not pairs:
+            return out
+        kk = np.array([k for k, _ in pairs])
+        mm = np.array([m for _, m in pairs])
+        Ma, Mb = nat.row_inertia(a[kk], mm), nat.row_inertia(b[kk], mm)
+        joint = np.full(a.size, -1)
+        f_a, f_b = np.zeros(a.size), np.zeros(a.size)
+        for k, m, va, vb in zip(kk.tolist(), mm.tolist(), Ma.tolist(), Mb.tolist()):
+            if joint[k] < 0 and va * vb < 0:
+                joint[k], f_a[k], f_b[k] = m, va, vb
+        on = np.flatnonzero(joint >= 0)
+        if on.size:
+            out[on] = nat.row_inertia_roots(a[on], b[on], f_a[on], f_b[on], joint[on],
+                                            KINK_XTOL)
+        return out
+
     def row_inertia(self, s: Array, rows: NDArray[np.intp]) -> Array:
         """M of row ``rows[i]`` at ``s[i]`` (:class:`~kinoreach.xset.rows.AffineRows`)."""
         nat = self._nat(s)
@@ -166,15 +217,13 @@ def _switch_kinks(src: KinkSource, side: Side, grid: Array, act: NDArray[np.intp
         crossing = np.isfinite(fa) & np.isfinite(fb) & (fa * fb < 0)
         idx = np.flatnonzero(crossing)
         if idx.size:
-            ka_c, kb_c = ka[idx], kb[idx]
-            out += illinois(lambda x, k: src.pair_difference(side, x, ka_c[k], kb_c[k]),
-                            grid[switch[idx]], grid[switch[idx] + 1], fa[idx], fb[idx],
-                            xtol=KINK_XTOL).tolist()
+            out += src.crossings(side, grid[switch[idx]], grid[switch[idx] + 1], fa[idx],
+                                 fb[idx], ka[idx], kb[idx]).tolist()
         other = np.flatnonzero(~crossing)
         if other.size:
             a_o, b_o = grid[switch[other]], grid[switch[other] + 1]
             # the active pair is relabelled where a joint they share loses its inertia
-            zero = src.xset.shared_zero_inertia(side, a_o, b_o, ka[other], kb[other])
+            zero = src.shared_zero_inertia(side, a_o, b_o, ka[other], kb[other])
             out += zero[np.isfinite(zero)].tolist()
             rest = ~np.isfinite(zero)
             # the switch went through a third candidate: bisect on "still ka active"
@@ -261,9 +310,8 @@ def hidden_zero_inertia(src: KinkSource, side: Side, grid: Array, act: NDArray[n
     cell, joint = np.concatenate(cells), np.concatenate(joints)
     if not cell.size:
         return np.empty(0)
-    return illinois(lambda x, k: src.row_inertia(x, joint[k]),
-                    grid[cell], grid[cell + 1], M_grid[cell, joint], M_grid[cell + 1, joint],
-                    xtol=KINK_XTOL)
+    return src.inertia_zeros(grid[cell], grid[cell + 1], M_grid[cell, joint],
+                             M_grid[cell + 1, joint], joint)
 
 
 @overload
