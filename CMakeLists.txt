@@ -30,7 +30,7 @@ endif()
 
 add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp
             cpp/src/closed_form.cpp cpp/src/extreme.cpp cpp/src/columns.cpp
-            cpp/src/condition.cpp)
+            cpp/src/condition.cpp cpp/src/slopes.cpp)
 target_include_directories(kinoreach_kernels PUBLIC cpp/include)
 kinoreach_strict(kinoreach_kernels)
 

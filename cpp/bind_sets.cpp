@@ -23,6 +23,8 @@
 #include "kinoreach/errors.hpp"
 #include "kinoreach/path_dynamics.hpp"
 #include "kinoreach/roots.hpp"
+#include "kinoreach/slopes.hpp"
+#include "kinoreach/tolerances.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -254,6 +256,65 @@ std::pair<Out, Out> bounds_sq(const SetColumns& c, const In& s, const std::strin
   return std::make_pair(LO, UP);
 }
 
+/// Throws unless s ± 2 SLOPE_STEP (the points of the one-sided differences) is in range.
+void check_ahead(const SetColumns& c, const In& s, std::size_t n, Side dir) {
+  const double h = dir == Side::right ? kinoreach::tol::SLOPE_STEP : -kinoreach::tol::SLOPE_STEP;
+  std::vector<double> ahead(n);
+  for (std::size_t i = 0; i < n; ++i) ahead[i] = s.data()[i] + 2.0 * h;
+  c.xset().dyn().check_points(ahead.data(), n, "s");
+}
+
+/// (C, one-sided dC/ds) of one side at s (slopes.hpp); s ± 2 SLOPE_STEP in the range.
+std::pair<Out, Out> boundary_slopes(const SetColumns& c, const In& s, const std::string& side,
+                                    const std::string& direction) {
+  const bool upper = upper_side(side);
+  const Side dir = direction_of(direction);
+  const std::size_t n = points(c, s);
+  check_ahead(c, s, n, dir);
+  double *val, *sl;
+  Out V = new_array({n}, val), SL = new_array({n}, sl);
+  {
+    nb::gil_scoped_release release;
+    kinoreach::SlopeWork work(c);
+    for (std::size_t i = 0; i < n; ++i) {
+      kinoreach::boundary_slope(c, work, upper, s.data()[i], dir, val[i], sl[i]);
+    }
+  }
+  return std::make_pair(V, SL);
+}
+
+Out condition_general(const SetColumns& c, const In& s, const std::string& side,
+                      const std::string& direction) {
+  const bool upper = upper_side(side);
+  const Side dir = direction_of(direction);
+  const std::size_t n = points(c, s);
+  check_ahead(c, s, n, dir);
+  double* out;
+  Out res = new_array({n}, out);
+  nb::gil_scoped_release release;
+  kinoreach::SlopeWork work(c);
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i] = kinoreach::condition_s(c, work, upper, s.data()[i], dir);
+  }
+  return res;
+}
+
+Out condition_curve(const SetColumns& c, const In& s, const In& x2, const In& m,
+                    const std::string& side) {
+  const bool upper = upper_side(side);
+  const std::size_t n = points(c, s);
+  KINOREACH_REQUIRE(x2.ndim() == 1 && x2.shape(0) == n, "x2", "expected one value per s");
+  KINOREACH_REQUIRE(m.ndim() == 1 && m.shape(0) == n, "m", "expected one value per s");
+  double* out;
+  Out res = new_array({n}, out);
+  nb::gil_scoped_release release;
+  ClosedFormSet::Point p(c.xset());
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i] = kinoreach::condition_with(c, p, upper, s.data()[i], x2.data()[i], m.data()[i]);
+  }
+  return res;
+}
+
 /// The brackets [a_k, b_k] with their end values: n of each, a and b in the cache's range.
 std::size_t brackets(const SetColumns& c, const In& a, const In& b, const In& fa, const In& fb,
                      double xtol) {
@@ -360,6 +421,12 @@ void kinoreach_bind_sets(nb::module_& m) {
            "The roots of S (condition_known, clipped to ±10 big) in each bracket.")
       .def("bounds_sq", &bounds_sq, "s"_a, "direction"_a = "right",
            "(C_l², C_u²) at s, each (n,), from the panel on the side direction.")
+      .def("boundary_slopes", &boundary_slopes, "s"_a, "side"_a, "direction"_a = "right",
+           "(C, one-sided dC/ds) of C_u ('upper') or C_l at s (slopes.hpp).")
+      .def("condition_s", &condition_general, "s"_a, "side"_a, "direction"_a = "right",
+           "S of condition (21) at (s, C(s)) with C's one-sided slope (slopes.hpp).")
+      .def("condition_curve", &condition_curve, "s"_a, "x2"_a, "m"_a, "side"_a,
+           "S with the curve x2 of slope m in place of C at s (slopes.hpp).")
       .def("zero_rows", &zero_rows, "s"_a,
            "Zero-inertia flags of the K rows at s, (n, K) (1: zero inertia).");
 }

@@ -18,9 +18,6 @@ ConditionWork::ConditionWork(const SetColumns& c)
     : w(c), d(3 * c.xset().nv()), dddq(c.xset().nv()), dM(c.n_rows()), dC(c.n_rows()),
       dg(c.n_rows()) {}
 
-namespace {
-
-/// The rows' s-derivatives at the point: [dM, q'', ...], [dC, q‴, ...], [dg, 0, ...].
 void row_slopes(const SetColumns& c, ConditionWork& cw, double s, Side dir) noexcept {
   const ClosedFormSet& x = c.xset();
   const std::size_t nv = x.nv(), blocks = x.rows().n_blocks;
@@ -41,7 +38,6 @@ void row_slopes(const SetColumns& c, ConditionWork& cw, double s, Side dir) noex
   }
 }
 
-/// −α_ij / β_ij and its s-derivative (torque_pair_candidates, the same operations).
 void pair_with_slope(const SetColumns& c, const ConditionWork& cw, std::size_t k,
                      double& y, double& dy) noexcept {
   const ConstantRows& rows = c.xset().rows();
@@ -67,8 +63,6 @@ void pair_with_slope(const SetColumns& c, const ConditionWork& cw, std::size_t k
   const double d_beta = dui * amj + ui * damj - duj * ami - uj * dami;
   dy = (alpha * d_beta - d_alpha * beta) / (beta * beta);
 }
-
-}  // namespace
 
 double condition_known(const SetColumns& c, ConditionWork& cw, bool upper, double s,
                        std::size_t k, Side direction) noexcept {

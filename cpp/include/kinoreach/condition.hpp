@@ -24,6 +24,16 @@ struct ConditionWork {
   std::vector<double> dM, dC, dg;  // the rows' slopes (K each)
 };
 
+/// The rows' s-derivatives at cw's point s into cw.dM, cw.dC, cw.dg: [dM, q'', ...],
+/// [dC, q‴, ...], [dg, 0, ...] (one-sided at a panel boundary as `dir` says).
+void row_slopes(const SetColumns& c, ConditionWork& cw, double s, Side dir) noexcept;
+
+/// The pair candidate y = −α_ij / β_ij of column k = i·K + j and its s-derivative dy
+/// (torque_pair_candidates, the same operations; σ held at the point's signs), NaN
+/// where β_ij = 0; the rows' slopes from row_slopes.
+void pair_with_slope(const SetColumns& c, const ConditionWork& cw, std::size_t k, double& y,
+                     double& dy) noexcept;
+
 /// S at s on V^u (`upper`, k a pair column < K²) or V^l (k = 0), the cache's panel on
 /// the side `direction` of a panel boundary (one-sided slopes there).
 double condition_known(const SetColumns& c, ConditionWork& work, bool upper, double s,

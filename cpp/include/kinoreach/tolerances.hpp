@@ -16,5 +16,11 @@ inline constexpr double ALPHA_RTOL = 1e-12;
 inline constexpr double MODE_TIE_RTOL = 1e-10;
 /// the step of the one-sided differences of a boundary's slope
 inline constexpr double SLOPE_STEP = 1e-6;
+/// candidates within this fraction of the boundary's value are tied at it (at least
+/// TIE_FLOOR absolute)
+inline constexpr double TIE_RTOL = 1e-9;
+inline constexpr double TIE_FLOOR = 1e-12;
+/// tied candidates whose slopes differ by more than this (relative) meet at a kink
+inline constexpr double SLOPE_SPREAD_RTOL = 1e-9;
 
 }  // namespace kinoreach::tol

@@ -41,6 +41,10 @@ __all__ = ["NativeColumns", "columns_for", "scope"]
 #: sits below kinoreach.model and does not import it)
 _VELOCITY_LIMIT = ("kinoreach.model.limits", "JointVelocityLimit")
 
+#: the step of the boundary's one-sided differences (kinoreach.tolerances.SLOPE_STEP, as
+#: cpp/include/kinoreach/tolerances.hpp holds it)
+_SLOPE_STEP = 1e-6
+
 _SCOPE: ContextVar[str] = ContextVar("kinoreach_engine_scope", default="auto")
 
 
@@ -143,6 +147,31 @@ class NativeColumns:
         gives them; unchecked (the caller checks X is not empty)."""
         lo, up = _call(self.handle.bounds_sq, _array(s, "s"), direction)
         return lo, up
+
+    def covers_slopes(self, s: Array, direction: str = "right") -> bool:
+        """Whether the slopes at ``s`` can be taken natively: ``s`` and the points
+        ``s ± 2 SLOPE_STEP`` of their one-sided differences in the cache's range."""
+        step = _SLOPE_STEP if direction == "right" else -_SLOPE_STEP
+        return self.covers(s) and self.covers(s + 2.0 * step)
+
+    def boundary_slopes(self, s: Array, side: str, direction: str = "right"
+                        ) -> tuple[Array, Array]:
+        """``(C, one-sided dC/ds)`` of ``side`` at ``s``, as
+        :meth:`kinoreach.xset.closed_form.ClosedForm.boundary_with_slope` gives them
+        (cpp/include/kinoreach/slopes.hpp)."""
+        c, m = _call(self.handle.boundary_slopes, _array(s, "s"), side, direction)
+        return c, m
+
+    def condition_s(self, s: Array, side: str, direction: str = "right") -> Array:
+        """S of condition (21) at the boundary points of ``side`` at ``s``
+        (:func:`kinoreach.reachavoid.condition.condition_s`)."""
+        return _call(self.handle.condition_s, _array(s, "s"), side, direction)
+
+    def condition_curve(self, s: Array, x2: Array, m: Array, side: str) -> Array:
+        """S with the curve ``x2`` of slope ``m`` in place of the boundary of ``side``
+        at ``s`` (−inf where ``x2`` is not finite)."""
+        return _call(self.handle.condition_curve, _array(s, "s"), _array(x2, "x2"),
+                     _array(m, "m"), side)
 
     def zero_rows(self, s: Array) -> NDArray[np.bool_]:
         """Which rows have zero inertia at each ``s`` (``(n, K)``)."""

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..engine.sets import columns_for
+from ..engine.sets import NativeColumns, columns_for
 from ..errors import IntegrationError
 from ..flow.backward import integrate_backward
 from ..flow.extreme import ExtremeTrajectory
@@ -228,6 +228,9 @@ def _offset_viable(problem: Problem, side: Side, s: Array, delta: float) -> NDAr
     """Where the curve Γ = C_u − δ (C_l + δ) is viable: condition (21) for Γ, S ≤ 0 with
     Γ in place of C (on Z_u the full deceleration D then stays below Γ forward, D ≤
     Γ Γ'; on Z_l the full acceleration above it), and Γ inside the slice of X."""
+    nat = columns_for(problem.xset)
+    if nat is not None and nat.covers_slopes(s):  # the same values, natively
+        return _offset_viable_native(problem, nat, side, s, delta)
     smp, c, m = problem.boundary_with_slope(side, s, "right")
     gamma = inward(c, side, delta)
     other = np.sqrt(np.maximum(problem.boundary_sq("lower" if side == "upper" else "upper",
@@ -235,6 +238,20 @@ def _offset_viable(problem: Problem, side: Side, s: Array, delta: float) -> NDAr
     with np.errstate(invalid="ignore"):
         inside = gamma >= other if side == "upper" else gamma <= other
         return np.isfinite(c) & inside & (_condition(problem, side, smp, gamma, m) <= 0.0)
+
+
+def _offset_viable_native(problem: Problem, nat: NativeColumns, side: Side, s: Array,
+                          delta: float) -> NDArray[np.bool_]:
+    """:func:`_offset_viable` from the native kernels (the same values)."""
+    c, m = nat.boundary_slopes(s, side, "right")
+    gamma = inward(c, side, delta)
+    lo, up = nat.bounds_sq(s, "right")
+    if np.isnan(lo).any() or np.isnan(up).any():  # as Problem.boundary_sq
+        problem.check_nonempty(s, lo, up)
+    other = np.sqrt(np.maximum(lo if side == "upper" else up, 0.0))
+    with np.errstate(invalid="ignore"):
+        inside = gamma >= other if side == "upper" else gamma <= other
+        return np.isfinite(c) & inside & (nat.condition_curve(s, gamma, m, side) <= 0.0)
 
 
 def _offset_extent(problem: Problem, side: Side, lo: float, hi: float, delta: float,

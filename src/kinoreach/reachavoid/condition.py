@@ -64,6 +64,10 @@ def condition_s(problem: Problem, side: Side, s: ArrayLike, direction: str = "ri
     The paper defines S in the proof of Theorem 1 (i); docs/paper_map.md, typo 5.
     """
     s_arr, _ = as_s_array(s)
+    nat = columns_for(problem.xset)
+    if nat is not None and side in ("upper", "lower") and direction in ("right", "left") \
+            and nat.covers_slopes(s_arr, direction):  # the same values, natively
+        return nat.condition_s(s_arr, side, direction)
     return _condition(problem, side, *problem.boundary_with_slope(side, s_arr, direction))
 
 

@@ -101,7 +101,12 @@ class BoundaryTable:
     def with_slope(self, side: Side) -> tuple[PathSample, Array, Array]:
         """``(sample, C, right dC/ds)`` of C_u (or C_l) at the table's points."""
         if side not in self._slopes:
-            self._slopes[side] = self.xset.table_slopes(side, self)
+            nat = columns_for(self.xset) if self.native is not None else None
+            if nat is not None and nat.covers_slopes(self.sample.s):  # the same values
+                c, m = nat.boundary_slopes(self.sample.s, side, "right")
+                self._slopes[side] = (self.sample, c, m)
+            else:
+                self._slopes[side] = self.xset.table_slopes(side, self)
         return self._slopes[side]
 
     def scan_points(self, lo: float, hi: float) -> tuple[Array, NDArray[np.intp]]:
