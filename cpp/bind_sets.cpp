@@ -93,15 +93,15 @@ SetColumns make_columns(const ClosedFormSet& x, const In& v_blocks) {
   return SetColumns(x, std::vector<double>(v_blocks.data(), v_blocks.data() + v_blocks.shape(0)));
 }
 
-/// The boundary table at the points s in one call: the stacked cache values and their
-/// d/ds, every candidate column, C_l², C_u² and the active columns.
+/// The boundary table at the points s in one call: the stacked cache values, every
+/// candidate column, C_l², C_u² and the active columns.
 nb::dict table(const SetColumns& c, const In& s) {
   const std::size_t n = points(c, s);
   const kinoreach::PathDynamics& dyn = c.xset().dyn();
-  const std::size_t w = dyn.width(), nd = 3 * dyn.nv(), ku = c.n_upper(), kl = c.n_lower();
-  double *val, *der, *up, *lo, *lo_sq, *up_sq;
+  const std::size_t w = dyn.width(), ku = c.n_upper(), kl = c.n_lower();
+  double *val, *up, *lo, *lo_sq, *up_sq;
   std::int64_t *act_up, *act_lo;
-  Out V = new_array({n, w}, val), Dv = new_array({n, nd}, der);
+  Out V = new_array({n, w}, val);
   Out U = new_array({n, ku}, up), L = new_array({n, kl}, lo);
   Out LS = new_array({n}, lo_sq), US = new_array({n}, up_sq);
   OutIdx AU = new_index({n}, act_up), AL = new_index({n}, act_lo);
@@ -111,8 +111,7 @@ nb::dict table(const SetColumns& c, const In& s) {
     for (std::size_t i = 0; i < n; ++i) {
       const double si = s.data()[i];
       dyn.values(si, Side::right, 0, w, val + i * w);
-      dyn.derivatives(si, Side::right, der + i * nd);
-      c.at(si, Side::right, work);
+      c.at_values(si, val + i * w, work);
       double* ui = up + i * ku;
       double* li = lo + i * kl;
       c.columns(work, ui, li);
@@ -125,7 +124,6 @@ nb::dict table(const SetColumns& c, const In& s) {
   }
   nb::dict out;
   out["values"] = V;
-  out["derivatives"] = Dv;
   out["upper"] = U;
   out["lower"] = L;
   out["lo_sq"] = LS;

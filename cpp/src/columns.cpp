@@ -36,6 +36,13 @@ void SetColumns::at(double s, Side side, Work& w) const noexcept {
   x_.at(s, x_.dyn().panel(s, side), w.p);
 }
 
+void SetColumns::at_values(double s, const double* values, Work& w) const noexcept {
+  const std::size_t nv = x_.nv();
+  w.p.s = s;
+  std::copy(values + kDq * nv, values + 6 * nv, w.p.raw.begin());
+  w.p.v.fill(w.p.raw.data(), nv, x_.rows().n_blocks);
+}
+
 void SetColumns::signed_terms(Work& w) const noexcept {
   // σ_i = sign M_i (+1 at 0): u0 = σ(τ^σ − g), l0 = σ(τ^−σ − g), u1 = −σ C; the products
   // by ±1 are exact negations

@@ -41,6 +41,8 @@ class SetColumns {
 
   /// Moves w to s (panel of s on `side`).
   void at(double s, Side side, Work& w) const noexcept;
+  /// Moves w to the point whose cache values [q, q', q'', M, C, g] (6 nv) are `values`.
+  void at_values(double s, const double* values, Work& w) const noexcept;
   /// The upper columns (n_upper) and lower columns (2) at w's point.
   void columns(Work& w, double* upper, double* lower) const noexcept;
   /// The pair candidate of column k = i·K + j as torque_pair_candidates gives it:

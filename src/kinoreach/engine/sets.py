@@ -107,7 +107,7 @@ class NativeColumns:
 
     def table(self, s: Array) -> dict[str, Array]:
         """The boundary table at ``s``: ``values`` (the stacked cache values
-        ``[q, q', q'', M, C, g]``), ``derivatives`` (d/ds of M, C, g), ``upper``,
+        ``[q, q', q'', M, C, g]``), ``upper``,
         ``lower`` (the candidate columns), ``lo_sq``, ``up_sq`` (C_l², C_u²),
         ``active_upper``, ``active_lower``."""
         out: dict[str, Array] = _call(self.handle.table, _array(s, "s"))

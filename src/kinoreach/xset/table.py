@@ -70,14 +70,11 @@ class BoundaryTable:
             #: the candidate columns there
             self.columns: BoundaryColumns = xset.candidates.columns(self.sample)
             return
-        # one native call: the cache's values and slopes, the columns, C_l², C_u² and
-        # the active columns at every point
+        # one native call: the cache's values, the columns, C_l², C_u² and the active
+        # columns at every point (the slopes are native too: :meth:`with_slope`)
         tab = self.native.table(s)
         self.sample = PathSample.from_stacked(s, tab["values"])
         self.columns = BoundaryColumns(upper=tab["upper"], lower=tab["lower"])
-        nv = tab["derivatives"].shape[1] // 3
-        d = tab["derivatives"]
-        self.derivatives = DynamicsSlope(M=d[:, :nv], C=d[:, nv:2 * nv], g=d[:, 2 * nv:])
         self._envelopes = (_read_only(s.copy()), _read_only(tab["lo_sq"]),
                            _read_only(tab["up_sq"]))
         self._active = {side: _read_only(np.asarray(tab[f"active_{side}"], dtype=np.intp))
