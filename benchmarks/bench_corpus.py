@@ -1,7 +1,7 @@
 """kinoreach against toppra at equal accuracy over the benchmark corpus (issue #13).
 
 Run: python benchmarks/bench_corpus.py [--quick] [--eps 1e-2 1e-3 1e-4 1e-6]
-                                      [--engine auto python]
+                                      [--engine auto python] [--clock wall|cpu]
      python benchmarks/bench_corpus.py --profile [--profile-case ur10_uniform --profile-eps 1e-2]
      python benchmarks/bench_corpus.py --check-over CASE --profile-eps EPS  (is Z_u too high?)
 
@@ -247,13 +247,19 @@ def reference(built: corpus.Built, n: int) -> Reference:
 
 
 # ---------------------------------------------------------------- runs
+#: the clock of the timings: wall time, or with --clock cpu the process's CPU time (on a
+#: shared machine the wall time of a run includes the time other processes ran)
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+clock = CLOCKS["wall"]
+
+
 def best_of(fn, repeats: int):
     gc.collect()
     best, out = np.inf, None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -613,6 +619,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="the quick cases only, a smaller reference and ladder")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                    help="time kinoreach and toppra by wall time or by CPU time")
     ap.add_argument("--eps", type=float, nargs="+", default=list(LEVELS))
     ap.add_argument("--cases", nargs="+", help="case names (default: all, or the quick ones)")
     ap.add_argument("--engine", nargs="+", default=["auto"],
@@ -636,6 +644,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.check_over:
         check_over(args.check_over, args.profile_eps, args.span)
         return 0
+    global clock
+    clock = CLOCKS[args.clock]
     levels = tuple(sorted(args.eps, reverse=True))
     chosen = [c for c in corpus.cases()
               if (args.cases and c.name in args.cases) or
@@ -644,7 +654,7 @@ def main(argv: list[str] | None = None) -> int:
     n_max = LADDER[-3] if args.quick else LADDER[-1]
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start; "
           f"reference {ref_n} graded cells, toppra ladder up to N={n_max}, best of "
-          f"{args.repeats}", flush=True)
+          f"{args.repeats}, {args.clock} clock", flush=True)
     t_all = time.perf_counter()
     results = []
     for case in chosen:

@@ -67,6 +67,12 @@ def _supported(xset: Any) -> bool:
     if rows is None or not getattr(rows, "is_constant", False) or \
             getattr(rows, "tau_min", None) is None:
         return False
+    # the kernels' layout of the rows: nv torque rows, then n_blocks acceleration blocks
+    # (any other block of rows runs the reference)
+    nv, blocks = getattr(rows, "nv", None), getattr(rows, "n_blocks", None)
+    if nv is None or blocks is None or getattr(rows, "n_rows", None) != nv * (1 + blocks) \
+            or len(getattr(rows, "accel", ())) != blocks:
+        return False
     return all((type(lim).__module__, type(lim).__qualname__) == _VELOCITY_LIMIT
                for lim in getattr(cand, "limits", ()))
 
