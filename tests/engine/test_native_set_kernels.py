@@ -208,3 +208,24 @@ def test_bad_input_is_an_invalid_input_error_naming_the_field():
             call()
         assert exc.value.field == field, (field, str(exc.value))
     assert engine.available()
+
+
+def test_other_row_layouts_run_the_reference():
+    from types import SimpleNamespace
+
+    from kinoreach.engine import extreme
+
+    problem = corpus.build(corpus.case_by_name("panda_20")).problem()  # acceleration rows
+    rows = problem.rows
+    assert sets.row_layout_supported(rows)
+    # a second block of torque rows (say, another payload's) beside the acceleration rows
+    extra = SimpleNamespace(nv=rows.nv, n_blocks=rows.n_blocks, accel=rows.accel,
+                            n_rows=rows.n_rows + rows.nv, is_constant=True,
+                            tau_min=np.concatenate([rows.tau_min, rows.tau_min[:rows.nv]]))
+    assert not sets.row_layout_supported(extra)
+    xset = SimpleNamespace(closed_form=True, cache=problem.dynamics_cache,
+                           candidates=SimpleNamespace(rows=extra, limits=()))
+    assert sets.columns_for(xset) is None
+    fake = SimpleNamespace(xset=xset, dynamics_cache=problem.dynamics_cache, rows=extra,
+                           limits=())
+    assert "torque rows" in extreme.refusal(fake, 0.9, 0.0)

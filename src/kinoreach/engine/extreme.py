@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import IntegrationError, InvalidInputError
 from . import _array, _call, available, load_dynamics, native
+from .sets import row_layout_supported
 
 Array = NDArray[np.float64]
 EndReason = Literal["upper", "lower", "start", "stop"]
@@ -66,6 +67,8 @@ def _unsupported(problem: Any) -> str | None:
                "no certified dynamics cache)"
     if getattr(problem, "dynamics_cache", None) is None:
         return "it has no dynamics cache"
+    if not row_layout_supported(getattr(problem, "rows", None)):
+        return "its rows of eq. (1) are not nv torque rows and joint acceleration blocks"
     for lim in getattr(problem, "limits", ()):
         kind = (type(lim).__module__, type(lim).__qualname__)
         if kind != _VELOCITY_LIMIT:

@@ -35,7 +35,7 @@ from . import NativeDynamics, _array, _call, available, load_dynamics, native
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
-__all__ = ["NativeColumns", "columns_for", "scope"]
+__all__ = ["NativeColumns", "columns_for", "row_layout_supported", "scope"]
 
 #: the state limit the native engine evaluates itself (by qualified name: the engine
 #: sits below kinoreach.model and does not import it)
@@ -59,19 +59,24 @@ def scope(engine: str) -> Iterator[None]:
         _SCOPE.reset(token)
 
 
+def row_layout_supported(rows: Any) -> bool:
+    """Whether the rows of eq. (1) (:class:`kinoreach.xset.rows.AffineRows`) have the
+    layout the native kernels read: nv torque rows, then ``n_blocks`` blocks of nv joint
+    acceleration rows (cpp/include/kinoreach/candidates.hpp); any other block of rows
+    runs the reference."""
+    nv, blocks = getattr(rows, "nv", None), getattr(rows, "n_blocks", None)
+    return nv is not None and blocks is not None \
+        and getattr(rows, "n_rows", None) == nv * (1 + blocks) \
+        and len(getattr(rows, "accel", ())) == blocks
+
+
 def _supported(xset: Any) -> bool:
     if not getattr(xset, "closed_form", False):
         return False
     cand = getattr(xset, "candidates", None)
     rows = getattr(cand, "rows", None)
     if rows is None or not getattr(rows, "is_constant", False) or \
-            getattr(rows, "tau_min", None) is None:
-        return False
-    # the kernels' layout of the rows: nv torque rows, then n_blocks acceleration blocks
-    # (any other block of rows runs the reference)
-    nv, blocks = getattr(rows, "nv", None), getattr(rows, "n_blocks", None)
-    if nv is None or blocks is None or getattr(rows, "n_rows", None) != nv * (1 + blocks) \
-            or len(getattr(rows, "accel", ())) != blocks:
+            getattr(rows, "tau_min", None) is None or not row_layout_supported(rows):
         return False
     return all((type(lim).__module__, type(lim).__qualname__) == _VELOCITY_LIMIT
                for lim in getattr(cand, "limits", ()))
