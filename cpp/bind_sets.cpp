@@ -392,6 +392,13 @@ Out condition_roots(const SetColumns& c, const In& a, const In& b, const In& fa,
 }  // namespace
 
 void kinoreach_bind_sets(nb::module_& m) {
+  // the copies of kinoreach.tolerances and kinoreach._util.roots these kernels use
+  // (tests/engine compares them)
+  m.attr("TIE_RTOL") = kinoreach::tol::TIE_RTOL;
+  m.attr("TIE_FLOOR") = kinoreach::tol::TIE_FLOOR;
+  m.attr("SLOPE_SPREAD_RTOL") = kinoreach::tol::SLOPE_SPREAD_RTOL;
+  m.attr("ROOT_SLOW_ITERATIONS") = kinoreach::roots::kSlowIterations;
+  m.attr("ROOT_SLOW_TIMES") = kinoreach::roots::kSlowTimes;
   nb::class_<SetColumns>(m, "SetColumns",
                          "The candidate columns of X on a closed-form set (columns.hpp).")
       .def(nb::new_(&make_columns), "xset"_a, "v_blocks"_a)

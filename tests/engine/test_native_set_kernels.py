@@ -229,3 +229,16 @@ def test_other_row_layouts_run_the_reference():
     fake = SimpleNamespace(xset=xset, dynamics_cache=problem.dynamics_cache, rows=extra,
                            limits=())
     assert "torque rows" in extreme.refusal(fake, 0.9, 0.0)
+
+
+def test_tolerances_are_the_reference_ones():
+    from kinoreach import tolerances
+    from kinoreach._util import roots
+
+    core = engine.native()
+    assert core.TIE_RTOL == tolerances.TIE_RTOL
+    assert core.TIE_FLOOR == tolerances.TIE_FLOOR
+    assert core.SLOPE_SPREAD_RTOL == tolerances.SLOPE_SPREAD_RTOL
+    assert core.SLOPE_STEP == tolerances.SLOPE_STEP == sets._SLOPE_STEP
+    assert core.ROOT_SLOW_ITERATIONS == roots.SLOW_ITERATIONS
+    assert core.ROOT_SLOW_TIMES == roots.SLOW_TIMES
