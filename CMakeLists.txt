@@ -29,7 +29,8 @@ if(KINOREACH_SANITIZE)
 endif()
 
 add_library(kinoreach_kernels STATIC cpp/src/path_dynamics.cpp cpp/src/candidates.cpp
-            cpp/src/closed_form.cpp cpp/src/extreme.cpp
+            cpp/src/closed_form.cpp cpp/src/extreme.cpp cpp/src/columns.cpp
+            cpp/src/condition.cpp cpp/src/slopes.cpp
             cpp/src/controller.cpp cpp/src/closed_loop.cpp)
 target_include_directories(kinoreach_kernels PUBLIC cpp/include)
 kinoreach_strict(kinoreach_kernels)
@@ -38,7 +39,7 @@ if(SKBUILD)
   find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module
                ${SKBUILD_SABI_COMPONENT})
   find_package(nanobind CONFIG REQUIRED)
-  nanobind_add_module(_core NOMINSIZE cpp/bindings.cpp cpp/bind_control.cpp)
+  nanobind_add_module(_core NOMINSIZE cpp/bindings.cpp cpp/bind_sets.cpp cpp/bind_control.cpp)
   target_link_libraries(_core PRIVATE kinoreach_kernels)
   kinoreach_strict(_core)
   install(TARGETS _core LIBRARY DESTINATION kinoreach)
@@ -58,4 +59,8 @@ if(KINOREACH_TESTS)
   target_link_libraries(test_control PRIVATE kinoreach_kernels)
   kinoreach_strict(test_control)
   add_test(NAME control COMMAND test_control)
+  add_executable(test_sets cpp/tests/test_sets.cpp)
+  target_link_libraries(test_sets PRIVATE kinoreach_kernels)
+  kinoreach_strict(test_sets)
+  add_test(NAME sets COMMAND test_sets)
 endif()

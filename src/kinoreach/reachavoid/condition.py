@@ -10,6 +10,7 @@ boundary curve. S ≤ 0: (21) holds (I_in); S > 0: it fails (I_out).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -18,8 +19,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._util.roots import illinois
 from .._util.validation import as_s_array
+from ..engine.sets import columns_for
 from ..model.dynamics import PathSample
-from ..tolerances import END_PROBE, ZERO_INERTIA_RTOL
+from ..tolerances import END_PROBE, ROOT_XTOL, ZERO_INERTIA_RTOL
 from ..xset.candidates import accel_bound, active, inertia_scale
 from ..xset.problem import SCAN_POINTS, Problem, Side
 
@@ -62,6 +64,10 @@ def condition_s(problem: Problem, side: Side, s: ArrayLike, direction: str = "ri
     The paper defines S in the proof of Theorem 1 (i); docs/paper_map.md, typo 5.
     """
     s_arr, _ = as_s_array(s)
+    nat = columns_for(problem.xset)
+    if nat is not None and side in ("upper", "lower") and direction in ("right", "left") \
+            and nat.covers_slopes(s_arr, direction):  # the same values, natively
+        return nat.condition_s(s_arr, side, direction)
     return _condition(problem, side, *problem.boundary_with_slope(side, s_arr, direction))
 
 
@@ -177,8 +183,7 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
 
         fa, fb = clipped(fa), clipped(fb)
         cand = np.array([first[k] for k, _ in brackets])
-        found = illinois(lambda x, idx: clipped(_condition_with(problem, side, x, cand[idx])),
-                         a, b, fa, fb)
+        found = _roots_of_s(problem, side, a, b, fa, fb, cand, big, clipped)
         roots = {key: float(r) for key, r in zip(brackets, found)}
     out: list[BoundaryInterval] = []
     for k, ((a0, b0), S) in enumerate(zip(segs, values)):
@@ -191,6 +196,22 @@ def classify_boundary(problem: Problem, side: Side, s_lo: float, s_hi: float,
     return out
 
 
+def _roots_of_s(problem: Problem, side: Side, a: Array, b: Array, fa: Array, fb: Array,
+                cand: NDArray[np.intp], big: float, clipped: Callable[[Array], Array]
+                ) -> Array:
+    """The roots of S (clipped to ±10 ``big``) in the brackets [a, b] of pieces whose
+    active candidates are ``cand``: natively where every candidate is known in closed
+    form (the same iteration on the same values), else by
+    :func:`~kinoreach._util.roots.illinois` on :func:`_condition_with`."""
+    nat = columns_for(problem.xset)
+    ends = np.concatenate([a, b])
+    if nat is not None and nat.covers(ends) and cand.min() >= 0 \
+            and problem.xset.knows_candidate(side, ends, np.concatenate([cand, cand])):
+        return nat.condition_roots(a, b, fa, fb, cand, side, big, ROOT_XTOL)
+    return illinois(lambda x, idx: clipped(_condition_with(problem, side, x, cand[idx])),
+                    a, b, fa, fb)
+
+
 def _inside(problem: Problem, end: Array, ref: Array) -> Array:
     """Where the one-sided value of S at the end ``end`` of a smooth piece is taken:
     ``end`` moved towards the piece's point ``ref`` by :data:`END_PROBE` (beyond the
@@ -200,8 +221,11 @@ def _inside(problem: Problem, end: Array, ref: Array) -> Array:
     over the band |M_i| ≤ ZERO_INERTIA_RTOL · max_j |M_j| about it: D jumps there);
     at most half-way to ``ref``."""
     rows = problem.rows
+    nat = columns_for(problem.xset)
 
     def zero_rows(s: Array) -> NDArray[np.bool_]:  # as in the D of condition (21)
+        if nat is not None and nat.covers(s):
+            return nat.zero_rows(s)
         absM = np.abs(rows.sample(problem.sample(s)).M)
         return absM <= ZERO_INERTIA_RTOL * inertia_scale(absM, rows.groups)
 
@@ -226,8 +250,12 @@ def _condition_with(problem: Problem, side: Side, s: Array, cand: NDArray[np.int
     out = np.empty(s.size)
     known = cand >= 0
     if known.any() and problem.xset.knows_candidate(side, s[known], cand[known]):
-        out[known] = _condition(problem, side, *problem.xset.known_candidate_with_slope(
-            side, s[known], cand[known], direction))
+        nat = columns_for(problem.xset)
+        if nat is not None and nat.covers(s[known]):  # the same values, natively
+            out[known] = nat.condition_known(s[known], cand[known], side, direction)
+        else:
+            out[known] = _condition(problem, side, *problem.xset.known_candidate_with_slope(
+                side, s[known], cand[known], direction))
     else:
         known[:] = False
     if not known.all():

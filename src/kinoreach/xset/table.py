@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._util.rows import row_max, row_min
+from ..engine.sets import NativeColumns, columns_for
 from ..model.dynamics import DynamicsSlope, PathSample
 from ..tolerances import SCAN_GAP_RTOL
 from .candidates import BoundaryColumns, Candidates, Side, active
@@ -52,15 +53,32 @@ class BoundaryTable:
     def __init__(self, xset: TableSource, n: int) -> None:
         self.xset = xset
         self.n = n
-        #: the path sample at the table's points
-        self.sample: PathSample = xset.sample(np.linspace(0.0, 1.0, n))
-        #: the candidate columns there
-        self.columns: BoundaryColumns = xset.candidates.columns(self.sample)
+        s = np.linspace(0.0, 1.0, n)
+        #: the native candidate columns of X (:mod:`kinoreach.engine.sets`), or None
+        #: where the reference evaluates them (its results are the same bit for bit)
+        self.native: NativeColumns | None = columns_for(xset)
+        if self.native is not None and not self.native.covers(s):
+            self.native = None
         #: d/ds of M, C, g there (set by the closed-form strategy when it needs them)
         self.derivatives: DynamicsSlope | None = None
         self._envelopes: tuple[Array, Array, Array] | None = None
         self._slopes: dict[str, tuple[PathSample, Array, Array]] = {}
         self._active: dict[str, NDArray[np.intp]] = {}
+        if self.native is None:
+            #: the path sample at the table's points
+            self.sample: PathSample = xset.sample(s)
+            #: the candidate columns there
+            self.columns: BoundaryColumns = xset.candidates.columns(self.sample)
+            return
+        # one native call: the cache's values, the columns, C_l², C_u² and the active
+        # columns at every point (the slopes are native too: :meth:`with_slope`)
+        tab = self.native.table(s)
+        self.sample = PathSample.from_stacked(s, tab["values"])
+        self.columns = BoundaryColumns(upper=tab["upper"], lower=tab["lower"])
+        self._envelopes = (_read_only(s.copy()), _read_only(tab["lo_sq"]),
+                           _read_only(tab["up_sq"]))
+        self._active = {side: _read_only(np.asarray(tab[f"active_{side}"], dtype=np.intp))
+                        for side in ("upper", "lower")}
 
     def envelopes(self) -> tuple[Array, Array, Array]:
         """``(s, C_l², C_u²)`` at the table's points (read-only)."""
@@ -80,7 +98,12 @@ class BoundaryTable:
     def with_slope(self, side: Side) -> tuple[PathSample, Array, Array]:
         """``(sample, C, right dC/ds)`` of C_u (or C_l) at the table's points."""
         if side not in self._slopes:
-            self._slopes[side] = self.xset.table_slopes(side, self)
+            nat = columns_for(self.xset) if self.native is not None else None
+            if nat is not None and nat.covers_slopes(self.sample.s):  # the same values
+                c, m = nat.boundary_slopes(self.sample.s, side, "right")
+                self._slopes[side] = (self.sample, c, m)
+            else:
+                self._slopes[side] = self.xset.table_slopes(side, self)
         return self._slopes[side]
 
     def scan_points(self, lo: float, hi: float) -> tuple[Array, NDArray[np.intp]]:
