@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -46,12 +46,15 @@ from scipy.optimize import brentq
 from .._util.validation import as_scalar, as_vector
 from ..errors import InfeasibleError, IntegrationError, InvalidInputError
 from ..flow.extreme import ExtremeTrajectory
-from ..flow.forward import integrate_forward, terminal_event
+from ..flow.forward import Event, integrate_forward, terminal_event
 from ..flow.options import IntegrationOptions
 from ..tolerances import DURATION_RTOL, FOLLOW_RTOL, ON_BOUNDARY_RTOL, TRAJECTORY_TORQUE_RTOL
 from ..xset.blend import blend
 from ..xset.candidates import inward
 from ..xset.problem import Problem
+from . import _dop853
+from ._dop853 import DenseSteps, ScalarRun
+from ._point import PointEval, point_eval
 from .path_trajectory import PathTrajectory
 
 if TYPE_CHECKING:
@@ -93,12 +96,34 @@ class _Arc:
     lam: float | None = None
     #: δ of a stretch of V^u / V^l followed δ inside it (C_u − δ, C_l + δ)
     offset: float = 0.0
+    #: y at one s (the sweeps' event functions), when cheaper than ``y`` on one point
+    y_point: Callable[[float], float] | None = field(repr=False, default=None)
+
+    def y_at(self, s: float) -> float:
+        """y at one s."""
+        if self.y_point is not None:
+            return self.y_point(s)
+        return float(self.y(np.array([s]))[0])
 
 
-def _ode_arc(problem: Problem, sol, lam: float, s_lo: float, s_hi: float, steps: Array,
-             kind: str) -> _Arc:
+def _scipy_dense(sol) -> DenseSteps:
+    """The dense output of a forward :func:`scipy.integrate.solve_ivp` run (DOP853's
+    interpolants in an ascending :class:`scipy.integrate.OdeSolution`) as
+    :class:`~kinoreach.motion._dop853.DenseSteps`: all points evaluated at once, with
+    scipy's segment choice and arithmetic."""
+    parts = sol.interpolants
+    return DenseSteps(np.asarray(sol.ts, dtype=float),
+                      np.array([p.t_old for p in parts], dtype=float),
+                      np.array([p.h for p in parts], dtype=float),
+                      np.array([p.y_old[0] for p in parts], dtype=float),
+                      np.array([p.F[::-1, 0] for p in parts], dtype=float))
+
+
+def _ode_arc(problem: Problem, dense: DenseSteps, lam: float, s_lo: float, s_hi: float,
+             steps: Array, kind: str) -> _Arc:
+
     def y(s: Array) -> Array:
-        return np.atleast_2d(sol(s))[0]
+        return dense(np.asarray(s, dtype=float).reshape(-1))
 
     def u(s: Array) -> Array:
         sd = np.sqrt(np.maximum(y(s), 0.0))
@@ -111,6 +136,10 @@ def _ode_arc(problem: Problem, sol, lam: float, s_lo: float, s_hi: float, steps:
 def _piece_arc(problem: Problem, piece: ExtremeTrajectory, s_lo: float, s_hi: float) -> _Arc:
     """A λ-trajectory piece of Z_u / Z_l run forward: u = D + λ(A − D) (10)."""
     lam = piece.lam
+    solution = piece.solution
+
+    def y_point(s: float) -> float:
+        return float(np.asarray(solution(s)).reshape(-1)[0])
 
     def y(s: Array) -> Array:
         return np.atleast_2d(piece.solution(s))[0]
@@ -120,11 +149,12 @@ def _piece_arc(problem: Problem, piece: ExtremeTrajectory, s_lo: float, s_hi: fl
         return blend(lam, D, A)
 
     k = piece.knots()
-    return _Arc(s_lo, s_hi, f"piece(lambda={lam:g})", y, u, k[(k > s_lo) & (k < s_hi)], lam)
+    return _Arc(s_lo, s_hi, f"piece(lambda={lam:g})", y, u, k[(k > s_lo) & (k < s_hi)], lam,
+                y_point=y_point)
 
 
 def _boundary_arc(problem: Problem, side: Side, s_lo: float, s_hi: float,
-                  offset: float = 0.0) -> _Arc:
+                  offset: float = 0.0, points: PointEval | None = None) -> _Arc:
     """A stretch of V^u / V^l (or of the curve Γ = C ∓ δ inside it, ``offset`` δ)
     followed with u = Γ dΓ/ds = d(Γ²/2)/ds."""
     def y(s: Array) -> Array:
@@ -136,8 +166,14 @@ def _boundary_arc(problem: Problem, side: Side, s_lo: float, s_hi: float,
         _, c, m = problem.boundary_with_slope(side, s, "right")
         return inward(c, side, offset) * m
 
+    def y_point(s: float) -> float:
+        assert points is not None
+        c2 = max(points.boundary_sq(side, s), 0.0)
+        return c2 if not offset else inward(math.sqrt(c2), side, offset) ** 2
+
     kind = f"boundary({side})" if not offset else f"boundary({side}, offset={offset:g})"
-    return _Arc(s_lo, s_hi, kind, y, u, offset=offset)
+    return _Arc(s_lo, s_hi, kind, y, u, offset=offset,
+                y_point=None if points is None else y_point)
 
 
 @dataclass(frozen=True)
@@ -168,17 +204,34 @@ class _Profile:
     def evaluate(self, s: Array, idx: NDArray[np.intp]) -> tuple[Array, Array]:
         """(y, u) at ``s`` on the arcs ``idx``."""
         y, u = np.empty(s.shape), np.empty(s.shape)
-        for k in np.unique(idx):
-            m = idx == k
-            arc = self.arcs[int(k)]
+        for k, m in _groups(idx):
+            arc = self.arcs[k]
             x = np.clip(s[m], arc.s_lo, arc.s_hi)
             y[m], u[m] = arc.y(x), arc.u(x)
         return y, u
 
+    def evaluate_y(self, s: Array, idx: NDArray[np.intp]) -> Array:
+        """y alone at ``s`` on the arcs ``idx`` (the time quadrature needs no u)."""
+        y = np.empty(s.shape)
+        for k, m in _groups(idx):
+            arc = self.arcs[k]
+            y[m] = arc.y(np.clip(s[m], arc.s_lo, arc.s_hi))
+        return y
+
+
+def _groups(idx: NDArray[np.intp]) -> list[tuple[int, NDArray[np.intp]]]:
+    """The distinct values of ``idx`` with the positions holding each (one sort, not a
+    boolean mask per value)."""
+    order = np.argsort(idx, kind="stable")
+    vals, starts = np.unique(idx[order], return_index=True)
+    ends = np.append(starts[1:], order.size)
+    return [(int(v), order[a:b]) for v, a, b in zip(vals, starts, ends)]
+
 
 # =================================================================== forward sweeps
-def _set_arcs(ras: SetView, side: Side) -> list[_Arc]:
-    """Z_u (``"upper"``) or Z_l as arcs left to right, clipped to [s_min, c]."""
+def _set_arcs(ras: SetView, side: Side, points: PointEval | None = None) -> list[_Arc]:
+    """Z_u (``"upper"``) or Z_l as arcs left to right, clipped to [s_min, c] (``points``:
+    how their stretches of V^u / V^l are evaluated at one s)."""
     problem = ras.problem
     out = []
     for p in ras.pieces(side):
@@ -186,7 +239,7 @@ def _set_arcs(ras: SetView, side: Side) -> list[_Arc]:
         if hi - lo <= 1e-13:
             continue
         out.append(_piece_arc(problem, p, lo, hi) if isinstance(p, ExtremeTrajectory)
-                   else _boundary_arc(problem, side, lo, hi, p.offset))
+                   else _boundary_arc(problem, side, lo, hi, p.offset, points))
     out.sort(key=lambda a: a.s_lo)
     return out
 
@@ -233,29 +286,30 @@ def _sweep(ras: SetView, side: Side, x0: Array,
     problem = ras.problem
     c = ras.target.s
     other_side: Side = "lower" if side == "upper" else "upper"
-    own, other = _set_arcs(ras, side), _set_arcs(ras, other_side)
+    points = point_eval(problem, options.engine)
+    own, other = _set_arcs(ras, side, points), _set_arcs(ras, other_side, points)
     lam = 1.0 if side == "upper" else 0.0
     sign = 1.0 if side == "upper" else -1.0  # + : above Z_u is out, − : below Z_l
     s, y = float(x0[0]), float(x0[1]) ** 2
     arcs: list[_Arc] = []
 
     def accel(x: float, y: float) -> float:
-        D, A = problem.xset.accel_candidates_point(x, float(y))
-        u = blend(lam, max(D), min(A))  # (10): u = D (λ = 0) or A (λ = 1) exactly
+        D, A = points.accel(x, float(y))
+        u = blend(lam, D, A)  # (10): u = D (λ = 0) or A (λ = 1) exactly
         if not math.isfinite(u):
             raise IntegrationError(f"non-finite acceleration at s = {x:.9g}, sd^2 = {y:.6g}")
         return u
 
     def follow(z: _Arc, end: float) -> tuple[float, float]:
         arcs.append(_Arc(s, end, z.kind, z.y, z.u, z.knots[(z.knots > s) & (z.knots < end)],
-                         z.lam, z.offset))
+                         z.lam, z.offset, z.y_point))
         return end, float(z.y(np.array([end]))[0])
 
     for _ in range(_MAX_ARCS):
         if s >= c - 1e-13:
             break
         z, oz = _arc_at(own, s), _arc_at(other, s)
-        zy, oy = float(z.y(np.array([s]))[0]), float(oz.y(np.array([s]))[0])
+        zy, oy = z.y_at(s), oz.y_at(s)
         if sign * (y - zy) >= -ON_BOUNDARY_RTOL * max(zy, 1.0):  # on Z: follow it
             end = z.s_hi if z.lam is not None else _follow_end(problem, side, z, s)
             if end > s + 1e-13:  # a trajectory piece, or V^u / V^l where admissible
@@ -270,35 +324,59 @@ def _sweep(ras: SetView, side: Side, x0: Array,
         # free flight to the end of these arcs of Z_u and Z_l, or where it meets one
         s_to = min(z.s_hi, oz.s_hi, c)
 
-        def meet(x: float, yv: Array, z: _Arc = z) -> float:
-            return sign * (float(yv[0]) - float(z.y(np.array([x]))[0]))
+        def meet(x: float, yv: Sequence[float], z: _Arc = z) -> float:
+            return sign * (float(yv[0]) - z.y_at(x))
 
-        def cross(x: float, yv: Array, oz: _Arc = oz) -> float:
-            return sign * (float(oz.y(np.array([x]))[0]) - float(yv[0]))
+        def cross(x: float, yv: Sequence[float], oz: _Arc = oz) -> float:
+            return sign * (oz.y_at(x) - float(yv[0]))
 
-        run = integrate_forward(accel, y, (s, s_to), independent="s",
-                                events=(terminal_event(meet, 1.0), terminal_event(cross, 1.0)),
-                                rtol=options.rtol, atol=options.atol, method=options.method,
-                                max_step=options.max_step)
-        sol = run.sol
+        run = _forward(accel, y, (s, s_to), (meet, cross), options)
         if run.reason == "failed":
-            raise IntegrationError(f"forward trajectory from s = {s:.9g} failed: {sol.message}")
+            raise IntegrationError(f"forward trajectory from s = {s:.9g} failed: {run.message}")
         hit = run.event
-        s_end = s_to if hit is None else float(sol.t_events[hit][0])
+        s_end = s_to if hit is None else run.s_end
         if s_end <= s + 1e-14:  # crosses Z at once: the state was on Z, not followed
             raise IntegrationError(
                 f"sweep along Z_{side[0]}: the extreme trajectory leaves R_eps at once at "
                 f"s = {s:.12g} (sd^2 = {y:.12g}, Z_u^2, Z_l^2 = {zy:.12g}, {oy:.12g})")
         kind = "accel" if lam == 1.0 else "decel"
-        arcs.append(_ode_arc(problem, sol.sol, lam, s, s_end, sol.t[(sol.t > s) & (sol.t < s_end)],
-                             kind))
-        y = float(sol.sol(s_end)[0])
+        steps = run.steps
+        arcs.append(_ode_arc(problem, run.dense, lam, s, s_end,
+                             steps[(steps > s) & (steps < s_end)], kind))
+        y = float(run.dense(np.array([s_end]))[0])
         if hit is not None:  # on Z_u or Z_l (the event's root)
             y = float((z if hit == 0 else oz).y(np.array([s_end]))[0])
         s = s_end
     else:
         raise IntegrationError(f"sweep along Z_{side[0]}: more than {_MAX_ARCS} arcs")
     return _Profile(tuple(arcs))
+
+
+def _forward(accel: Callable[[float, float], float], y0: float, span: tuple[float, float],
+             events: tuple[Callable[[float, Sequence[float]], float], ...],
+             options: IntegrationOptions) -> ScalarRun:
+    """The forward flow dy/ds = 2u (y = ṡ²) from y0 over ``span`` to the first rising
+    root of ``events``: by :mod:`~kinoreach.motion._dop853` for DOP853 (scipy's method
+    on floats), by :func:`~kinoreach.flow.forward.integrate_forward` for the other
+    methods and for the reference engine (``options.engine="python"``)."""
+    if options.method == "DOP853" and options.engine != "python":
+        def rhs(x: float, y: float) -> float:
+            return 2.0 * accel(x, y)
+
+        return _dop853.integrate(rhs, y0, span, events=events, rtol=options.rtol,
+                                 atol=options.atol, max_step=options.max_step)
+    run = integrate_forward(accel, y0, span, independent="s",
+                            events=tuple(terminal_event(cast(Event, e), 1.0) for e in events),
+                            rtol=options.rtol, atol=options.atol, method=options.method,
+                            max_step=options.max_step)
+    sol = run.sol
+    if run.reason == "failed":
+        empty = np.empty(0)
+        return ScalarRun("failed", float(sol.t[-1]),
+                         DenseSteps(empty, empty, empty, empty, np.empty((0, 7))),
+                         message=sol.message)
+    s_end = float(sol.t_events[run.event][0]) if run.event is not None else float(sol.t[-1])
+    return ScalarRun(run.reason, s_end, _scipy_dense(sol.sol), run.event)
 
 
 def _arc_at(arcs: Sequence[_Arc], s: float) -> _Arc:
@@ -363,7 +441,7 @@ def _tabulate(profiles: Sequence[_Profile], s: Array) -> _Tabulated:
         yr.append(y1)
         ul.append(u0)
         ur.append(u1)
-        yq.append(p.evaluate(sq.ravel(), np.repeat(idx, GAUSS_POINTS))[0].reshape(sq.shape))
+        yq.append(p.evaluate_y(sq.ravel(), np.repeat(idx, GAUSS_POINTS)).reshape(sq.shape))
     return _Tabulated(s, np.array(yl), np.array(yr), np.array(ul), np.array(ur), np.array(yq),
                       h[:, None] * _DPHI[None, :])
 
