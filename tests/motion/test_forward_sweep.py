@@ -88,3 +88,12 @@ def test_the_fastest_trajectory_matches_the_reference_engine(panda_problem):
     assert fast.duration == pytest.approx(ref.duration, rel=1e-9)
     t = np.linspace(0.0, min(fast.duration, ref.duration), 301)
     np.testing.assert_allclose(fast.sd(t), ref.sd(t), rtol=1e-6, atol=1e-8)
+
+
+def test_the_boundary_at_many_points_matches_the_problem(panda_problem):
+    fast = point_eval(panda_problem)
+    s = np.linspace(0.0, 1.0, 1001)
+    for side in ("upper", "lower"):
+        want = np.maximum(panda_problem.boundary_sq(side, s), 0.0) if side == "lower" \
+            else panda_problem.boundary_sq(side, s)
+        np.testing.assert_allclose(fast.boundary_sq_many(side, s), want, rtol=1e-12, atol=0)

@@ -1,6 +1,7 @@
-"""One state at a time: (D, A) and C_u², C_l² at a single point, for the forward sweeps of
-:mod:`kinoreach.motion.profiles` (an integrator's right-hand side and event functions
-ask for one point per call, thousands of times per trajectory).
+"""(D, A) and C_u², C_l² for the forward sweeps of :mod:`kinoreach.motion.profiles`: at
+one point per call (an integrator's right-hand side and event functions ask for one
+point at a time, thousands of times per trajectory), and C² along a stretch of V^u /
+V^l at many points (the time quadrature of a profile that follows it).
 
 Where the native engine integrates the problem's extreme trajectories
 (:func:`kinoreach.engine.extreme.supports`: constant limits on a certified dynamics
@@ -45,6 +46,10 @@ class PointEval:
     def boundary_sq(self, side: Side, s: float) -> float:
         """C_u(s)² (``side="upper"``) or C_l(s)²."""
         return float(self._xset.boundary_sq_point(side, s))
+
+    def boundary_sq_many(self, side: Side, s: Array) -> Array:
+        """C_u² or C_l² at the points ``s`` (:meth:`kinoreach.Problem.boundary_sq`)."""
+        return self.problem.boundary_sq(side, s)
 
 
 class NativePointEval(PointEval):
@@ -93,6 +98,22 @@ class NativePointEval(PointEval):
                                                       "right").min()))
             last = self._last = (s, lo_v, up_v)
         return last[2] if side == "upper" else last[1]
+
+
+    def boundary_sq_many(self, side: Side, s: Array) -> Array:
+        s = np.ascontiguousarray(s, dtype=np.float64)
+        if not s.size or s.min() < self._lo or s.max() > self._hi:
+            return super().boundary_sq_many(side, s)
+        lo, up = self._envelope(self._handle, s, *self._tau, self._beta, "right")
+        if side == "upper":
+            if self._v is not None:
+                up = np.minimum(up, self._joint_sq(self._handle, s, self._v, "right").min(axis=1))
+            out = up
+        else:
+            out = np.maximum(lo, 0.0)
+        if np.isnan(out).any():  # no admissible speed: the problem's own error
+            return super().boundary_sq_many(side, s)
+        return out
 
 
 def point_eval(problem: Problem, engine: str = "auto") -> PointEval:

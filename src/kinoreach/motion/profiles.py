@@ -157,10 +157,15 @@ def _boundary_arc(problem: Problem, side: Side, s_lo: float, s_hi: float,
                   offset: float = 0.0, points: PointEval | None = None) -> _Arc:
     """A stretch of V^u / V^l (or of the curve Γ = C ∓ δ inside it, ``offset`` δ)
     followed with u = Γ dΓ/ds = d(Γ²/2)/ds."""
+    def c_sq(s: Array) -> Array:
+        if points is None:
+            return problem.boundary_sq(side, s)
+        return points.boundary_sq_many(side, np.asarray(s, dtype=float))
+
     def y(s: Array) -> Array:
         if not offset:
-            return np.maximum(problem.boundary_sq(side, s), 0.0)
-        return inward(np.sqrt(np.maximum(problem.boundary_sq(side, s), 0.0)), side, offset) ** 2
+            return np.maximum(c_sq(s), 0.0)
+        return inward(np.sqrt(np.maximum(c_sq(s), 0.0)), side, offset) ** 2
 
     def u(s: Array) -> Array:
         _, c, m = problem.boundary_with_slope(side, s, "right")
