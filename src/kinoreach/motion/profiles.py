@@ -298,9 +298,11 @@ def _sweep(ras: SetView, side: Side, x0: Array,
     s, y = float(x0[0]), float(x0[1]) ** 2
     arcs: list[_Arc] = []
 
+    upper = side == "upper"
+
     def accel(x: float, y: float) -> float:
         D, A = points.accel(x, float(y))
-        u = blend(lam, D, A)  # (10): u = D (λ = 0) or A (λ = 1) exactly
+        u = A if upper else D  # (10) at λ = 1 or λ = 0: blend(lam, D, A) exactly
         if not math.isfinite(u):
             raise IntegrationError(f"non-finite acceleration at s = {x:.9g}, sd^2 = {y:.6g}")
         return u
@@ -469,20 +471,20 @@ def _build(problem: Problem, tab: _Tabulated, coef: Array,
         raise IntegrationError("trajectory: the profile stops (sd = 0) inside the path")
     t = np.concatenate([[0.0], np.cumsum(dt)])
     n = tab.s.size
-    # every knot from the interval on each side: merge where both agree (inside an arc)
+    # every knot from the interval on each side: one node where both agree (inside an
+    # arc), else two at the same time, the left interval's value first (a jump of s̈);
+    # a single node is the right interval's value, the last knot's the left one's
     sd0, sd1 = np.sqrt(np.maximum(y0, 0.0)), np.sqrt(np.maximum(y1, 0.0))
     jump = np.concatenate([[False], u1[:-1] != u0[1:], [False]])
-    rows_t, rows_s, rows_sd, rows_sdd = [], [], [], []
-    for k in range(n):
-        left = (sd1[k - 1], u1[k - 1]) if k > 0 else None
-        right = (sd0[k], u0[k]) if k < n - 1 else None
-        vals = [v for v in ((left, right) if jump[k] else (right or left,)) if v is not None]
-        for sd_k, u_k in vals:
-            rows_t.append(t[k])
-            rows_s.append(tab.s[k])
-            rows_sd.append(sd_k)
-            rows_sdd.append(u_k)
-    return PathTrajectory.from_samples(problem, rows_t, rows_s, rows_sd, rows_sdd, exact=exact)
+    counts = 1 + jump.astype(np.intp)
+    knot = np.repeat(np.arange(n), counts)
+    rows_sd = np.append(sd0, sd1[-1])[knot]
+    rows_sdd = np.append(u0, u1[-1])[knot]
+    k = np.flatnonzero(jump)
+    first = (np.cumsum(counts) - counts)[k]
+    rows_sd[first], rows_sdd[first] = sd1[k - 1], u1[k - 1]
+    return PathTrajectory.from_samples(problem, t[knot], tab.s[knot], rows_sd, rows_sdd,
+                                       exact=exact)
 
 
 def _exact(profiles: Sequence[_Profile], coef: Array) -> Callable[[Array], tuple[Array, Array]]:
