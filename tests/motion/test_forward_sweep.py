@@ -97,3 +97,16 @@ def test_the_boundary_at_many_points_matches_the_problem(panda_problem):
         want = np.maximum(panda_problem.boundary_sq(side, s), 0.0) if side == "lower" \
             else panda_problem.boundary_sq(side, s)
         np.testing.assert_allclose(fast.boundary_sq_many(side, s), want, rtol=1e-12, atol=0)
+
+
+def test_where_c_l_vanishes_so_does_u_along_it(panda_problem):
+    """Where C_l = 0 the slope formula gives u = C_l dC_l/ds = 0, which lets a profile
+    along V^l skip the slope there."""
+    fast = point_eval(panda_problem)
+    s = np.linspace(0.0, 1.0, 501)
+    zero = fast.lower_zero(s)
+    assert zero is not None and zero.any()
+    np.testing.assert_array_equal(zero, panda_problem.boundary_sq("lower", s) == 0.0)
+    _, c, m = panda_problem.boundary_with_slope("lower", s[zero], "right")
+    assert np.all(c == 0.0) and np.all(np.isfinite(m)) and np.all(c * m == 0.0)
+    assert PointEval(panda_problem).lower_zero(s) is None

@@ -51,6 +51,11 @@ class PointEval:
         """C_u² or C_l² at the points ``s`` (:meth:`kinoreach.Problem.boundary_sq`)."""
         return self.problem.boundary_sq(side, s)
 
+    def lower_zero(self, s: Array) -> NDArray[np.bool_] | None:
+        """Where C_l(s) = 0 exactly (then u = C_l dC_l/ds = 0 on V^l, whatever the finite
+        slope), or None where that is not known cheaply."""
+        return None
+
 
 class NativePointEval(PointEval):
     """The same by the native engine, for a problem it :func:`supports`."""
@@ -114,6 +119,13 @@ class NativePointEval(PointEval):
         if np.isnan(out).any():  # no admissible speed: the problem's own error
             return super().boundary_sq_many(side, s)
         return out
+
+
+    def lower_zero(self, s: Array) -> NDArray[np.bool_] | None:
+        s = np.ascontiguousarray(s, dtype=np.float64)
+        if not s.size or s.min() < self._lo or s.max() > self._hi:
+            return None
+        return np.asarray(self.boundary_sq_many("lower", s) == 0.0)
 
 
 def point_eval(problem: Problem, engine: str = "auto") -> PointEval:

@@ -167,9 +167,21 @@ def _boundary_arc(problem: Problem, side: Side, s_lo: float, s_hi: float,
             return np.maximum(c_sq(s), 0.0)
         return inward(np.sqrt(np.maximum(c_sq(s), 0.0)), side, offset) ** 2
 
-    def u(s: Array) -> Array:
+    def slope_u(s: Array) -> Array:
         _, c, m = problem.boundary_with_slope(side, s, "right")
         return inward(c, side, offset) * m
+
+    def u(s: Array) -> Array:
+        rest = None
+        if points is not None and side == "lower" and not offset:
+            rest = points.lower_zero(np.asarray(s, dtype=float))
+        if rest is None or not rest.any():
+            return slope_u(s)
+        out = np.zeros(np.shape(s))  # C_l = 0 there: u = C_l dC_l/ds = 0 (a finite slope)
+        moving = ~rest
+        if moving.any():
+            out[moving] = slope_u(np.asarray(s, dtype=float)[moving])
+        return out
 
     def y_point(s: float) -> float:
         assert points is not None
