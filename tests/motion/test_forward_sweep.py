@@ -102,6 +102,8 @@ def test_the_boundary_at_many_points_matches_the_problem(panda_problem):
 def test_where_c_l_vanishes_so_does_u_along_it(panda_problem):
     """Where C_l = 0 the slope formula gives u = C_l dC_l/ds = 0, which lets a profile
     along V^l skip the slope there."""
+    if not kr.engine.available():
+        pytest.skip("the shortcut is the native engine's")
     fast = point_eval(panda_problem)
     s = np.linspace(0.0, 1.0, 501)
     zero = fast.lower_zero(s)
