@@ -5,9 +5,12 @@ and the check of a result against the set (:func:`verify`).
 A trajectory along the path is a profile ṡ(s) on [s0, c] (phase plane) that is
 turned into time by t(s) = ∫ ds / ṡ. Profiles are built from arcs in s: forward
 extreme trajectories (λ = 1 or λ = 0 of eq. (10), integrated in s with y = ṡ² as
-the state, :func:`kinoreach.flow.forward.integrate_forward`), the pieces of Z_u / Z_l
-of the set (:meth:`~kinoreach.ReachAvoidSet.pieces`) and stretches of V^u / V^l
-followed with u = d(C²/2)/ds.
+the state: by scipy's DOP853 on floats, :mod:`kinoreach.motion._dop853`, with (D, A)
+and C² one point at a time from :mod:`kinoreach.motion._point`; by
+:func:`kinoreach.flow.forward.integrate_forward` for other methods and for
+``IntegrationOptions(engine="python")``), the pieces of Z_u / Z_l of the set
+(:meth:`~kinoreach.ReachAvoidSet.pieces`) and stretches of V^u / V^l followed with
+u = d(C²/2)/ds.
 
 * :func:`fastest` - from x0 in R_ε, λ = 1 until Z_u is met, then along Z_u (its
   λ = 0 trajectories with u = D and the stretches of C_u where u = d(C_u²/2)/ds is
