@@ -86,9 +86,9 @@ class NativePointEval(PointEval):
             # continues D and A affinely in y below 0, where a trial stage may go)
             return super().accel(s, y)
         self._s[0] = s
-        self._sd[0] = math.sqrt(max(y, 0.0))
+        self._sd[0] = math.sqrt(y)
         D, A = self._accel_bounds(self._handle, self._s, self._sd, *self._tau, "right")
-        return float(D[0]), float(A[0])
+        return D.item(), A.item()
 
     def boundary_sq(self, side: Side, s: float) -> float:
         if not self._lo <= s <= self._hi:
