@@ -114,7 +114,12 @@ def _scipy_dense(sol) -> DenseSteps:
     interpolants in an ascending :class:`scipy.integrate.OdeSolution`) as
     :class:`~kinoreach.motion._dop853.DenseSteps`: all points evaluated at once, with
     scipy's segment choice and arithmetic."""
-    parts = sol.interpolants
+    # a run of zero length has one constant interpolant (no steps): no dense output
+    parts = [p for p in sol.interpolants if hasattr(p, "F")]
+    if not parts:
+        empty = np.empty(0)
+        return DenseSteps(np.asarray(sol.ts, dtype=float), empty, empty, empty,
+                          np.empty((0, 7)))
     return DenseSteps(np.asarray(sol.ts, dtype=float),
                       np.array([p.t_old for p in parts], dtype=float),
                       np.array([p.h for p in parts], dtype=float),
