@@ -15,6 +15,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .._util.validation import N_SCAN_MAX, N_SCAN_MIN, as_choice, as_int, as_states, as_unit_s
+from ..engine.sets import columns_for
 from ..errors import InfeasibleError, InvalidInputError
 from ..model.derived import joint_count_hint
 from ..model.dynamics import DynamicsCache, PathDynamics, PathSample
@@ -276,7 +277,7 @@ class Problem:
         speed at all is admissible (NaN): InfeasibleError there."""
         side = as_choice(side, "side", ("upper", "lower"))  # type: ignore[assignment]
         arr = as_unit_s(s)
-        lo, up = self.xset.candidates.bounds_sq(self.sample(arr))
+        lo, up = _bounds_sq(self, arr)
         if np.isnan(lo).any() or np.isnan(up).any():
             check_nonempty(arr, lo, up)
         return up if side == "upper" else lo
@@ -328,6 +329,16 @@ class Problem:
     def describe(self) -> dict[str, object]:
         """A JSON-ready description of the problem's limits."""
         return _describe(self)
+
+
+def _bounds_sq(problem: Problem, s: Array) -> tuple[Array, Array]:
+    """``(C_l², C_u²)`` at ``s``, unchecked: in the compiled engine where it evaluates
+    this X (:func:`kinoreach.engine.sets.columns_for`; the same values), else from the
+    sample."""
+    native = columns_for(problem.xset)
+    if native is not None and native.covers(s):
+        return native.bounds_sq(s)
+    return problem.xset.candidates.bounds_sq(problem.sample(s))
 
 
 def _describe(problem: Problem) -> dict[str, object]:
