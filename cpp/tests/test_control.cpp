@@ -12,29 +12,14 @@
 #include "kinoreach/candidates.hpp"
 #include "kinoreach/closed_loop.hpp"
 #include "kinoreach/controller.hpp"
+#include "check.hpp"
 #include "kinoreach/errors.hpp"
 #include "kinoreach/path_dynamics.hpp"
 
 namespace {
 
-int failures = 0;
-
-void check(bool ok, const std::string& what, int line) {
-  if (!ok) {
-    ++failures;
-    std::fprintf(stderr, "FAIL line %d: %s\n", line, what.c_str());
-  }
-}
-#define CHECK(cond) check((cond), #cond, __LINE__)
-
-bool raises(const std::function<void()>& f, const std::string& field) {
-  try {
-    f();
-  } catch (const kinoreach::InvalidInput& e) {
-    return e.field() == field && std::string(e.what()).rfind(field + ": ", 0) == 0;
-  }
-  return false;
-}
+using kinoreach_test::failures;
+using kinoreach_test::raises;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

@@ -9,21 +9,15 @@
 
 #include "kinoreach/closed_form.hpp"
 #include "kinoreach/dopri.hpp"
+#include "check.hpp"
 #include "kinoreach/errors.hpp"
 #include "kinoreach/extreme.hpp"
 #include "kinoreach/path_dynamics.hpp"
 
 namespace {
 
-int failures = 0;
-
-void check(bool ok, const std::string& what, int line) {
-  if (!ok) {
-    ++failures;
-    std::fprintf(stderr, "FAIL line %d: %s\n", line, what.c_str());
-  }
-}
-#define CHECK(cond) check((cond), #cond, __LINE__)
+using kinoreach_test::failures;
+using kinoreach_test::raises;
 
 bool near(double a, double b, double tol) { return std::fabs(a - b) <= tol; }
 
@@ -143,15 +137,6 @@ void test_switch_of_the_active_row() {
       CHECK(near(y, 1.0 + 3.0 * std::log(1.9 / 1.7), 1e-9));
     }
   }
-}
-
-bool raises(const std::function<void()>& f, const std::string& field) {
-  try {
-    f();
-  } catch (const kinoreach::InvalidInput& e) {
-    return e.field() == field;
-  }
-  return false;
 }
 
 void test_errors_budget_and_poll() {

@@ -8,33 +8,17 @@
 #include <vector>
 
 #include "kinoreach/candidates.hpp"
+#include "check.hpp"
 #include "kinoreach/errors.hpp"
 #include "kinoreach/path_dynamics.hpp"
 
 namespace {
 
-int failures = 0;
-
-void check(bool ok, const std::string& what, int line) {
-  if (!ok) {
-    ++failures;
-    std::fprintf(stderr, "FAIL line %d: %s\n", line, what.c_str());
-  }
-}
-#define CHECK(cond) check((cond), #cond, __LINE__)
+using kinoreach_test::failures;
+using kinoreach_test::raises;
 
 bool close(double a, double b, double rtol = 1e-14) {
   return std::fabs(a - b) <= rtol * std::fmax(1.0, std::fmax(std::fabs(a), std::fabs(b)));
-}
-
-/// Throws InvalidInput naming `field`?
-bool raises(const std::function<void()>& f, const std::string& field) {
-  try {
-    f();
-  } catch (const kinoreach::InvalidInput& e) {
-    return e.field() == field && std::string(e.what()).rfind(field + ": ", 0) == 0;
-  }
-  return false;
 }
 
 constexpr double kInf = std::numeric_limits<double>::infinity();

@@ -12,6 +12,7 @@
 #include "kinoreach/closed_form.hpp"
 #include "kinoreach/columns.hpp"
 #include "kinoreach/condition.hpp"
+#include "check.hpp"
 #include "kinoreach/errors.hpp"
 #include "kinoreach/path_dynamics.hpp"
 #include "kinoreach/roots.hpp"
@@ -19,15 +20,7 @@
 
 namespace {
 
-int failures = 0;
-
-void check(bool ok, const std::string& what, int line) {
-  if (!ok) {
-    ++failures;
-    std::fprintf(stderr, "FAIL line %d: %s\n", line, what.c_str());
-  }
-}
-#define CHECK(cond) check((cond), #cond, __LINE__)
+using kinoreach_test::failures;
 
 bool close(double a, double b, double rtol) {
   return std::fabs(a - b) <= rtol * std::fmax(1.0, std::fmax(std::fabs(a), std::fabs(b)));
