@@ -1,8 +1,23 @@
 """Throughput of ``kinoreach batch``: 200 planar-2R jobs (the Fig. 1 demo swept over
 target.sd_max and solver.eps) on 1 and 2 Dask workers, and the engine's per-job
-overhead against the same jobs solved in a plain loop.
+overhead against the same jobs solved in a plain loop; with ``--corpus``, the whole
+command on the benchmark corpus.
 
 Run: python benchmarks/bench_batch.py [--jobs 200] [--workers 1,2]
+     python benchmarks/bench_batch.py --corpus 10 [--workers 1,2] [--repeat 3]
+
+``--corpus N`` writes the corpus cases (benchmarks/corpus.py: the UR5 paper line, the
+UR10, xArm7 and Panda planner splines, the planar 2R arc) as problem tables, each
+swept over N values of solver.eps from 1e-2 to 1e-3 (7 N jobs, each robot built once
+per worker), and times ``python -m kinoreach batch JOBS.jsonl --workers W`` as a
+user runs it, start-up and exit included: problems per second per core (jobs /
+wall / W, which needs a free core per worker) and problems per CPU-second of all its
+processes (which does not depend on how busy the machine is), against the plain loop
+of the same jobs in one process (:func:`kinoreach.app.batch.solve_table` with a
+problem cache, imports excluded): the floor the jobs themselves set. A timeline run
+in this process then says where a batch's time goes: until the first result
+(imports, cluster and job-process start-up), the jobs as the job process timed them,
+and the rest (the pipe, JSON, Dask and the result files).
 
 Each cluster is started and warmed (its job processes started, the robot built)
 before the timed batch, so the times below are the steady state of a batch; the
@@ -151,10 +166,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--jobs", type=int, default=200)
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    ap.add_argument("--corpus", type=int, default=None, metavar="N",
+                    help="the whole command on the corpus, N eps values per case")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of the command (--corpus)")
     ap.add_argument("--_part", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args._part:
         _part(args.jobs, args._part)
+        return
+    if args.corpus is not None:
+        corpus_main(args.corpus, [int(w) for w in args.workers.split(",")], args.repeat)
         return
     counts = [int(w) for w in args.workers.split(",")]
     tables = sweep(args.jobs)
@@ -187,6 +208,116 @@ def main() -> None:
     if 1 in runs and 2 in runs:
         print(f"throughput ratio 2 workers / 1 worker: {runs[1]['wall'] / runs[2]['wall']:.2f} "
               f"(the machine allows {t_loop / t_par:.2f}: 2 plain-loop processes / 1)")
+    print(f"load average at end {os.getloadavg()[0]:.2f}")
+
+
+# ---------------------------------------------------------------- the corpus
+def corpus_tables(n: int) -> list[dict]:
+    """The corpus cases as problem tables, each swept over ``n`` values of solver.eps
+    (1e-2 to 1e-3). The Panda's finger joints, which the corpus path holds still,
+    are left to the problem file's default (locked), so its waypoints drop them."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import corpus
+
+    tables = []
+    for case in corpus.cases():
+        if case.path == "arc":
+            base = copy.deepcopy(corpus._arc_spec())
+            base.pop("simulate", None)
+        else:
+            assert case.file is not None
+            names, wp = corpus.read_csv(corpus.CORPUS_DIR / case.file)
+            keep = [k for k, name in enumerate(names) if "finger" not in name]
+            wp = wp[:, keep]
+            path = ({"kind": "line", "start": wp[0].tolist(), "end": wp[-1].tolist()}
+                    if case.path == "line" else
+                    {"kind": "spline", "waypoints": wp.tolist(), "knots": case.knots})
+            limits: dict = {"joint_velocity": "robot" if case.joint_velocity_limits else "none"}
+            if case.joint_acceleration_limits is not None:
+                limits["joint_acceleration"] = [case.joint_acceleration_limits[k] for k in keep]
+            base = {"robot": {"name": case.robot}, "path": path, "limits": limits,
+                    "target": dict(zip(("s", "sd_min", "sd_max"), case.target)),
+                    "solver": {}}
+        for eps in np.logspace(-2, -3, n):
+            table = copy.deepcopy(base)
+            table.setdefault("solver", {})["eps"] = float(eps)
+            tables.append(table)
+    return tables
+
+
+def _children_cpu() -> float:
+    import resource
+
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def command_run(jobs: Path, out: Path, workers: int) -> tuple[float, float, dict]:
+    """Wall and CPU seconds of one ``kinoreach batch`` command (all its processes),
+    and its --json summary."""
+    import json
+    import shutil
+
+    shutil.rmtree(out, ignore_errors=True)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(Path(kr.__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")])}
+    c0, t0 = _children_cpu(), time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "kinoreach", "batch", str(jobs), "--out",
+                           str(out), "--workers", str(workers), "--json", "--quiet"],
+                          capture_output=True, text=True, env=env, check=True)
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
+    return wall, cpu, json.loads(done.stdout)
+
+
+def timeline(tables: list[dict], out: Path, workers: int) -> dict[str, float]:
+    """Where the time of one batch goes, seen from this process (its imports already
+    done): until the first result, the jobs' own time and the rest."""
+    seen: list[tuple[float, float]] = []
+    t0 = time.perf_counter()
+    rep = batch.run(tables, out, workers=workers,
+                    on_result=lambda r: seen.append((time.perf_counter() - t0, r.time)))
+    wall = time.perf_counter() - t0
+    assert rep.counts["ok"] == len(tables), rep.counts
+    first = seen[0][0] - seen[0][1]  # before the first job started
+    jobs = sum(t for _, t in seen)
+    return {"wall": wall, "start": first, "jobs": jobs,
+            "rest": wall - first - jobs / workers}
+
+
+def corpus_main(n: int, counts: list[int], repeat: int) -> None:
+    import json
+
+    tables = corpus_tables(n)
+    print(f"kinoreach {kr.__version__}, corpus: {len(tables)} jobs (7 cases x {n} eps), "
+          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
+    warm = batch.ModelCache()
+    for t in tables[::n]:  # warm the imports (one job per case)
+        batch.solve_table(t, cache=warm)
+    cache = batch.ModelCache()
+    c0, t0 = time.process_time(), time.perf_counter()
+    records = [batch.solve_table(t, cache=cache) for t in tables]
+    t_loop, c_loop = time.perf_counter() - t0, time.process_time() - c0
+    assert all(r["status"] == "ok" for r in records), [r["error"] for r in records
+                                                      if r["status"] != "ok"]
+    n_jobs = len(tables)
+    print(f"plain loop (one process, imports excluded): wall {t_loop:.2f} s, CPU "
+          f"{c_loop:.2f} s: {n_jobs / c_loop:.1f} problems per CPU-second")
+    print(f"\n{'workers':>8}{'wall (s)':>10}{'CPU (s)':>9}{'problems/s/core':>17}"
+          f"{'problems/CPU-s':>16}")
+    with tempfile.TemporaryDirectory() as d:
+        jobs = Path(d) / "corpus.jsonl"
+        jobs.write_text("".join(json.dumps(t) + "\n" for t in tables))
+        for w in counts:
+            for _ in range(repeat):
+                wall, cpu, summary = command_run(jobs, Path(d) / "out", w)
+                assert summary["counts"]["ok"] == n_jobs, summary["counts"]
+                print(f"{w:>8}{wall:>10.2f}{cpu:>9.2f}{n_jobs / wall / w:>17.2f}"
+                      f"{n_jobs / cpu:>16.2f}")
+        for w in counts:
+            tl = timeline(tables, Path(d) / f"timeline{w}", w)
+            print(f"\ntimeline on {w} worker(s): {tl['wall']:.2f} s; until the first result "
+                  f"{tl['start']:.2f} s, the jobs {tl['jobs']:.2f} s of job-process time, "
+                  f"the rest {tl['rest']:.2f} s ({1e3 * tl['rest'] / n_jobs:.1f} ms per job)")
     print(f"load average at end {os.getloadavg()[0]:.2f}")
 
 

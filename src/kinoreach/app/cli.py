@@ -26,6 +26,7 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path as FsPath
 
+from .._util.memory import keep_freed_memory
 from ..errors import InfeasibleError, InvalidInputError, KinoreachError
 from ._fields import error_field
 from ._out import EMPTY_OUT_HELP, check_out_argument
@@ -172,22 +173,6 @@ def _robots(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _keep_freed_memory() -> None:
-    """Have glibc's malloc keep freed blocks for reuse: by default it returns every
-    block of more than 128 KB to the system when it is freed, and a solve allocates and
-    frees arrays of a few MB many times, each then page-faulted in afresh (system time
-    that grows with the solve). Nothing where the C library has no ``mallopt``."""
-    import ctypes
-
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError, TypeError):
-        return
-    m_trim_threshold, m_mmap_threshold = -1, -3
-    mallopt(m_mmap_threshold, 64 << 20)
-    mallopt(m_trim_threshold, 256 << 20)
-
-
 def run() -> None:
     """The ``kinoreach`` console script and ``python -m kinoreach``: :func:`main`, then
     exit without the interpreter's teardown (freeing SciPy's, Pinocchio's and
@@ -200,11 +185,11 @@ def run() -> None:
     But for ``batch``, a command runs without the cyclic garbage collector (its passes
     over the imported modules' objects cost more than the little cyclic garbage a
     solve leaves, whose collection frees no measurable memory) and with freed memory
-    kept by malloc (:func:`_keep_freed_memory`)."""
+    kept by malloc (:func:`kinoreach._util.memory.keep_freed_memory`)."""
     argv = sys.argv[1:]
     if argv[:1] != ["batch"]:
         gc.disable()
-        _keep_freed_memory()
+        keep_freed_memory()
     code = main(argv)
     threads, processes = sys.modules.get("threading"), sys.modules.get("multiprocessing")
     if argv[:1] == ["batch"] or (threads is not None and threads.active_count() > 1) or (

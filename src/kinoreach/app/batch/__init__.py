@@ -4,8 +4,9 @@
 TOML-equivalent table per line) or tables given in Python, optionally multiplied by
 a sweep (``vary={"target.sd_max": [1, 2, 3]}``: the cartesian product over every
 varied field), and solves every job on a Dask cluster: an embedded
-:class:`distributed.LocalCluster` (one single-threaded worker process per core) by
-default, or an existing cluster (``client=`` or ``scheduler="tcp://host:8786"``).
+:class:`distributed.LocalCluster` (one single-threaded worker per core, in the
+calling process, each with its job process) by default, or an existing cluster
+(``client=`` or ``scheduler="tcp://host:8786"``).
 
 Each job's result is one compact JSON file ``OUT/jobs/<job-id>.json`` (the job-id is
 a hash of the job's table, so it is stable across runs), written atomically by the
@@ -44,12 +45,29 @@ folder), :mod:`.engine` (the cluster and :func:`run`) and :mod:`.cli`.
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from .cli import batch_main
 from .engine import DEFAULT_TIMEOUT, REDO_DEFAULT, release, run
 from .jobs import Job, expand_jobs, job_id, parse_vary
-from .solve import MODEL_CACHE_SIZE, ModelCache, set_document, solve_table
 from .store import JOBS_DIR, MANIFEST, STATUSES, BatchReport, JobResult, load
 from .worker import PLUGIN_NAME
+
+if TYPE_CHECKING:  # the same names, eagerly, for type checkers
+    from .solve import MODEL_CACHE_SIZE, ModelCache, set_document, solve_table
+
+#: names of :mod:`.solve`, imported on first use (PEP 562): it loads the whole problem
+#: stack (Pinocchio, SciPy), which a batch's client does not need, its job processes do
+_SOLVE_NAMES = ("MODEL_CACHE_SIZE", "ModelCache", "set_document", "solve_table")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SOLVE_NAMES:
+        value = getattr(importlib.import_module(".solve", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["DEFAULT_TIMEOUT", "JOBS_DIR", "MANIFEST", "MODEL_CACHE_SIZE", "PLUGIN_NAME",
            "REDO_DEFAULT", "STATUSES",

@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="results folder (jobs/<id>.json, manifest.json;"
                    f" one batch at a time; {EMPTY_OUT_HELP})")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the embedded cluster (default: one per core)")
+                   help="workers of the embedded cluster, each solving in a process of its "
+                        "own (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask cluster, e.g. tcp://host:8786")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT, metavar="S",

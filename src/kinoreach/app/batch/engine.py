@@ -4,7 +4,6 @@ each result as it arrives (:func:`run`)."""
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import math
 import os
@@ -18,7 +17,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 from ..._util.files import interrupts_deferred
 from ...errors import InvalidInputError
 from .jobs import Job, expand_jobs
-from .store import STATUSES, BatchReport, JobResult, _Store
+from .store import STATUSES, BatchReport, JobResult, _Store, split_record
 from .worker import PLUGIN_NAME, _execute, _failure, _plugin_class
 
 if TYPE_CHECKING:
@@ -86,7 +85,12 @@ def _cpu_count() -> int:
 def _engine(client: Client | None, scheduler: str | None, workers: int | None
             ) -> Iterator[tuple[Client, int | None]]:
     """The Dask client to run on: the given one, one connected to ``scheduler``, or an
-    embedded LocalCluster of ``workers`` single-threaded worker processes."""
+    embedded LocalCluster of ``workers`` single-threaded workers.
+
+    The embedded workers run in this process: a job runs in a worker's child process
+    anyway (:mod:`.worker`), so a worker only passes jobs and records along, and a
+    worker process of its own would cost a second Python start-up with Dask's imports
+    (about 1 s of wall time and 0.5 s of CPU per worker, and 0.3 s to stop)."""
     if client is not None:
         yield client, None
         return
@@ -104,7 +108,7 @@ def _engine(client: Client | None, scheduler: str | None, workers: int | None
                 release(c)  # a cluster we only visit keeps no processes of ours
         return
     n = workers or _cpu_count()
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=False,
                       dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as c:
         yield c, n
@@ -255,14 +259,17 @@ def _compute(cl: Client, todo: Sequence[Job], timeout: float | None, store: _Sto
                 futures[fut] = job
             for fut in as_completed(futures):
                 job = futures[fut]
+                result_text = None
                 try:
                     out = fut.result()
                     record = out["record"]
-                    record = json.loads(record) if isinstance(record, str) else record
+                    if isinstance(record, str):
+                        record, result_text = split_record(record)
                     record["worker"] = out["worker"]
                 except Exception as exc:
                     record = _failure(type(exc).__name__, f"engine: {exc}")
-                result = store.write(job, record)
+                    result_text = None
+                result = store.write(job, record, result_text)
                 results[job.id] = result
                 counts[result.status] += 1
                 done += 1

@@ -21,7 +21,6 @@ from pathlib import Path as FsPath
 from typing import Any
 
 from ...errors import InvalidInputError
-from ...io.problem_file import load_problem_file
 
 _FIELD_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 
@@ -219,6 +218,8 @@ def check_vary_fields(names: Sequence[str]) -> None:
     InvalidInputError
         (Field ``vary``) the first unknown name, with the closest valid field.
     """
+    if not names:  # nothing to check: the problem schema stays unloaded
+        return
     known, tables, free = problem_fields()
     for name in names:
         if name in known or any(name.startswith(t + ".") for t in free):
@@ -296,7 +297,11 @@ def _file_jobs(path: FsPath) -> Iterator[Job]:
     try:
         table = tomllib.loads(path.read_bytes().decode("utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-        try:  # the library's own message for an unreadable problem file
+        # the library's own message for an unreadable problem file (the client of a
+        # batch imports the problem stack only for this: the jobs parse in the workers)
+        from ...io.problem_file import load_problem_file
+
+        try:
             load_problem_file(path)
             message = f"{source}: file: cannot read"
         except InvalidInputError as exc:

@@ -114,12 +114,56 @@ def _table_json(obj: Any) -> Any:
 
 
 def _document(job: Job, record: Mapping[str, Any]) -> dict[str, Any]:
+    # "result" last: its text is spliced in as the job process wrote it (_document_text)
     return {"format": RESULT_FORMAT, "kinoreach_version": __version__, "id": job.id,
             "status": record["status"], "source": job.source,
             "table": None if job.table is None else _table_json(job.table),
             "error": record.get("error"), "timings_s": record.get("timings_s", {}),
             "cached_problem": record.get("cached", False), "worker": record.get("worker"),
             "result": record.get("result")}
+
+
+def _compact(obj: Any) -> str:
+    """The JSON text of the result files and of the job processes' records."""
+    return json.dumps(obj, separators=(",", ":"), allow_nan=False)
+
+
+def _with_result_last(head: Mapping[str, Any], result_text: str) -> str:
+    """The compact text of ``{**head, "result": <result_text>}`` (``head`` not empty,
+    without "result")."""
+    return _compact(head)[:-1] + ',"result":' + result_text + "}"
+
+
+def record_line(record: Mapping[str, Any]) -> str:
+    """A job process's record as one line of JSON, ``result`` last (the text
+    :func:`split_record` gives back for the result file)."""
+    head = {k: v for k, v in record.items() if k != "result"}
+    return _with_result_last(head, _compact(record.get("result")))
+
+
+def split_record(line: str) -> tuple[dict[str, Any], str | None]:
+    """A record line of a job process: the record, and the text of its ``result`` as
+    written there when the line is :func:`record_line`'s (else None). The result of
+    a large set is ~100 kB of numbers whose text costs more than the set: the client
+    writes that text into the result file instead of encoding it again."""
+    line = line.rstrip("\n")
+    record = json.loads(line)
+    if not isinstance(record, dict) or "result" not in record or len(record) < 2:
+        return record, None
+    head = _compact({k: v for k, v in record.items() if k != "result"})
+    prefix = head[:-1] + ',"result":'
+    if line.startswith(prefix) and line.endswith("}"):
+        return record, line[len(prefix):-1]
+    return record, None
+
+
+def _document_text(doc: dict[str, Any], result_text: str | None) -> str:
+    """The compact text of a result file: ``doc``'s, with ``result_text`` (the text of
+    ``doc["result"]``) written as it is."""
+    if result_text is None:
+        return _compact(doc)
+    assert next(reversed(doc)) == "result"
+    return _with_result_last({k: v for k, v in doc.items() if k != "result"}, result_text)
 
 
 class _Store:
@@ -176,10 +220,12 @@ class _Store:
         except (OSError, ValueError, KeyError, TypeError):
             return None  # missing, or half-written by another tool: computed again
 
-    def write(self, job: Job, record: Mapping[str, Any]) -> JobResult:
+    def write(self, job: Job, record: Mapping[str, Any],
+              result_text: str | None = None) -> JobResult:
         """Store a job's record: its JointTrajectory file first (``[trajectory]``:
         ``trajectories/<id>.yaml``, named in the result as ``trajectory.file``), then
-        its result file, each atomically, so a result never names a missing file."""
+        its result file, each atomically, so a result never names a missing file.
+        ``result_text``: the JSON text of ``record["result"]`` (:func:`split_record`)."""
         files: list[tuple[FsPath, str]] = []
         trajectory = record.get(TRAJECTORY_TEXT)
         if trajectory is not None and record.get("result") is not None:
@@ -187,10 +233,10 @@ class _Store:
             stored = dict(record["result"])
             stored["trajectory"] = {**stored.get("trajectory", {}), "file": name}
             record = {**record, "result": stored}
+            result_text = None  # the result changed
             files.append((self.path / name, trajectory))
         doc = _document(job, record)
-        files.append((self.jobs / f"{job.id}.json",
-                      json.dumps(doc, separators=(",", ":"), allow_nan=False)))
+        files.append((self.jobs / f"{job.id}.json", _document_text(doc, result_text)))
         if self._pool is None:
             _write_files(files)
         else:  # keep only the writes still running or failed

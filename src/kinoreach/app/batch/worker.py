@@ -5,6 +5,7 @@ and the Dask task (:func:`_execute`)."""
 from __future__ import annotations
 
 import functools
+import gc
 import json
 import os
 import queue
@@ -15,7 +16,8 @@ import threading
 import time
 from typing import IO, Any
 
-from .solve import ModelCache, solve_table
+from ..._util.memory import keep_freed_memory
+from .store import record_line
 
 #: time a worker's child process may take to start (import kinoreach) before its job fails
 RUNNER_START_TIMEOUT = 300.0
@@ -32,6 +34,13 @@ def _serve(parent_pid: int) -> int:
     protocol = os.fdopen(os.dup(1), "w", encoding="utf-8")
     os.dup2(2, 1)  # stray prints (Python or C) go to stderr, never into the protocol
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    from .solve import ModelCache, solve_table  # the problem stack: here, not in the client
+
+    # a job process lives for the whole batch: malloc keeps what a set frees for the
+    # next one (Dask's own setting returns it at once, :func:`keep_freed_memory`), and
+    # the collector's full passes skip the imported modules' objects, which stay
+    keep_freed_memory()
+    gc.freeze()
     cache = ModelCache()
     protocol.write(json.dumps({"ready": True, "pid": os.getpid()}) + "\n")
     protocol.flush()
@@ -39,7 +48,7 @@ def _serve(parent_pid: int) -> int:
         msg = json.loads(line)
         record = solve_table(msg["table"], source=msg["source"], base_dir=msg["base_dir"],
                              cache=cache)
-        protocol.write(json.dumps(record, allow_nan=False) + "\n")
+        protocol.write(record_line(record) + "\n")
         protocol.flush()
     return 0
 
