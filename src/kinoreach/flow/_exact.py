@@ -48,7 +48,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from .._util.rows import row_all, row_max, row_min
 from ..model.dynamics import DynamicsCache, PathSample, _horner
@@ -535,6 +534,7 @@ def _refine(problem: Problem, lam: float, mode: tuple[int, int], event: int,
         a, fa = b, fb
     else:
         return float(s_nodes[0])
+    from scipy.optimize import brentq  # here: scipy.optimize costs ~0.4 s of start-up
     root = float(brentq(f, a, b, xtol=JUMP_XTOL))
     # at a jump of the boundary (a knot of a chord-knot spline) the root may fall on
     # its outside: keep the inside end of the final bracket

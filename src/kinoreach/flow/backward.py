@@ -40,7 +40,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from ..engine import extreme as native
 from ..errors import IntegrationError, InvalidInputError
@@ -230,6 +229,7 @@ def _refine_first(f: Callable[[float], float], s_desc: Array, bad: NDArray[np.bo
     a, b = float(s_desc[k]), (s_hi if k == 0 else float(s_desc[k - 1]))
     fa, fb = f(a), f(b)
     if fa * fb < 0:
+        from scipy.optimize import brentq  # here: scipy.optimize costs ~0.4 s of start-up
         return float(brentq(f, a, b, xtol=1e-14))
     return b
 
@@ -284,6 +284,7 @@ def _singular_exit(problem: Problem, sol: OdeSolution, s0: float, s_end: float,
         k_idx, m_idx = np.nonzero(M[:-1] * M[1:] < 0.0)
         for k, m in zip(k_idx.tolist(), m_idx.tolist()):
             a, b = float(pts[k + 1]), float(pts[k])
+            from scipy.optimize import brentq  # here: scipy.optimize costs ~0.4 s of start-up
             root = brentq(problem.xset.inertia_point, a, b, args=(m,), xtol=1e-14)
             checks.append((root, b))
     if check_end:

@@ -44,7 +44,6 @@ from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from .._util.validation import as_scalar, as_vector
 from ..errors import InfeasibleError, IntegrationError, InvalidInputError
@@ -293,6 +292,7 @@ def _follow_end(problem: Problem, side: Side, arc: _Arc, s: float) -> float:
     def f(x: float) -> float:
         return float(viol(np.array([x]))[0])
 
+    from scipy.optimize import brentq  # here: scipy.optimize costs ~0.4 s of start-up
     return float(brentq(f, grid[k - 1], grid[k], xtol=1e-14))
 
 
@@ -660,6 +660,7 @@ def trajectory(ras: SetView, x0: ArrayLike, *, duration: float,
         while math.isfinite(_duration(tab, lo)) and f(lo) < 0 and lo > 1e-300:
             lo *= 0.25
         lo = lo if f(lo) >= 0 else 0.0
+        from scipy.optimize import brentq  # here: scipy.optimize costs ~0.4 s of start-up
         alpha = float(brentq(f, lo, 1.0, xtol=1e-300, rtol=DURATION_RTOL * 1e-3,
                              maxiter=200)) if f(lo) > 0 else lo
     coef = np.array([1.0 - alpha, alpha])
