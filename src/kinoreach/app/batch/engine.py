@@ -4,6 +4,7 @@ each result as it arrives (:func:`run`)."""
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import logging
 import math
 import os
@@ -18,7 +19,7 @@ from ..._util.files import interrupts_deferred
 from ...errors import InvalidInputError
 from .jobs import Job, expand_jobs
 from .store import STATUSES, BatchReport, JobResult, _Store, split_record
-from .worker import PLUGIN_NAME, _execute, _failure, _plugin_class
+from .worker import PLUGIN_NAME, _execute, _failure, _plugin_class, _RunnerPool
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -57,8 +58,9 @@ class _Progress:
 INSTALL_DASK = 'pip install "kinoreach[dask]"'
 
 
-def require_distributed() -> None:
-    """Import Dask's ``distributed``, or say how to install it.
+def require_distributed(load: bool = True) -> None:
+    """Import Dask's ``distributed`` (``load`` False: only find it, without the cost of
+    importing it), or say how to install it.
 
     Raises
     ------
@@ -67,8 +69,11 @@ def require_distributed() -> None:
         :data:`INSTALL_DASK`.
     """
     try:
-        import distributed  # noqa: F401
-    except ImportError as exc:
+        if load:
+            import distributed  # noqa: F401
+        elif importlib.util.find_spec("distributed") is None:
+            raise ImportError("No module named 'distributed'")
+    except (ImportError, ValueError) as exc:  # ValueError: a module without a spec
         raise InvalidInputError(
             f"batch: runs on Dask, which is an extra of kinoreach and is not installed "
             f"({exc}); install it with: {INSTALL_DASK}", field="batch") from exc
@@ -83,35 +88,48 @@ def _cpu_count() -> int:
 
 @contextmanager
 def _engine(client: Client | None, scheduler: str | None, workers: int | None
-            ) -> Iterator[tuple[Client, int | None]]:
+            ) -> Iterator[tuple[Client, int | None, bool]]:
     """The Dask client to run on: the given one, one connected to ``scheduler``, or an
     embedded LocalCluster of ``workers`` single-threaded workers.
 
     The embedded workers run in this process: a job runs in a worker's child process
     anyway (:mod:`.worker`), so a worker only passes jobs and records along, and a
     worker process of its own would cost a second Python start-up with Dask's imports
-    (about 1 s of wall time and 0.5 s of CPU per worker, and 0.3 s to stop)."""
+    (about 1 s of wall time and 0.5 s of CPU per worker, and 0.3 s to stop). Their job
+    processes are started first, so that they import kinoreach while this process
+    imports Dask, and the workers are made with them (the third value: the plugin
+    that owns them is installed already, not to be registered).
+    """
     if client is not None:
-        yield client, None
+        yield client, None, False
         return
-    from distributed import Client, LocalCluster
-
     if scheduler is not None:
+        from distributed import Client
+
         try:
             c = Client(scheduler, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError) as exc:
             raise ConnectionError(f"scheduler: cannot connect to {scheduler!r}: {exc}") from exc
         with c:
             try:
-                yield c, None
+                yield c, None, False
             finally:
                 release(c)  # a cluster we only visit keeps no processes of ours
         return
     n = workers or _cpu_count()
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=False,
-                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as c:
-        yield c, n
+    pools = [_RunnerPool(1) for _ in range(n)]
+    try:
+        require_distributed()
+        from distributed import Client, LocalCluster
+
+        plugin = _plugin_class()(pools)
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=False,
+                          dashboard_address=":0", silence_logs=logging.ERROR,
+                          plugins=(plugin,)) as cluster, Client(cluster) as c:
+            yield c, n, True
+    finally:
+        for pool in pools:  # the workers stop theirs when they close; any left, here
+            pool.close()
 
 
 def run(jobs: Any, out: str | os.PathLike[str], *, client: Client | None = None,
@@ -165,7 +183,8 @@ def run(jobs: Any, out: str | os.PathLike[str], *, client: Client | None = None,
         The scheduler cannot be reached.
     """
     t0 = time.perf_counter()
-    require_distributed()
+    # the embedded cluster imports Dask once its job processes are started (_engine)
+    require_distributed(load=client is not None or scheduler is not None)
     if timeout is not None and (isinstance(timeout, bool) or not isinstance(timeout, (int, float))
                                 or not timeout > 0 or not math.isfinite(timeout)):
         raise InvalidInputError(f"timeout: must be a number of seconds > 0 or None, got "
@@ -219,10 +238,10 @@ def _run_jobs(store: _Store, job_list: Sequence[Job], redo: set[str], *,
     n_workers: int | None = None
     try:
         if todo:
-            with _engine(client, scheduler, workers) as (cl, n_workers):
+            with _engine(client, scheduler, workers) as (cl, n_workers, installed):
                 n_workers = n_workers or len(cl.scheduler_info().get("workers", {}))
                 _compute(cl, todo, timeout, store, results, bar,
-                         len(job_list) - len(todo), on_result)
+                         len(job_list) - len(todo), on_result, register=not installed)
     except BaseException:  # also when interrupted: the manifest lists what is done
         with interrupts_deferred(), contextlib.suppress(InvalidInputError):
             store.save_manifest()  # (a full disk: the first error is the one reported)
@@ -239,12 +258,14 @@ def _run_jobs(store: _Store, job_list: Sequence[Job], redo: set[str], *,
 
 def _compute(cl: Client, todo: Sequence[Job], timeout: float | None, store: _Store,
              results: dict[str, JobResult | None], bar: _Progress, done: int,
-             on_result: Callable[[JobResult], None] | None) -> None:
+             on_result: Callable[[JobResult], None] | None, register: bool = True) -> None:
     """Submit ``todo``, store each result as it arrives (``done`` jobs of the batch
-    have their result already)."""
+    have their result already; ``register``: install the job processes' plugin on the
+    workers first)."""
     from distributed import as_completed
 
-    cl.register_plugin(_plugin_class()(), name=PLUGIN_NAME)
+    if register:
+        cl.register_plugin(_plugin_class()(), name=PLUGIN_NAME)
     counts = {st: 0 for st in STATUSES}
     for r in results.values():
         if r is not None:

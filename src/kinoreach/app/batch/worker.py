@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from typing import IO, Any
 
 from ..._util.memory import keep_freed_memory
@@ -186,24 +187,41 @@ class _RunnerPool:
 
 @functools.cache
 def _plugin_class() -> type:
-    """The Dask worker plugin that owns a worker's :class:`_RunnerPool` (made on first
-    use, so that importing kinoreach does not import Dask)."""
+    """The Dask worker plugin that owns each worker's :class:`_RunnerPool` (made on
+    first use, so that importing kinoreach does not import Dask).
+
+    A plugin registered on a cluster is a copy per worker, which starts its pool at
+    setup. The embedded cluster's workers, which run in the calling process, share
+    one plugin made with ``pools`` started ahead (one per worker, so that the job
+    processes import kinoreach while the calling process imports Dask); each
+    worker's setup takes one."""
     from distributed.diagnostics.plugin import WorkerPlugin
 
     class _RunnerPlugin(WorkerPlugin):
         name = PLUGIN_NAME
         idempotent = True  # registered again by the next batch: keep the running pool
 
+        def __init__(self, pools: Sequence[_RunnerPool] = ()) -> None:
+            self._ahead = list(pools)
+            self._pools: dict[Any, _RunnerPool] = {}  # by worker
+            self._lock = threading.Lock()
+
         def setup(self, worker: Any) -> None:
-            self.pool = _RunnerPool(max(int(worker.state.nthreads), 1))
+            with self._lock:
+                pool = self._ahead.pop() if self._ahead else None
+            self._pools[worker] = pool or _RunnerPool(max(int(worker.state.nthreads), 1))
 
         def teardown(self, worker: Any) -> None:
-            pool = getattr(self, "pool", None)
+            pool = self._pools.pop(worker, None)
             if pool is not None:
                 pool.close()
 
-        def __getstate__(self) -> dict[str, Any]:
-            return {}  # the pool lives on the worker only
+        def pool(self, worker: Any) -> _RunnerPool:
+            """The pool of ``worker``."""
+            return self._pools[worker]
+
+        def __reduce__(self) -> tuple[type, tuple[()]]:
+            return type(self), ()  # the pools live on the workers only
 
     _RunnerPlugin.__module__ = __name__
     _RunnerPlugin.__qualname__ = "_RunnerPlugin"
@@ -225,7 +243,7 @@ def _execute(payload: dict[str, Any], timeout: float | None) -> dict[str, Any]:
     worker = get_worker()
     runner_pid = None
     try:
-        pool: _RunnerPool = worker.plugins[PLUGIN_NAME].pool  # type: ignore[attr-defined]
+        pool: _RunnerPool = worker.plugins[PLUGIN_NAME].pool(worker)  # type: ignore[attr-defined]
         runner = pool.acquire()
         try:
             record: str | dict[str, Any] = runner.run(payload, timeout)
