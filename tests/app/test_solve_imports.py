@@ -72,21 +72,12 @@ def test_the_paper_set_without_figures_loads_no_integrator_or_matplotlib(paper_p
 def test_the_paper_problem_without_figures_loads_no_integrator_or_matplotlib(paper_problem,
                                                                             tmp_path):
     """The paper's problem as it is (its Theorem 1 closed loop from x0 = (0.1, 2)):
-    no matplotlib, and ``scipy.integrate`` only where the closed loop still runs
-    ``solve_ivp`` (motion/closed_loop.py through flow/forward.py), which is the
-    expected failure named here until that loop runs in the native engine; any other
-    importer fails the test."""
+    none of the watched modules either (the closed loop's last arc runs scipy's DOP853
+    on floats, kinoreach.motion._dop853)."""
     run = _solve(paper_problem, tmp_path / "out", "--no-figures")
     assert run["code"] == 0
-    assert "matplotlib" not in run["loaded"], run["importers"].get("matplotlib")
+    assert run["loaded"] == [], run["importers"]
     assert (tmp_path / "out" / "trajectory.csv").exists()
-    if "scipy.integrate" in run["loaded"]:
-        frames = run["importers"]["scipy.integrate"]
-        inner = [f.split("src/")[-1] for f in frames]
-        assert any("kinoreach/motion/closed_loop.py" in f for f in inner) and \
-            "kinoreach/flow/forward.py" in inner[-1], inner
-        pytest.xfail("the closed loop integrates its last arc with solve_ivp: "
-                     + " -> ".join(inner[-3:]))
 
 
 def test_figures_are_still_drawn_when_asked_for(paper_problem, tmp_path):

@@ -211,8 +211,6 @@ def integrate(f: Callable[[float, float], float], y0: float, span: tuple[float, 
               max_step: float = math.inf) -> ScalarRun:
     """Integrate dy/ds = f(s, y) from ``y0`` over ``span`` = (s0, s1), s0 < s1, stopping at
     the first root of a rising event (each event fires when it crosses 0 upwards)."""
-    from scipy.optimize import brentq
-
     t, y = float(span[0]), float(y0)
     t_bound = float(span[1])
     fy = f(t, y)
@@ -259,6 +257,8 @@ def integrate(f: Callable[[float, float], float], y0: float, span: tuple[float, 
             g_new = [ev(t, (y,)) for ev in events]
             fired = [k for k, (a, b) in enumerate(zip(g, g_new)) if a <= 0 <= b]
             if fired:
+                from scipy.optimize import brentq  # here: only a run that meets an event
+
                 def at(s: float, t_prev: float = t_prev, h: float = h, y_prev: float = y_prev,
                        F: list[float] = F) -> float:
                     return _dense_eval(t_prev, h, y_prev, F, s)

@@ -45,7 +45,7 @@ from ..tolerances import (
 from ..xset.blend import blend_field
 from ..xset.problem import Problem
 from ..xset.target import Target
-from . import _collocation
+from . import _collocation, _dop853
 from ._native import use_native
 from .control import Controller
 from .path_trajectory import PathTrajectory
@@ -262,10 +262,10 @@ class _TimePhase:
 
 @dataclass(frozen=True)
 class _ArcPhase:
-    """The last stretch, integrated in s: y = ṡ²(s) (dense ``sol``) on a grid of s with
-    the times ``t`` = t_a + ∫ ds / ṡ (exact for piecewise-constant acceleration)."""
+    """The last stretch, integrated in s: y = ṡ²(s) (``dense``, vectorised) on a grid of
+    s with the times ``t`` = t_a + ∫ ds / ṡ (exact for piecewise-constant acceleration)."""
 
-    sol: object
+    dense: Callable[[Array], Array]
     s: Array
     sd: Array
     t: Array
@@ -281,7 +281,7 @@ class _ArcPhase:
         with np.errstate(invalid="ignore", divide="ignore"):
             a = np.where(h > 0, (self.sd[k + 1] - self.sd[k]) / h, 0.0)
         s = np.clip(self.s[k] + self.sd[k] * tau + 0.5 * a * tau * tau, self.s[k], self.s[k + 1])
-        sd = np.sqrt(np.maximum(self.sol.sol(s)[0], 0.0))  # type: ignore[attr-defined]
+        sd = np.sqrt(np.maximum(self.dense(s), 0.0))
         end = t >= self.t[-1]  # the end state exactly (s = c when the target is reached)
         s[end], sd[end] = self.s[-1], self.sd[-1]
         return s, sd
@@ -541,30 +541,36 @@ def _arc(loop: _ClosedLoop, start: tuple[float, float, float], c: float, target:
     def accel(s: float, y: float) -> float:
         return loop.accel(s, math.sqrt(max(y, 0.0)))
 
-    events = (terminal_event(lambda s, y: above_sd(s, sd_of(y[0])), 1.0),
-              terminal_event(lambda s, y: below_sd(s, sd_of(y[0])), -1.0))
+    def rhs(s: float, y: float) -> float:
+        return 2.0 * accel(s, y)
+
+    # leaving above Z_u, or below Z_l (a rising root of its negative): scipy's DOP853 on
+    # floats (kinoreach.motion._dop853), which does not load scipy.integrate
+    events = (lambda s, y: above_sd(s, sd_of(y[0])), lambda s, y: -below_sd(s, sd_of(y[0])))
     for scale in (ARC_ATOL_SCALE, 1.0):  # if the tight atol_y cannot be met, once with atol
         atol_y = scale * atol
-        run = integrate_forward(accel, sd_a * sd_a, (s_a, c), independent="s", events=events,
-                                rtol=rtol, atol=atol_y)
-        sol = run.sol
+        run = _dop853.integrate(rhs, sd_a * sd_a, (s_a, c), events=events, rtol=rtol,
+                                atol=atol_y)
         if run.reason != "failed":
             break
-    _check_solution(sol, "in s")
-    s_end = float(sol.t[-1])
+    if run.reason == "failed":
+        raise IntegrationError(f"closed-loop integration failed (in s): {run.message}")
+    knots = run.dense.ts
+    if not np.all(np.isfinite(run.dense(knots))):
+        raise IntegrationError("state: the closed loop (in s) reached a non-finite state")
+    s_end = run.s_end
     # a grid of s: every step split in _ARC_SPLIT, for t = ∫ ds / ṡ
-    knots = sol.t
     frac = np.linspace(0.0, 1.0, _ARC_SPLIT + 1)[:-1]
     s = np.append((knots[:-1, None] + np.diff(knots)[:, None] * frac).ravel(), s_end)
-    y = sol.sol(s)[0]
-    s[-1], y[-1] = s_end, sol.y[0, -1]
+    y = run.dense(s)
+    y[-1] = float(run.dense(np.array([s_end]))[0])
     sd = np.sqrt(np.maximum(y, 0.0))
     # |y|: where y dips below 0 by the integrator's error the run is at rest to that
     # accuracy, not stopped for good
     t = _arc_times(s, np.sqrt(np.abs(y)), t_a)
-    if sol.t_events[0].size:
+    if run.event == 0:
         status = "left_upper"
-    elif sol.t_events[1].size:
+    elif run.event == 1:
         status = "left_lower"
     else:
         sd_c, y_c = float(sd[-1]), float(y[-1])
@@ -576,11 +582,11 @@ def _arc(loop: _ClosedLoop, start: tuple[float, float, float], c: float, target:
     if t[-1] > t_max:  # at rest too long (or slowly) on the last stretch
         k = int(np.searchsorted(t, t_max, side="right"))
         s, sd, t = s[:k + 1], sd[:k + 1], t[:k + 1]
-        phase = _ArcPhase(sol, s, sd, t)
+        phase = _ArcPhase(run.dense, s, sd, t)
         s_t, sd_t = phase.state(np.array([t_max]))
         s[-1], sd[-1], t[-1] = s_t[0], sd_t[0], t_max
         status = "timeout"
-    return _ArcPhase(sol, s, sd, t), status
+    return _ArcPhase(run.dense, s, sd, t), status
 
 
 def _inside_by_rows(problem: Problem, smp, sd: Array, D_i: Array, A_i: Array

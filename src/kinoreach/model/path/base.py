@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import minimize_scalar
 
 from ..._util.validation import MAX_MAGNITUDE, N_SCAN_MAX, as_int, as_s_array, as_scalar, as_vector
 from ...errors import AssumptionError, InvalidInputError
@@ -136,6 +135,8 @@ class Path(ABC):
 
         def speed(x: float) -> float:
             return float(np.linalg.norm(self._dq(np.array([x]))[0]))
+
+        from scipy.optimize import minimize_scalar  # here: scipy.optimize costs ~0.4 s of start-up
 
         for k in best:
             lo, hi = s[max(k - 1, 0)], s[min(k + 1, samples - 1)]

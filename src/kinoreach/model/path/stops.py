@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from .arclength import ArcLengthPath
 from .base import Array, Path
@@ -61,6 +60,7 @@ def _grid(path: Path) -> Array:
 def _refine(path: Path, lo: float, hi: float) -> float:
     """The s of the smallest ‖q'‖ on [lo, hi]: a root of q' · q'' where it changes
     sign there (to rounding), else a bounded minimisation."""
+    from scipy.optimize import brentq, minimize_scalar  # here: costs ~0.4 s of start-up
 
     def slope(x: float) -> float:
         _, d1, d2 = path.evaluate(np.array([x]))
