@@ -161,3 +161,24 @@ def test_both_ends_matter_the_heavy_nominal_breaks_at_the_light_end():
     for m in np.linspace(lo_m, hi_m, 6):
         assert excess(base, frame, m, d_r["q"], d_r["qd"], d_r["qdd"]) <= RNEA_RTOL
     assert robust.duration >= heavy.duration * (1 - 1e-9)
+
+
+def test_every_row_a_trajectory_is_checked_against_holds_both_ends(case):
+    """What verify and the closed loop's check read (xset.rows.row_values): the torque
+    rows of both ends, equal to RNEA's with each end's payload, named with their end."""
+    from kinoreach.xset.rows import row_name, row_values
+
+    problem = case["problems"]["rob"]
+    s = np.linspace(0.05, 0.95, 7)
+    sd, sdd = np.full(7, 0.8), np.linspace(-2.0, 2.0, 7)
+    smp = problem.sample(s)
+    value, lo, hi = row_values(problem.rows, smp, sd, sdd)
+    nv = problem.robot.nv
+    qd, qdd = smp.dq * sd[:, None], smp.dq * sdd[:, None] + smp.ddq * (sd * sd)[:, None]
+    for k, m in enumerate(case["mass"]):
+        tau = case["base"].with_payload(case["frame"], m, com=COM).inverse_dynamics(smp.q, qd, qdd)
+        assert np.allclose(value[:, k * nv:(k + 1) * nv], tau, rtol=1e-8, atol=1e-8)
+    labels = problem.robot.payload.labels()
+    assert row_name(problem.rows, nv + 1, problem.robot.joint_names, labels) == \
+        f"torque of {problem.robot.joint_names[1]} at {labels[1]}"
+    assert lo.shape == value.shape == hi.shape

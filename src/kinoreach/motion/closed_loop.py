@@ -44,6 +44,7 @@ from ..tolerances import (
 )
 from ..xset.blend import blend_field
 from ..xset.problem import Problem
+from ..xset.rows import row_values
 from ..xset.target import Target
 from . import _collocation, _dop853
 from ._native import use_native
@@ -667,7 +668,12 @@ def _sampled(problem: Problem, controller: Controller, phases: list, status: str
     tau_min, tau_max = problem.torque.bounds(smp.q, smp.dq * sd[:, None])
     tau_min, tau_max = np.array(tau_min, dtype=float), np.array(tau_max, dtype=float)
     tau_min, tau_max = np.broadcast_to(tau_min, tau.shape), np.broadcast_to(tau_max, tau.shape)
-    bad = _first_violation(problem, smp, s, sd, tau, tau_min, tau_max, leave_tol, (D_i, A_i))
+    checked = (tau, tau_min, tau_max)
+    n_torque = problem.rows.n_torque
+    if n_torque > tau.shape[1]:  # a payload mass range: the torques of both ends
+        value, lo_all, hi_all = row_values(problem.rows, smp, sd, sdd)
+        checked = (value[:, :n_torque], lo_all[:, :n_torque], hi_all[:, :n_torque])
+    bad = _first_violation(problem, smp, s, sd, *checked, leave_tol, (D_i, A_i))
     n = t.size
     if bad is not None and not (bad[0] == n - 1 and status.startswith("left_")):
         n, status = bad[0] + 1, bad[1]

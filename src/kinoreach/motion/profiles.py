@@ -54,6 +54,7 @@ from ..tolerances import DURATION_RTOL, FOLLOW_RTOL, ON_BOUNDARY_RTOL, TRAJECTOR
 from ..xset.blend import blend
 from ..xset.candidates import inward
 from ..xset.problem import Problem
+from ..xset.rows import row_name, row_values
 from . import _dop853
 from ._dop853 import DenseSteps, ScalarRun
 from ._point import PointEval, point_eval
@@ -545,8 +546,9 @@ def _check_x0(ras: SetView, x0: ArrayLike) -> Array:
 
 def verify(ras: SetView, traj: PathTrajectory, n: int = 4001) -> dict[str, float]:
     """Check a trajectory against the set at ``n`` uniform times and at its nodes:
-    every state in R_ε (:meth:`~kinoreach.ReachAvoidSet.contains`) and every torque
-    within its limits (relative :data:`~kinoreach.tolerances.TRAJECTORY_TORQUE_RTOL`).
+    every state in R_ε (:meth:`~kinoreach.ReachAvoidSet.contains`) and every row of eq.
+    (1) within its limits (torques, at both ends of a payload mass range, and joint
+    accelerations; relative :data:`~kinoreach.tolerances.TRAJECTORY_TORQUE_RTOL`).
 
     Returns the largest torque excess (relative to the limit's size) and the number of
     states checked; raises :class:`~kinoreach.errors.IntegrationError` on a failure.
@@ -562,15 +564,19 @@ def verify(ras: SetView, traj: PathTrajectory, n: int = 4001) -> dict[str, float
             f"{float(ras.lower(s[k])[0]):.12g})")
     problem = ras.problem
     smp = problem.sample(s)
-    tau = problem.torques(smp, sd, sdd)
-    lo, hi = problem.torque.bounds(smp.q, smp.dq * sd[:, None])
+    # every row of eq. (1): the torques (at both ends of a payload mass range) and the
+    # joint accelerations
+    value, lo, hi = row_values(problem.rows, smp, sd, sdd)
     scale = np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1e-12)
-    excess = np.maximum(tau - hi, lo - tau) / scale
+    excess = np.maximum(value - hi, lo - value) / scale
     worst = float(excess.max())
     if worst > TRAJECTORY_TORQUE_RTOL:
-        k = int(np.argmax(excess.max(axis=1)))
+        k, row = (int(i) for i in np.unravel_index(int(np.argmax(excess)), excess.shape))
+        pl = problem.robot.payload
+        what = row_name(problem.rows, row, problem.robot.joint_names,
+                        None if pl is None else pl.labels())
         raise IntegrationError(
-            f"trajectory: torque beyond its limit by {worst:.3g} (relative) at t = {t[k]:.9g}")
+            f"trajectory: {what} beyond its limit by {worst:.3g} (relative) at t = {t[k]:.9g}")
     return {"max_torque_excess": max(worst, 0.0), "n_checked": float(t.size)}
 
 

@@ -20,7 +20,8 @@ from .._util.rows import row_max
 from ..model.dynamics import DynamicsSlope, PathSample
 from ..model.limits import ConstantTorqueLimit, JointAccelerationLimit, TorqueLimit
 
-__all__ = ["AffineRows", "affine_coefficients", "inertia_scale", "signed_terms"]
+__all__ = ["AffineRows", "affine_coefficients", "inertia_scale", "row_name", "row_values",
+           "signed_terms"]
 
 Array = NDArray[np.float64]
 
@@ -176,3 +177,25 @@ def affine_coefficients(M: Array, C: Array, g: Array, tau_min: Array | float,
     return (np.where(active, (t_lo - g) / Mi, -np.inf), b,
             np.where(active, (t_hi - g) / Mi, np.inf), b)
 
+
+
+def row_values(rows: AffineRows, smp: PathSample, sd: Array, sdd: Array
+               ) -> tuple[Array, Array, Array]:
+    """``(value, lo, hi)`` of every row of eq. (1) at the states (s, ṡ, s̈) of a sample,
+    each ``(n, K)``: M_k s̈ + C_k ṡ² + g_k and its bounds (torque rows, of both ends of a
+    payload mass range, then joint accelerations): what a built trajectory must hold."""
+    rs = rows.sample(smp)
+    value = rs.M * sdd[:, None] + rs.C * (sd * sd)[:, None] + rs.g
+    lo, hi = rows.bounds(smp.q, smp.dq * sd[:, None])
+    return value, np.broadcast_to(lo, value.shape), np.broadcast_to(hi, value.shape)
+
+
+def row_name(rows: AffineRows, k: int, joint_names: Sequence[str],
+             ends: tuple[str, str] | None = None) -> str:
+    """Row ``k`` of :class:`AffineRows` in words: ``"torque of elbow_joint"`` (``"... at
+    5 kg"`` for an end of a payload mass range) or ``"acceleration of elbow_joint"``."""
+    nv = rows.nv
+    joint = joint_names[k % nv] if joint_names else f"joint {k % nv}"
+    if k >= rows.n_torque:
+        return f"acceleration of {joint}"
+    return f"torque of {joint}" + ("" if ends is None else f" at {ends[k // nv]}")
