@@ -51,6 +51,8 @@ def case(request, tmp_path_factory):
     folder = tmp_path_factory.mktemp(request.param)
     header = folder / "controller.h"
     ctrl = export_c(ras, header, prefix="kr")
+    says = "Payload at 'tool0': any mass in [0, 5] kg" in header.read_text()
+    assert says == (problem.robot.payload is not None)  # the header says what it holds for
     return ras, ctrl, header, _build(header, folder / "harness")
 
 

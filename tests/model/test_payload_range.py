@@ -149,3 +149,47 @@ sd_max = 1.0
     with pytest.raises(ProblemFileError) as exc:
         build(load_problem_file(bad))
     assert "robot.payload.mass" in str(exc.value)
+
+
+def test_the_ends_are_told_apart_however_close(ur5):
+    assert ur5.with_payload("tool0", mass=(2.0, 2.0000001)).payload.labels() == \
+        ("2 kg", "2.0000001 kg")
+
+
+def test_a_payload_the_arm_cannot_hold_names_the_joints_and_the_end(ur5):
+    """0-50 kg on a UR5: X is empty at rest, and the message says which joint's torque
+    at which end rest alone breaks."""
+    robot = ur5.with_payload("tool0", mass=(0.0, 50.0), com=COM)
+    with pytest.raises(kr.InfeasibleError, match=r"at rest the torque of \w+_joint at 50 kg is"):
+        kr.reach_avoid_set(kr.Problem(robot, kr.JointLine(Q0, np.zeros(6))),
+                           kr.Target(1.0, 0.0, 0.0), eps=1e-2)
+
+
+def test_the_command_line_says_what_the_range_is_and_which_end_binds(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    problem = tmp_path / "p.toml"
+    problem.write_text("""[robot]
+name = "ur5"
+payload = { frame = "tool0", mass = [0.0, 5.0], com = [0, 0.1, 0.05] }
+[path]
+kind = "line"
+start = [1.5708, 1.5708, 1.0472, 2.0944, -1.5708, -1.0472]
+end = [0, 0, 0, 0, 0, 0]
+[target]
+s = 0.9
+sd_min = 0.5
+sd_max = 1.4
+""")
+    run = subprocess.run([sys.executable, "-m", "kinoreach", "solve", str(problem), "--no-figures",
+                          "--out", str(tmp_path / "out"), "--json"], capture_output=True,
+                         text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    payload = json.loads(run.stdout)["payload"]
+    assert payload["mass"] == [0.0, 5.0] and payload["torques_shown_at"] == "0 kg"
+    assert set(payload["binding"]) == {"upper", "lower"}
+    check = subprocess.run([sys.executable, "-m", "kinoreach", "check", str(problem)],
+                           capture_output=True, text=True, timeout=300)
+    assert "payload 0-5 kg at tool0" in check.stdout

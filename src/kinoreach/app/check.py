@@ -105,12 +105,18 @@ def run_check(spec: Any, as_json: bool, quiet: bool) -> int:
                "not_enforced": off,
                "velocity_limit_at_target": float(c_u[0]),
                "lower_limit_at_target": float(c_l[0])}
+    pl = problem.robot.payload
+    if pl is not None:
+        summary["payload"] = pl.describe()
     if as_json:  # inf (no limit binds) is written as null
         print(json.dumps(json_safe(summary), indent=1, allow_nan=False))
     elif not quiet:
         print(f"{spec.source}: valid")
         print(f"  robot   {problem.robot.name} ({problem.robot.nv} joints: "
               f"{', '.join(joints)})")
+        if pl is not None:
+            print(f"  payload {pl.mass[0]:g}-{pl.mass[1]:g} kg at {pl.frame} (centre of mass "
+                  f"{pl.com.tolist()} m): every limit held for every mass in the range")
         print(f"  path    {spec.path.kind}")
         print("  limits  (every one is enforced)")
         width = max(len(e["limit"]) for e in limits)

@@ -328,12 +328,25 @@ def _summary(ras: Any, trajectory: Any, timings: dict[str, float], out: FsPath,
         "set": [{"s": float(si), "sd_min": float(lo), "sd_max": float(up)}
                 for si, lo, up in zip(s, ras.lower(s), ras.upper(s))],
         "compute_time_s": timings["reach_avoid_set"], "output": str(out)}
+    payload = ras.problem.robot.payload
+    if payload is not None:  # a mass range: which end binds, whose torques are shown
+        summary["payload"] = {**payload.describe(), "binding": ras.payload_binding(),
+                              "torques_shown_at": payload.labels()[0]}
     if trajectory is not None:
         summary["closed_loop"] = {"status": trajectory.status,
                                   "time_to_target_s": trajectory.t_final}
     if info is not None:
         summary["trajectory"] = info
     return summary
+
+
+def _payload_line(pl: dict[str, Any]) -> str:
+    """The summary's line of a payload mass range."""
+    lo, hi = pl["mass"]
+    shares = "; ".join(f"{side} by " + ", ".join(f"{end} {100 * v:.0f} %" for end, v in b.items())
+                       for side, b in pl["binding"].items())
+    return (f"  payload         {lo:g}-{hi:g} kg at {pl['frame']}, every mass held (bound: "
+            f"{shares}); torques shown at {pl['torques_shown_at']}")
 
 
 def _print_summary(sm: dict[str, Any]) -> None:
@@ -347,6 +360,8 @@ def _print_summary(sm: dict[str, Any]) -> None:
           f"({'whole lower boundary valid' if sm['lower_boundary_valid'] else 'lower extended'})")
     print("  R_eps           " + "; ".join(f"s={r['s']:.2f}: [{r['sd_min']:.4f}, {r['sd_max']:.4f}]"
                                          for r in sm["set"]))
+    if "payload" in sm:
+        print(_payload_line(sm["payload"]))
     if "closed_loop" in sm:
         cl = sm["closed_loop"]
         print(f"  closed loop     {cl['status']} in {cl['time_to_target_s']:.4f} s")

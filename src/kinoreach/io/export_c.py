@@ -77,6 +77,15 @@ def _rows(problem: object) -> tuple[np.ndarray, np.ndarray, int]:
     return np.asarray(rows.tau_min, float), np.asarray(rows.tau_max, float), rows.n_blocks
 
 
+def _payload_note(problem: object) -> str:
+    """The header's line on a payload mass range (empty without one)."""
+    pl = problem.robot.payload  # type: ignore[attr-defined]
+    if pl is None:
+        return ""
+    return (f"   Payload at {pl.frame!r}: any mass in [{pl.mass[0]:.17g}, {pl.mass[1]:.17g}] kg, "
+            f"centre of mass {pl.com.tolist()} m; D and A hold for every mass in it.\n")
+
+
 def _body(p: str, nv: int) -> str:
     """The functions, with P the prefix (see the module docstring)."""
     return _cache_body(p) + _accel_body(p, nv) + _command_body(p, nv)
@@ -282,7 +291,8 @@ def export_c(ras: ReachAvoidSet, path: str | os.PathLike[str], prefix: str = "kr
     head = (f"/* {p}: the Theorem 1 controller of a kinoreach reach-avoid set, C99, needs only "
             f"<math.h>.\n   Robot {problem.robot.name!r} ({nv} joints), target s = "
             f"{ras.target.s:.17g}, sd in [{ras.target.sd_min:.17g}, {ras.target.sd_max:.17g}],"
-            f" eps = {ras.eps:.17g}.\n   See kinoreach.io.export_c for the functions' contract. "
+            f" eps = {ras.eps:.17g}.\n{_payload_note(problem)}   See kinoreach.io.export_c for "
+            "the functions' contract. "
             f"*/\n#ifndef {guard}\n#define {guard}\n#include <math.h>\n#include <stddef.h>\n\n"
             f"#define {p.upper()}_OK 0\n#define {p.upper()}_OUTSIDE 1\n"
             f"#define {p.upper()}_BAD_INPUT 2\n#define {p.upper()}_HEAVY {int(heavy is not None)}\n")

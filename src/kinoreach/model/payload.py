@@ -63,8 +63,13 @@ class PayloadRange:
     models: tuple[pin.Model, pin.Model] = field(repr=False)
 
     def labels(self) -> tuple[str, str]:
-        """The ends as outputs name them: ``("0 kg", "5 kg")``."""
-        return f"{self.mass[0]:g} kg", f"{self.mass[1]:g} kg"
+        """The ends as outputs name them: ``("0 kg", "5 kg")``, with as many digits as
+        tell them apart (``("2 kg", "2.0000001 kg")``)."""
+        for digits in range(6, 18):
+            lo, hi = (f"{m:.{digits}g} kg" for m in self.mass)
+            if lo != hi:
+                break
+        return lo, hi
 
     def describe(self) -> dict[str, object]:
         """A JSON-ready description (result files, :meth:`kinoreach.Problem.describe`)."""

@@ -45,7 +45,7 @@ from .closed_form import ClosedForm, ClosedFormRows, Numeric
 from .evaluator import Evaluator
 from .kinks import find_kinks
 from .payload import PayloadEnd, robust_speed_limits
-from .rows import AffineRows
+from .rows import AffineRows, row_name, row_values
 from .table import BoundaryTable
 
 __all__ = ["SCAN_POINTS", "TABLE_POINTS", "BoundaryColumns", "Problem", "Side"]
@@ -59,18 +59,21 @@ SCAN_POINTS = 2000
 TABLE_POINTS = SCAN_POINTS + 1
 
 
-def check_nonempty(s: Array, lo: Array, up: Array) -> None:
+def check_nonempty(s: Array, lo: Array, up: Array,
+                   at_rest: Callable[[float], str] | None = None) -> None:
     """Raise :class:`~kinoreach.errors.InfeasibleError` at the first s where
-    C_l² > C_u² (beyond :data:`~kinoreach.tolerances.NONEMPTY_RTOL`)."""
+    C_l² > C_u² (beyond :data:`~kinoreach.tolerances.NONEMPTY_RTOL`); ``at_rest(s)``
+    adds to the message what rest alone breaks there (:func:`_static_excess`)."""
     empty = ~(lo <= up * (1.0 + NONEMPTY_RTOL))
     if np.any(empty):
         k = int(np.argmax(empty))
         why = ("the torque limits admit no sd, not even sd = 0" if np.isnan(up[k])
                or np.isnan(lo[k]) else f"lower limit sd = {np.sqrt(lo[k]):.6g} above "
                f"upper limit sd = {np.sqrt(max(up[k], 0.0)):.6g}")
+        more = "" if at_rest is None else at_rest(float(s[k]))
         raise InfeasibleError(
             f"X is empty at s = {s[k]:.9g}: no admissible path velocity "
-            f"({why}); the path cannot be followed there")
+            f"({why}){more}; the path cannot be followed there")
 
 
 def _beta_floor(smp: PathSample) -> float:
@@ -248,7 +251,9 @@ class Problem:
             self.check_nonempty(smp.s, lo, up)
         return lo, up
 
-    check_nonempty = staticmethod(check_nonempty)
+    def check_nonempty(self, s: Array, lo: Array, up: Array) -> None:
+        """:func:`check_nonempty`, naming the rows that rest alone breaks there."""
+        check_nonempty(s, lo, up, lambda x: _static_excess(self, x))
 
     def constraint_bounds(self, s: ArrayLike) -> tuple[Array, Array]:
         """``(C_l(s), C_u(s))``, the slice of X at each s (eq. (7)).
@@ -262,14 +267,12 @@ class Problem:
         return np.sqrt(lo), np.sqrt(up)
 
     def velocity_limit(self, s: ArrayLike) -> Array:
-        """C_u(s): the lowest of the maximum-velocity curve (largest ṡ with D ≤ A and
-        the zero-inertia state constraints met; closed form for constant limits) and
-        every speed limit; ``inf`` where nothing bounds ṡ."""
+        """C_u(s): the lowest of the maximum-velocity curve (largest ṡ with D ≤ A and the
+        zero-inertia state constraints met) and every speed limit; ``inf``: none binds."""
         return self.constraint_bounds(s)[1]
 
     def lower_limit(self, s: ArrayLike) -> Array:
-        """C_l(s): 0 unless a lower curve, or gravity beyond the torque limits at rest
-        (the lowest feasible speed), raises it."""
+        """C_l(s): 0 unless a lower curve, or gravity beyond the limits at rest, raises it."""
         return self.constraint_bounds(s)[0]
 
     def boundary_sq(self, side: Side, s: ArrayLike) -> Array:
@@ -279,7 +282,7 @@ class Problem:
         arr = as_unit_s(s)
         lo, up = _bounds_sq(self, arr)
         if np.isnan(lo).any() or np.isnan(up).any():
-            check_nonempty(arr, lo, up)
+            self.check_nonempty(arr, lo, up)
         return up if side == "upper" else lo
 
     def boundary_slope(self, side: Side, s: ArrayLike, direction: str = "right") -> Array:
@@ -339,6 +342,19 @@ def _bounds_sq(problem: Problem, s: Array) -> tuple[Array, Array]:
     if native is not None and native.covers(s):
         return native.bounds_sq(s)
     return problem.xset.candidates.bounds_sq(problem.sample(s))
+
+
+def _static_excess(problem: Problem, s: float) -> str:
+    """``"; at rest the torque of wrist_2_joint at 50 kg is 48.7 against [-28, 28]"``:
+    the rows of eq. (1) whose value at rest (ṡ = s̈ = 0: gravity alone) is outside their
+    bounds at ``s`` (the first three), or ``""``."""
+    zero = np.zeros(1)
+    value, lo, hi = row_values(problem.rows, problem.sample(np.array([s])), zero, zero)
+    bad = np.flatnonzero((value[0] < lo[0]) | (value[0] > hi[0]))
+    ends = None if problem.robot.payload is None else problem.robot.payload.labels()
+    parts = [f"{row_name(problem.rows, int(k), problem.robot.joint_names, ends)}"
+             f" is {value[0, k]:.4g} against [{lo[0, k]:.4g}, {hi[0, k]:.4g}]" for k in bad[:3]]
+    return "; at rest the " + ", the ".join(parts) if parts else ""
 
 
 def _describe(problem: Problem) -> dict[str, object]:
