@@ -92,7 +92,8 @@ def test_a_speed_limit_that_does_not_say_how_it_depends_on_the_mass_is_refused(u
     kr.Problem(ur5, path, extra_limits=[Mine()])  # fine without a range
     with pytest.raises(InvalidInputError) as exc:
         kr.Problem(ur5.with_payload("tool0", mass=(0.0, 5.0)), path, extra_limits=[Mine()])
-    assert "payload" in str(exc.value) and exc.value.field.startswith("limits[")
+    assert "payload" in str(exc.value) and "Mine" in str(exc.value)
+    assert exc.value.field == "limits"
 
 
 def test_a_torque_speed_curve_holds_at_both_ends(ur5):

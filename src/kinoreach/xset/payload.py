@@ -80,21 +80,22 @@ def robust_speed_limits(limits: Sequence[SpeedLimit], end: PayloadEnd) -> list[S
     Raises
     ------
     InvalidInputError
-        ``limits[k]``: a speed limit that does not say how it depends on the mass (its
-        class attribute ``payload`` is None).
+        ``limits``: a speed limit that does not say how it depends on the mass (its
+        class attribute ``payload`` is None), named by its class.
     """
     out: list[SpeedLimit] = []
-    for k, lim in enumerate(limits):
+    for lim in limits:
+        name = getattr(lim, "name", "limit")
         if lim.payload == "independent":
             out.append(lim)
         elif lim.payload == "affine":
             out.append(BothEnds(lim, end))
-        else:
+        else:  # the speed limits of every argument (limits=, extra_limits=, ...) together
             raise InvalidInputError(
-                f"limits[{k}]: {type(lim).__name__} does not say how it depends on the "
-                f"payload's mass (class attribute payload = 'independent' or 'affine'); a "
-                f"robot with a payload mass range {list(end.payload.mass)} cannot hold it "
-                "for every mass", field=f"limits[{k}]")
+                f"limits: the speed limit {type(lim).__name__} (its {name}) does not say how "
+                f"it depends on the payload's mass (class attribute payload = 'independent' "
+                f"or 'affine'); a robot with a payload mass range {list(end.payload.mass)} "
+                "cannot hold it for every mass", field="limits")
     return out
 
 
