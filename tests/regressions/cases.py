@@ -39,6 +39,7 @@ _KNOTS = "test_knots::"
 _PLANNER = "test_planner_paths::"
 _TEETH = "test_sawtooth_growth::"
 _PANDA = "test_panda_soundness::"
+_FIXED = "test_fixed_payload_fastest::"
 
 CASES: tuple[Case, ...] = (
     Case("ur10-tangent-exit", "ur10_tangent_exit_10_waypoints.csv (10 kg at tool0)",
@@ -219,4 +220,18 @@ CASES: tuple[Case, ...] = (
          ("test_small_limits::test_the_set_scales_with_the_square_root_of_the_limit",),
          "the frozen rows' switch test had an absolute floor that hid switches at small "
          "limits"),
+    Case("ur5-knot-dip", "ur5_knot_dip_15_waypoints.csv (uniform knots, 5 kg at wrist_2_link)",
+         "fastest from rest leaves V^u before the knot s = 3/14 where A dips below "
+         "d(C_u^2/2)/ds; torques within the limits by an independent RNEA at every node",
+         (_FIXED + "test_fastest_leaves_v_u_before_the_dip_of_a_at_a_knot",),
+         "the admissibility grid of a followed stretch of V^u stepped over a dip of A "
+         "~1e-5 wide at a knot; time_optimal failed its own torque check by 0.5 %"),
+    Case("ur5-ee-speed-exit",
+         "ur5_ee_speed_exit_20_waypoints.csv (uniform knots, 5 kg at tool0, "
+         "EndEffectorSpeedLimit('tool0', 1.0))",
+         "fastest from rest reaches the target within the speed limit and, by an "
+         "independent RNEA, the torque limits",
+         (_FIXED + "test_fastest_with_an_end_effector_speed_limit_and_5_kg",),
+         "the flight leaving the speed limit's V^u near s = 0.1844 starts tangent to it and "
+         "the sweep stopped with 'leaves R_eps at once' (the fix of ur10-tangent-exit)"),
 )

@@ -281,7 +281,11 @@ def _follow_end(problem: Problem, side: Side, arc: _Arc, s: float) -> float:
         return np.maximum(D - u, u - A) / scale - FOLLOW_RTOL
 
     n = max(int((arc.s_hi - s) * 2000), 2)
-    grid = np.linspace(s, arc.s_hi, n + 1)
+    # and the path's breakpoints: A kinks there (q''' jumps) and can dip below u on a
+    # stretch far narrower than the grid's step around one
+    knots = np.asarray(problem.path.breakpoints(), dtype=float)
+    grid = np.union1d(np.linspace(s, arc.s_hi, n + 1),
+                      knots[(knots > s) & (knots < arc.s_hi)])
     v = viol(grid)
     bad = np.flatnonzero(v > 0)
     if not bad.size:
