@@ -223,9 +223,11 @@ CASES: tuple[Case, ...] = (
     Case("ur5-knot-dip", "ur5_knot_dip_15_waypoints.csv (uniform knots, 5 kg at wrist_2_link)",
          "fastest from rest leaves V^u before the knot s = 3/14 where A dips below "
          "d(C_u^2/2)/ds; torques within the limits by an independent RNEA at every node",
-         (_FIXED + "test_fastest_leaves_v_u_before_the_dip_of_a_at_a_knot",),
+         (_FIXED + "test_fastest_leaves_v_u_before_the_dip_of_a_at_a_knot",
+          _FIXED + "test_the_heavy_end_of_a_mass_range_holds_at_the_knot"),
          "the admissibility grid of a followed stretch of V^u stepped over a dip of A "
-         "~1e-5 wide at a knot; time_optimal failed its own torque check by 0.5 %"),
+         "1.7e-4 wide at a knot; time_optimal failed its own torque check by 0.5 % (with the "
+         "range (0, 5) kg the heavy end broke the limits unseen)"),
     Case("ur5-ee-speed-exit",
          "ur5_ee_speed_exit_20_waypoints.csv (uniform knots, 5 kg at tool0, "
          "EndEffectorSpeedLimit('tool0', 1.0))",

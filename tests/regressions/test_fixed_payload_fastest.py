@@ -39,10 +39,10 @@ def _rnea_excess(base, frame, mass, com, inertia, traj):
 def test_fastest_leaves_v_u_before_the_dip_of_a_at_a_knot():
     """5 kg at wrist_2_link (centre of mass 0.3 m off its axis), a 15-waypoint uniform
     spline: along the stretch of V^u over s in [0.166, 0.216], A dips below
-    u = d(C_u²/2)/ds only within ~1e-5 of the knot s = 3/14, between two points of the
-    admissibility grid. fastest from rest leaves V^u before the knot: its torques hold
-    by RNEA at every node (the knot among them), and its duration is the one of the
-    range (0, 5) kg, whose heavy end binds on this path."""
+    u = d(C_u²/2)/ds only on [-1.14e-4, +5.5e-5] around the knot s = 3/14, between two
+    points (5e-4 apart) of the admissibility grid. fastest from rest leaves V^u before
+    the knot: its torques hold by RNEA at every node (the knot among them), and its
+    duration is the one of the range (0, 5) kg, whose heavy end binds on this path."""
     base = kr.robots.load("ur5")
     com = (0.0, -0.3, 0.0)
     path = kr.JointSpline.from_csv(KNOT_DIP, base, knots="uniform")
@@ -73,3 +73,17 @@ def test_fastest_with_an_end_effector_speed_limit_and_5_kg():
     _, c_u = problem.constraint_bounds(s)
     assert np.all(sd <= c_u * (1 + 1e-9))
     assert 2.0642 < fast.duration < 2.0643
+
+
+def test_the_heavy_end_of_a_mass_range_holds_at_the_knot():
+    """The same path with the range (0, 5) kg: the heavy end binds, and its torques
+    broke the limits by 0.48 % around the knot s = 3/14 unseen (the check of a result
+    reads the light end's torques). By RNEA both ends and the middle hold."""
+    base = kr.robots.load("ur5")
+    com = (0.0, -0.3, 0.0)
+    path = kr.JointSpline.from_csv(KNOT_DIP, base, knots="uniform")
+    problem = kr.Problem(base.with_payload("wrist_2_link", (0.0, 5.0), com=com), path)
+    fast = kr.time_optimal(problem)
+    for mass in (0.0, 2.5, 5.0):
+        assert _rnea_excess(base, "wrist_2_link", mass, com, np.zeros((3, 3)), fast) < RNEA_RTOL
+    assert 1.0941 < fast.duration < 1.0943

@@ -282,7 +282,7 @@ def _follow_end(problem: Problem, side: Side, arc: _Arc, s: float) -> float:
 
     n = max(int((arc.s_hi - s) * 2000), 2)
     # and the path's breakpoints: A kinks there (q''' jumps) and can dip below u on a
-    # stretch far narrower than the grid's step around one
+    # stretch around one narrower than the grid's step
     knots = np.asarray(problem.path.breakpoints(), dtype=float)
     grid = np.union1d(np.linspace(s, arc.s_hi, n + 1),
                       knots[(knots > s) & (knots < arc.s_hi)])
