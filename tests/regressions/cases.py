@@ -39,6 +39,7 @@ _KNOTS = "test_knots::"
 _PLANNER = "test_planner_paths::"
 _TEETH = "test_sawtooth_growth::"
 _PANDA = "test_panda_soundness::"
+_COINCIDENT = "test_three_waypoint_kinks::"
 
 CASES: tuple[Case, ...] = (
     Case("ur10-tangent-exit", "ur10_tangent_exit_10_waypoints.csv (10 kg at tool0)",
@@ -219,4 +220,18 @@ CASES: tuple[Case, ...] = (
          ("test_small_limits::test_the_set_scales_with_the_square_root_of_the_limit",),
          "the frozen rows' switch test had an absolute floor that hid switches at small "
          "limits"),
+    Case("ur5-coincident-velocity-limits",
+         "ur5 on a 3-waypoint chord-knot spline moving joints 2 and 3 by opposite amounts, "
+         "rest-to-rest, eps = 1e-3",
+         "the kinks and the set are those of an elbow velocity limit 1e-6 looser; closed "
+         "loops from the set reach the target; without the merge, or on a chain of switches "
+         "that does not end, an IntegrationError",
+         (_COINCIDENT + "test_the_two_limits_are_one_curve_and_are_merged",
+          _COINCIDENT + "test_the_kinks_are_those_of_a_slightly_looser_elbow_limit",
+          _COINCIDENT + "test_the_set_is_that_of_a_slightly_looser_elbow_limit",
+          _COINCIDENT + "test_closed_loops_from_the_set_reach_the_target",
+          _COINCIDENT + "test_a_chain_that_does_not_end_raises",
+          _COINCIDENT + "test_flips_not_recognised_as_one_curve_raise_soon"),
+         "two velocity-limit candidates equal to rounding: the active one flipped between "
+         "them at round-off and the kink search chased the flips without end"),
 )

@@ -10,9 +10,10 @@ from numpy.typing import NDArray
 
 from .._util.roots import illinois
 from ..engine.sets import NativeColumns, columns_for
+from ..errors import IntegrationError
 from ..model.limits import StateLimit
-from ..tolerances import KINK_XTOL
-from .candidates import Side, active
+from ..tolerances import KINK_XTOL, TIE_FLOOR, TIE_RTOL
+from .candidates import Side, active, tied
 from .evaluator import Evaluator
 from .table import BoundaryTable
 
@@ -31,7 +32,15 @@ _CELL_DEPTH = 2
 #: :func:`_missed_switches`)
 _KINK_PROBE = 4 * KINK_XTOL
 #: rounds of :func:`_missed_switches` and switches in a row of :func:`_chain`, at most
+#: (more is a search that does not converge: an IntegrationError)
 _MAX_CHAIN = 64
+#: switches :func:`_missed_switches` may add to one search, at most (the cases seen
+#: need a few dozen; more is an active candidate that flips at round-off between
+#: candidates not recognised as one curve: an IntegrationError, not hours of bisection)
+_MAX_MISSED = 512
+#: rounds of :func:`bisect_switch`, at most: each shrinks a bracket 64-fold, so [0, 1]
+#: reaches KINK_XTOL in 8, and a bracket that has not by then does not narrow
+_MAX_BISECT_ROUNDS = 16
 
 
 class KinkSource:
@@ -41,10 +50,18 @@ class KinkSource:
     the same values bit for bit) where the evaluator has them and the cache covers the
     points, else from the evaluator itself."""
 
-    def __init__(self, xset: Evaluator, native: NativeColumns | None = None) -> None:
+    def __init__(self, xset: Evaluator, native: NativeColumns | None = None,
+                 same: NDArray[np.intp] | None = None) -> None:
         self.xset = xset
         self.native = native
         self.layout = xset.layout
+        #: ``same[k]``: the lowest column whose curve is column k's on the interval
+        #: searched (:func:`coincident_columns`), None where every column is its own
+        self.same = same
+
+    def label(self, k: NDArray[np.intp]) -> NDArray[np.intp]:
+        """The active candidates ``k`` with coincident columns named by one of them."""
+        return k if self.same is None else self.same[k]
 
     def _nat(self, s: Array) -> NativeColumns | None:
         return self.native if self.native is not None and self.native.covers(s) else None
@@ -58,8 +75,8 @@ class KinkSource:
     def active(self, side: Side, s: Array) -> NDArray[np.intp]:
         nat = self._nat(s)
         if nat is not None:
-            return nat.active(s, side)
-        return active(self.xset.candidates.side(side, self.xset.sample(s)), side)
+            return self.label(nat.active(s, side))
+        return self.label(active(self.xset.candidates.side(side, self.xset.sample(s)), side))
 
     def pair_difference(self, side: Side, s: Array, ka: NDArray[np.intp],
                         kb: NDArray[np.intp]) -> Array:
@@ -170,6 +187,13 @@ def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimi
 
         def cols(i: NDArray[np.intp]) -> Array:
             return cols_all[i]
+    every = np.arange(grid.size)
+    same = coincident_columns(cols(every), side)
+    if same is not None:  # confirmed between the grid points too
+        mid = 0.5 * (grid[1:] + grid[:-1])
+        same = coincident_columns(np.concatenate([cols(every), src.columns(side, mid)]), side)
+    src.same = same
+    act = src.label(act)
     out = _switch_kinks(src, side, grid, act, cols)
     out += hidden_zero_inertia(src, side, grid, act, M_grid).tolist()
     out += _missed_switches(src, side, grid, act, out)
@@ -186,6 +210,35 @@ def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimi
     return np.unique(np.asarray(out, dtype=float))
 
 
+def coincident_columns(cols: Array, side: Side) -> NDArray[np.intp] | None:
+    """Columns that are one curve at every point of ``cols`` (rows: points, columns:
+    candidates), as ``same[k]``, the lowest column tied with column k (within
+    :data:`~kinoreach.tolerances.TIE_RTOL`, or equal) at every point; None where no two
+    columns are. Only columns at the envelope somewhere are compared.
+
+    Two limits that bound the same quantity, as the velocity limits of two joints whose
+    path derivatives are equal up to sign (a spline through waypoints that move them by
+    opposite amounts) with equal limits, are one curve to rounding: the active candidate
+    flips between them at round-off, each flip would be a "kink" and the search for the
+    switches between them would not end. Named by one column, they are one candidate.
+    """
+    _, close = tied(cols, side)
+    near = np.flatnonzero(close.any(axis=0))
+    if near.size < 2:
+        return None
+    c = cols[:, near]
+    with np.errstate(invalid="ignore"):
+        gap = np.abs(c[:, :, None] - c[:, None, :])
+        scale = np.maximum(np.maximum(np.abs(c)[:, :, None], np.abs(c)[:, None, :]), TIE_FLOOR)
+        close = (gap <= TIE_RTOL * scale) & np.isfinite(gap)  # an inf is tied to itself only
+        one = (close | (c[:, :, None] == c[:, None, :])).all(axis=0)
+    if np.count_nonzero(one) == near.size:  # only the diagonal
+        return None
+    same = np.arange(cols.shape[1])
+    same[near] = near[np.argmax(one, axis=1)]
+    return same
+
+
 def _switch_kinks(src: KinkSource, side: Side, grid: Array, act: NDArray[np.intp],
                   cols: Callable[[NDArray[np.intp]], Array], depth: int = 0) -> list[float]:
     """The changes of the active candidate ``act`` between the points of ``grid``
@@ -198,7 +251,7 @@ def _switch_kinks(src: KinkSource, side: Side, grid: Array, act: NDArray[np.intp
         sub = a[:, None] + (b - a)[:, None] * _CELL_FRACTIONS[None, :]
         sub_cols = src.columns(side, sub.ravel())
         m = _CELL_FRACTIONS.size
-        seq = np.column_stack([act[switch], active(sub_cols, side).reshape(-1, m),
+        seq = np.column_stack([act[switch], src.label(active(sub_cols, side)).reshape(-1, m),
                                act[switch + 1]])
         multi = np.count_nonzero(seq[:, 1:] != seq[:, :-1], axis=1) > 1
         for c in np.flatnonzero(multi).tolist():
@@ -244,7 +297,8 @@ def _missed_switches(src: KinkSource, side: Side, grid: Array, act: NDArray[np.i
     and where C_u peaks at a hidden switch (S changes sign there) the I_out after the
     peak would be labelled I_in. A chain may also end at a zero of inertia, found by
     :func:`hidden_zero_inertia` with the same pair at both ends of its cell: the chain
-    before it is found only if that kink is among ``kinks``.)"""
+    before it is found only if that kink is among ``kinks``.) An IntegrationError
+    after :data:`_MAX_CHAIN` rounds or :data:`_MAX_MISSED` switches."""
     out: list[float] = []
     found = np.unique(np.asarray(kinks, dtype=float))
     lo, hi = float(grid[0]), float(grid[-1])
@@ -252,7 +306,7 @@ def _missed_switches(src: KinkSource, side: Side, grid: Array, act: NDArray[np.i
         probe = np.concatenate([found - _KINK_PROBE, found + _KINK_PROBE])
         probe = probe[(probe > lo) & (probe < hi)]
         if not probe.size:
-            break
+            return out
         pts = np.concatenate([grid, probe])
         order = np.argsort(pts, kind="stable")
         pts = pts[order]
@@ -262,18 +316,32 @@ def _missed_switches(src: KinkSource, side: Side, grid: Array, act: NDArray[np.i
             np.searchsorted(found, pts[change], "right")
         miss = change[inside == 0]
         if not miss.size:
+            return out
+        a, b, ka, kb = pts[miss], pts[miss + 1], acts[miss], acts[miss + 1]
+        if len(out) + miss.size > _MAX_MISSED:
             break
-        new = _chain(src, side, pts[miss], pts[miss + 1], acts[miss], acts[miss + 1])
-        out += new
-        found = np.unique(np.concatenate([found, new]))
-    return out
+        out += _chain(src, side, a, b, ka, kb, _MAX_MISSED - len(out))
+        found = np.unique(np.concatenate([found, out]))
+    raise _unsettled(side, a, b, ka, kb, f"{len(out)} switches found between the kinks of "
+                     f"[{lo:.12g}, {hi:.12g}] and {a.size} still missed")
+
+
+def _unsettled(side: Side, a: Array, b: Array, ka: NDArray[np.intp], kb: NDArray[np.intp],
+               what: str) -> IntegrationError:
+    """The error of a search for switches of the active candidate that does not end:
+    ``what`` happened, the first bracket left is ``[a[0], b[0]]``."""
+    return IntegrationError(
+        f"kink search on C_{side[0]}: {what} (the first between s = {a[0]:.15g} and "
+        f"{b[0]:.15g}, candidate {int(ka[0])} active at the left, {int(kb[0])} at the "
+        f"right); the active candidate does not settle")
 
 
 def _chain(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[np.intp],
-           kb: NDArray[np.intp]) -> list[float]:
+           kb: NDArray[np.intp], budget: int = _MAX_MISSED) -> list[float]:
     """The switches from ``ka`` (active at a) to ``kb`` (active at b) in each [a, b]:
     where ka stops being active (:func:`bisect_switch`), then where the candidate
-    after it stops, and so on until kb is reached."""
+    after it stops, and so on until kb is reached; an IntegrationError after
+    :data:`_MAX_CHAIN` switches in a row or ``budget`` switches in all."""
     out: list[float] = []
     for _ in range(_MAX_CHAIN):
         x, right = bisect_switch(src, side, a, b, ka, bracket=True)
@@ -281,9 +349,11 @@ def _chain(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[np.intp]
         after = src.active(side, right)
         more = (after != kb) & (after != ka) & (right < b)
         if not more.any():
-            break
+            return out
         a, b, ka, kb = right[more], b[more], after[more], kb[more]
-    return out
+        if len(out) + a.size > budget:
+            raise _unsettled(side, a, b, ka, kb, f"more than {budget} switches in chains")
+    raise _unsettled(side, a, b, ka, kb, f"more than {_MAX_CHAIN} switches in a row")
 
 
 def hidden_zero_inertia(src: KinkSource, side: Side, grid: Array, act: NDArray[np.intp],
@@ -329,7 +399,9 @@ def bisect_switch(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[n
     a, b = a.copy(), b.copy()
     frac = _SWITCH_FRACTIONS
     rows = np.arange(a.size)
-    while np.max(b - a) > KINK_XTOL:
+    for _ in range(_MAX_BISECT_ROUNDS):
+        if not np.max(b - a, initial=0.0) > KINK_XTOL:
+            break
         pts = a[:, None] + (b - a)[:, None] * frac[None, :]
         act = src.active(side, pts.ravel())
         still = act.reshape(pts.shape) == ka[:, None]
@@ -339,4 +411,11 @@ def bisect_switch(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[n
         if np.array_equal(new_a, a) and np.array_equal(new_b, b):
             break  # no representable progress
         a, b = new_a, new_b
+    else:
+        if np.max(b - a, initial=0.0) > KINK_XTOL:
+            k = int(np.argmax(b - a))
+            raise IntegrationError(
+                f"kink search on C_{side[0]}: the switch from candidate {int(ka[k])} in "
+                f"[{a[k]:.15g}, {b[k]:.15g}] did not narrow to {KINK_XTOL:g} in "
+                f"{_MAX_BISECT_ROUNDS} rounds of bisection")
     return (0.5 * (a + b), b) if bracket else 0.5 * (a + b)
