@@ -224,12 +224,13 @@ CASES: tuple[Case, ...] = (
          "ur5 on a 3-waypoint chord-knot spline moving joints 2 and 3 by opposite amounts, "
          "rest-to-rest, eps = 1e-3",
          "the kinks and the set are those of an elbow velocity limit 1e-6 looser; closed "
-         "loops from the set reach the target; without the merge, or on a chain of switches "
-         "that does not end, an IntegrationError",
+         "loops and fastest((0, 0)) from the set reach the target; without the merge, or "
+         "on a chain of switches that does not end, an IntegrationError",
          (_COINCIDENT + "test_the_two_limits_are_one_curve_and_are_merged",
           _COINCIDENT + "test_the_kinks_are_those_of_a_slightly_looser_elbow_limit",
           _COINCIDENT + "test_the_set_is_that_of_a_slightly_looser_elbow_limit",
           _COINCIDENT + "test_closed_loops_from_the_set_reach_the_target",
+          _COINCIDENT + "test_fastest_from_rest_reaches_the_target",
           _COINCIDENT + "test_a_chain_that_does_not_end_raises",
           _COINCIDENT + "test_flips_not_recognised_as_one_curve_raise_soon"),
          "two velocity-limit candidates equal to rounding: the active one flipped between "
