@@ -158,7 +158,14 @@ def find_kinks(xset: Evaluator, table: BoundaryTable, limits: Sequence[StateLimi
     pair are kinks too (:func:`hidden_zero_inertia`); where the candidate just right of
     any of these kinks is not the one left of the next, the switches between are found
     too (:func:`_missed_switches`); breakpoints of the state limits' table curves that
-    are active are added.
+    are active are added. Candidates that are one curve on the grid and between its
+    points (:func:`coincident_columns`) are one candidate throughout.
+
+    Raises
+    ------
+    IntegrationError
+        A search for switches does not end (:func:`_missed_switches`, :func:`_chain`,
+        :func:`bisect_switch`).
     """
     if not hi > lo:
         return np.empty(0)
@@ -395,7 +402,8 @@ def bisect_switch(src: KinkSource, side: Side, a: Array, b: Array, ka: NDArray[n
     """Where candidate ``ka`` stops being the active one in each [a, b] (vectorised):
     rounds of 65-point sub-grids, each shrinking the bracket 64-fold, to :data:`KINK_XTOL`;
     with ``bracket`` also the right end of the last bracket (the first point found where
-    ka is not active)."""
+    ka is not active). An IntegrationError where a bracket has not narrowed after
+    :data:`_MAX_BISECT_ROUNDS` rounds."""
     a, b = a.copy(), b.copy()
     frac = _SWITCH_FRACTIONS
     rows = np.arange(a.size)
