@@ -12,6 +12,19 @@ from kinoreach.model.limits import KineticEnergyLimit, SpeedLimit, TorqueSpeedCu
 Q0 = [np.pi / 2, np.pi / 2, np.pi / 3, 2 * np.pi / 3, -np.pi / 2, -np.pi / 3]
 COM = (0.0, 0.1, 0.05)
 UNIT = np.diag([1e-3, 2e-3, 1.5e-3])  # rotational inertia per kg (m²)
+#: the paper's UR5 line with a payload of ``mass`` at the tool, as a problem file
+PROBLEM = """[robot]
+name = "ur5"
+payload = {{ frame = "tool0", mass = {mass}, com = [0, 0.1, 0.05] }}
+[path]
+kind = "line"
+start = [1.5708, 1.5708, 1.0472, 2.0944, -1.5708, -1.0472]
+end = [0, 0, 0, 0, 0, 0]
+[target]
+s = 0.9
+sd_min = 0.5
+sd_max = 1.4
+"""
 
 
 @pytest.fixture(scope="module")
@@ -129,24 +142,12 @@ def test_problem_file_mass_range(tmp_path):
     from kinoreach.io.problem_file import build, load_problem_file
     from kinoreach.io.problem_schema import ProblemFileError
 
-    text = """[robot]
-name = "ur5"
-payload = {{ frame = "tool0", mass = {mass}, com = [0, 0.1, 0.05] }}
-[path]
-kind = "line"
-start = [1.5708, 1.5708, 1.0472, 2.0944, -1.5708, -1.0472]
-end = [0, 0, 0, 0, 0, 0]
-[target]
-s = 0.9
-sd_min = 0.5
-sd_max = 1.0
-"""
     good = tmp_path / "good.toml"
-    good.write_text(text.format(mass="[0.0, 5.0]"))
+    good.write_text(PROBLEM.format(mass="[0.0, 5.0]"))
     built = build(load_problem_file(good))
     assert built.problem.robot.payload.mass == (0.0, 5.0)
     bad = tmp_path / "bad.toml"
-    bad.write_text(text.format(mass="[5.0, 1.0]"))
+    bad.write_text(PROBLEM.format(mass="[5.0, 1.0]"))
     with pytest.raises(ProblemFileError) as exc:
         build(load_problem_file(bad))
     assert "robot.payload.mass" in str(exc.value)
@@ -172,18 +173,7 @@ def test_the_command_line_says_what_the_range_is_and_which_end_binds(tmp_path):
     import sys
 
     problem = tmp_path / "p.toml"
-    problem.write_text("""[robot]
-name = "ur5"
-payload = { frame = "tool0", mass = [0.0, 5.0], com = [0, 0.1, 0.05] }
-[path]
-kind = "line"
-start = [1.5708, 1.5708, 1.0472, 2.0944, -1.5708, -1.0472]
-end = [0, 0, 0, 0, 0, 0]
-[target]
-s = 0.9
-sd_min = 0.5
-sd_max = 1.4
-""")
+    problem.write_text(PROBLEM.format(mass="[0.0, 5.0]"))
     run = subprocess.run([sys.executable, "-m", "kinoreach", "solve", str(problem), "--no-figures",
                           "--out", str(tmp_path / "out"), "--json"], capture_output=True,
                          text=True, timeout=300)
