@@ -231,6 +231,10 @@ def test_export_c_writes_the_controller_header(tmp_path, capsys):
                  "--export-c", str(elsewhere)]) == 0
     assert elsewhere.read_text() == header
     assert not (out / "controller.h").exists()  # this run put it elsewhere
+    fresh = tmp_path / "fresh"  # FILE inside the output folder this run makes
+    assert main(["solve", str(problem), "--out", str(fresh), "--no-figures", "--quiet",
+                 "--export-c", str(fresh / "ctl.h")]) == 0
+    assert (fresh / "ctl.h").read_text() == header and (fresh / "result.json").exists()
 
 
 def test_export_c_errors_name_export_c(tmp_path, capsys):

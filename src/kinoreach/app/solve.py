@@ -54,7 +54,7 @@ def solve_command(spec: Any, out: FsPath, args: Any, with_fastest: bool = False)
     from ..io.problem_file import build
 
     check_output_folder(out)  # before any work: e.g. --out naming the problem file
-    _check_export_c(getattr(args, "export_c", None))
+    _check_export_c(getattr(args, "export_c", None), out)
     phases = Phases(args.quiet, getattr(args, "verbose", False))
     # the dynamics cache is built with the problem (its closed form needs it)
     phases.step("building the problem and its dynamics cache")
@@ -263,12 +263,14 @@ def _controller_header(ras: Any, args: Any, out: FsPath, phases: Phases
     return target, {}, data
 
 
-def _check_export_c(target: str | None) -> None:
-    """Refuse an ``--export-c FILE`` that cannot be written, before any work."""
+def _check_export_c(target: str | None, out: FsPath) -> None:
+    """Refuse an ``--export-c FILE`` that cannot be written, before any work (FILE may
+    be in the output folder the run is about to make)."""
     if not target:
         return
     path = FsPath(target)
-    if path.is_dir() or not path.parent.is_dir():
+    in_out = path.parent.resolve() == FsPath(out).resolve()
+    if path.is_dir() or not (path.parent.is_dir() or in_out):
         what = "is a folder" if path.is_dir() else f"is in {str(path.parent)!r}, not a folder"
         raise InvalidInputError(f"export_c: {target!r} {what}; give a file name for the C "
                                 "header", field="export_c")
