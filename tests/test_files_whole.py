@@ -289,15 +289,20 @@ def test_ctrl_c_in_solve_exits_130_and_leaves_one_whole_set(marker, ur5_runs, tm
         assert code == 130 and old_result
 
 
+#: jobs of the Ctrl-C test: enough that the interrupt lands before the last is done (with
+#: the compiled engine a job of the paper's problem takes a fraction of a second)
+N_JOBS = 100
+
+
 def test_ctrl_c_in_batch_exits_130_and_a_rerun_resumes(tmp_path):
     out = tmp_path / "o"
     jobs = tmp_path / "jobs.jsonl"
     table = tomllib.loads((DATA / "ur5.toml").read_text())
     lines = []
-    for k in range(8):  # different targets: different jobs, a few seconds each
+    for k in range(N_JOBS):  # different targets: different jobs, ~0.1-1 s each
         t = json.loads(json.dumps(table))
-        t["target"]["sd_max"] = 3.0 + 0.1 * k
-        t["solver"]["eps"] = 1e-3
+        t["target"]["sd_max"] = 3.0 + 1.0 * k / N_JOBS
+        t["solver"]["eps"] = 1e-4
         lines.append(json.dumps(t))
     jobs.write_text("\n".join(lines) + "\n")
     proc = _batch_process(str(jobs), "--out", str(out), "--workers", "1", "--quiet",
@@ -315,7 +320,7 @@ def test_ctrl_c_in_batch_exits_130_and_a_rerun_resumes(tmp_path):
     manifest = json.loads((out / "manifest.json").read_text())
     done = {e["id"] for e in manifest["jobs"] if e["status"] != "pending"}
     stored = {p.stem for p in (out / "jobs").glob("*.json")}
-    assert len(manifest["jobs"]) == 8 and done == stored and 1 <= len(done) < 8
+    assert len(manifest["jobs"]) == N_JOBS and done == stored and 1 <= len(done) < N_JOBS
     assert all(e["status"] == "ok" for e in manifest["jobs"] if e["id"] in done)
     assert not list((out / "jobs").glob(".*.tmp"))
     assert (out / LOCK_FILE).read_text() == ""
@@ -323,8 +328,8 @@ def test_ctrl_c_in_batch_exits_130_and_a_rerun_resumes(tmp_path):
     text, err = again.communicate(timeout=600)
     assert again.returncode == 0, err
     doc = json.loads(text)
-    assert doc["skipped"] == len(done) and doc["computed"] == 8 - len(done)
-    assert doc["counts"]["ok"] == 8
+    assert doc["skipped"] == len(done) and doc["computed"] == N_JOBS - len(done)
+    assert doc["counts"]["ok"] == N_JOBS
 
 
 # ------------------------------------------------------ refused before any work
