@@ -238,7 +238,7 @@ class ReachAvoidSet:
         for side, bound in (("upper", "D"), ("lower", "A")):
             sd = np.maximum(self._boundary(side, s), 0.0)  # type: ignore[arg-type]
             D_i, A_i = self.problem.accel_candidates_at(self.problem.sample(s), sd)
-            out[side] = binding_shares(binding_end(D_i, A_i, bound, self.problem.robot.nv,
+            out[side] = binding_shares(binding_end(D_i, A_i, bound, self.problem.rows,
                                                    payload))
         return out
 

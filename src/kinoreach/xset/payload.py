@@ -23,6 +23,7 @@ from ..model.dynamics import PathDynamics, PathSample
 from ..model.limits import SpeedLimit
 from ..model.path import Path
 from ..model.payload import PayloadRange
+from .rows import AffineRows, row_end
 
 __all__ = ["BothEnds", "PayloadEnd", "binding_end", "binding_shares", "robust_speed_limits"]
 
@@ -99,7 +100,7 @@ def robust_speed_limits(limits: Sequence[SpeedLimit], end: PayloadEnd) -> list[S
     return out
 
 
-def binding_end(D_i: Array, A_i: Array, bound: str, nv: int, payload: PayloadRange
+def binding_end(D_i: Array, A_i: Array, bound: str, rows: AffineRows, payload: PayloadRange
                 ) -> list[str]:
     """Per state, what binds s̈'s ``bound`` (``"D"``: the largest of the rows' D_i,
     ``"A"``: the smallest A_i, eqs. (2)–(3)): the end of the mass range whose torque row
@@ -107,10 +108,11 @@ def binding_end(D_i: Array, A_i: Array, bound: str, nv: int, payload: PayloadRan
     acceleration"`` for an acceleration row, ``"none"`` where no row bounds it."""
     cand = D_i if bound == "D" else -A_i
     k = np.argmax(cand, axis=1)
-    light, heavy = payload.labels()
+    labels = payload.labels()
     finite = np.isfinite(cand[np.arange(k.size), k])
-    return [("none" if not f else light if i < nv else heavy if i < 2 * nv
-             else "joint acceleration") for i, f in zip(k.tolist(), finite.tolist())]
+    ends = [row_end(rows, i) for i in k.tolist()]
+    return [("none" if not f else "joint acceleration" if e is None else labels[e])
+            for e, f in zip(ends, finite.tolist())]
 
 
 def binding_shares(labels: Sequence[str]) -> dict[str, float]:

@@ -20,7 +20,8 @@ from .._util.rows import row_max
 from ..model.dynamics import DynamicsSlope, PathSample
 from ..model.limits import ConstantTorqueLimit, JointAccelerationLimit, TorqueLimit
 
-__all__ = ["AffineRows", "affine_coefficients", "inertia_scale", "row_name", "row_values",
+__all__ = ["AffineRows", "affine_coefficients", "inertia_scale", "row_end", "row_name",
+           "row_values",
            "signed_terms"]
 
 Array = NDArray[np.float64]
@@ -190,12 +191,18 @@ def row_values(rows: AffineRows, smp: PathSample, sd: Array, sdd: Array
     return value, np.broadcast_to(lo, value.shape), np.broadcast_to(hi, value.shape)
 
 
+def row_end(rows: AffineRows, k: int) -> int | None:
+    """The end of a payload mass range (0: m_lo, 1: m_hi) whose torque row ``k`` of
+    :class:`AffineRows` is, or None for a joint acceleration row."""
+    return k // rows.nv if k < rows.n_torque else None
+
+
 def row_name(rows: AffineRows, k: int, joint_names: Sequence[str],
              ends: tuple[str, str] | None = None) -> str:
     """Row ``k`` of :class:`AffineRows` in words: ``"torque of elbow_joint"`` (``"... at
     5 kg"`` for an end of a payload mass range) or ``"acceleration of elbow_joint"``."""
-    nv = rows.nv
+    nv, end = rows.nv, row_end(rows, k)
     joint = joint_names[k % nv] if joint_names else f"joint {k % nv}"
-    if k >= rows.n_torque:
+    if end is None:
         return f"acceleration of {joint}"
-    return f"torque of {joint}" + ("" if ends is None else f" at {ends[k // nv]}")
+    return f"torque of {joint}" + ("" if ends is None else f" at {ends[end]}")
