@@ -168,11 +168,9 @@ static inline double {p}_column(int k, double u, int j) {{ return {p}_column_in(
 def _accel_body(p: str, nv: int) -> str:
     """D and A of eqs. (2)–(3) from the rows of the cache (and the heavy end's)."""
     return f"""
-/* the rows M, C, g of a cache at s (the heavy end's M, C, g for a payload mass range) */
-static inline void {p}_mcg(const double *cache, const double *starts, const double *centres,
-                           const double *half, int np, double s, double *M, double *C, double *g) {{
-    int k = {p}_panel_in(starts, np, s), i;
-    double u = (s - centres[k]) / half[k];
+/* the rows M, C, g of a cache on its panel k at u (the heavy end's for a payload mass range) */
+static inline void {p}_mcg(const double *cache, int k, double u, double *M, double *C, double *g) {{
+    int i;
     for (i = 0; i < {p}_NV; ++i) {{
         M[i] = {p}_column_in(cache, k, u, {3 * nv} + i);
         C[i] = {p}_column_in(cache, k, u, {4 * nv} + i);
@@ -192,9 +190,12 @@ static inline void {p}_accel_bounds(double s, double sd, double *D, double *A) {
     for (i = 0; i < {p}_NV; ++i) {{
         dq[i] = {p}_column(k, u, {nv} + i); ddq[i] = {p}_column(k, u, {2 * nv} + i);
     }}
-    {p}_mcg({p}_cache, {p}_starts, {p}_centres, {p}_half, {p}_NP, s, M, C, g);
+    {p}_mcg({p}_cache, k, u, M, C, g);
 #if {p.upper()}_HEAVY
-    {p}_mcg({p}_h_cache, {p}_h_starts, {p}_h_centres, {p}_h_half, {p}_NPH, s, Mh, Ch, gh);
+    {{ /* the heavy end's cache has panels of its own */
+        int kh = {p}_panel_in({p}_h_starts, {p}_NPH, s);
+        {p}_mcg({p}_h_cache, kh, (s - {p}_h_centres[kh]) / {p}_h_half[kh], Mh, Ch, gh);
+    }}
 #endif
     for (b = 0; b <= {p}_BLOCKS + {p.upper()}_HEAVY; ++b) {{
         const double *mm = b == 0 ? M : (b <= {p.upper()}_HEAVY ? Mh : dq);
@@ -277,8 +278,9 @@ def export_c(ras: ReachAvoidSet, path: str | os.PathLike[str], prefix: str = "kr
     problem = ras.problem
     cache = problem.dynamics_cache
     heavy = None if problem.payload_end is None else problem.payload_end.dynamics.cache
-    if cache is None or (problem.payload_end is None and not problem.xset.closed_form) \
-            or (problem.payload_end is not None and heavy is None):
+    # a payload mass range is evaluated numerically, but its two certified caches are
+    # what the header needs (the closed form's one cache, without a range)
+    if cache is None or not (problem.xset.closed_form or heavy is not None):
         raise InvalidInputError("ras: the C controller needs the certified dynamics cache (at "
                                 "both ends of a payload mass range) and constant limits",
                                 field="ras")
