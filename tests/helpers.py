@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 import kinoreach as kr
@@ -81,9 +80,7 @@ RNEA_RTOL = 1e-6
 
 def rnea_excess(problem, q, qd, qdd):
     """The largest excess of the RNEA torques over the limits, relative to them."""
-    model = problem.robot.model
-    data = model.createData()
-    tau = np.array([pin.rnea(model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+    tau = problem.robot.inverse_dynamics(q, qd, qdd)
     lo, hi = problem.robot.torque_limits
     return float((np.maximum(tau - hi, lo - tau) / np.maximum(np.abs(lo), np.abs(hi))).max())
 
