@@ -84,7 +84,15 @@ def phase_plane_data(ras: ReachAvoidSet, trajectory: AnyTrajectory | None = None
             "x_a": ras.x_a, "x_d": ras.x_d,
             "trajectory": None if trajectory is None else _states(trajectory), "label": label,
             "others": [(name, _states(other)) for name, other in (others or {}).items()],
-            "title": f"{ras.problem.robot.name}: reach-avoid set, ε = {ras.eps:g}"}
+            "title": f"{ras.problem.robot.name}{_payload_note(ras.problem.robot.payload)}: "
+                     f"reach-avoid set, ε = {ras.eps:g}"}
+
+
+def _payload_note(payload: Any) -> str:
+    """`` (any payload of 0-5 kg at tool0)`` for a payload mass range, else ``""``."""
+    if payload is None:
+        return ""
+    return f" (any payload of {payload.mass[0]:g}-{payload.mass[1]:g} kg at {payload.frame})"
 
 
 def _draw_phase_plane(ax, d: dict[str, Any]) -> None:
